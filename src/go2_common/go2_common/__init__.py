@@ -1,0 +1,1 @@
+"""ROS-free core shared by all Go2 nodes: model, constants, kinematics, configs."""
