@@ -1,0 +1,137 @@
+"""Scenario specifications for bringup and experiments (``--scenario SPEC``).
+
+Grammar: one or more items joined by ``+`` (or given as repeated ``--scenario``
+options); each item is ``kind`` or ``kind:key=value,key=value``:
+
+* ``flat``                                   flat ground (the default)
+* ``uneven:h=0.04,seed=1``                   height field, height range h (m), seed
+* ``slope:deg=10``                           plane tilted about the world y axis
+* ``friction:mu=0.5``                        ground friction coefficient
+* ``push:fx=50,fy=0,fz=0,t=5,dur=0.2``       force on the base CoM (world frame, N) from
+                                             t (s, sim time) for dur s (omit dur: continuous)
+* ``payload:kg=5,x=0,y=0.07,z=0,t=0``        payload (kg) at a base-frame offset (m),
+                                             attached at t (s)
+
+Times are sim time from the start of the run.  At most one terrain item
+(flat/uneven/slope) may be given.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Iterable, Literal
+
+
+class ScenarioError(ValueError):
+    """A scenario specification that cannot be parsed; the message shows the bad part."""
+
+
+@dataclasses.dataclass(frozen=True)
+class PushEvent:
+    force_world: tuple[float, float, float]  #: N, world frame, on the base CoM
+    start_s: float  #: sim time, s
+    duration_s: float | None  #: s; None = continuous until the end
+
+
+@dataclasses.dataclass(frozen=True)
+class PayloadEvent:
+    mass_kg: float
+    offset_base: tuple[float, float, float]  #: m, base frame
+    start_s: float = 0.0
+
+
+@dataclasses.dataclass(frozen=True)
+class Scenario:
+    terrain: Literal["flat", "uneven", "slope"] = "flat"
+    uneven_height_m: float = 0.0
+    uneven_seed: int = 0
+    slope_deg: float = 0.0
+    friction: float | None = None  #: None = the scene default
+    pushes: tuple[PushEvent, ...] = ()
+    payloads: tuple[PayloadEvent, ...] = ()
+
+    def describe(self) -> str:
+        """A short human description, e.g. ``uneven ground (h 0.04 m, seed 1), push 50 N at 5 s``."""
+        parts = {"flat": ["flat ground"],
+                 "uneven": [f"uneven ground (h {self.uneven_height_m:g} m, seed {self.uneven_seed})"],
+                 "slope": [f"{self.slope_deg:g} deg slope"]}[self.terrain]
+        if self.friction is not None:
+            parts.append(f"friction {self.friction:g}")
+        for p in self.pushes:
+            dur = "continuous" if p.duration_s is None else f"for {p.duration_s:g} s"
+            parts.append(f"push ({', '.join(f'{f:g}' for f in p.force_world)}) N at {p.start_s:g} s {dur}")
+        for p in self.payloads:
+            parts.append(f"{p.mass_kg:g} kg payload at ({', '.join(f'{o:g}' for o in p.offset_base)}) m")
+        return ", ".join(parts)
+
+
+_KEYS = {
+    "flat": {},
+    "uneven": {"h": float, "seed": int},
+    "slope": {"deg": float},
+    "friction": {"mu": float},
+    "push": {"fx": float, "fy": float, "fz": float, "t": float, "dur": float},
+    "payload": {"kg": float, "x": float, "y": float, "z": float, "t": float},
+}
+_REQUIRED = {"uneven": {"h"}, "slope": {"deg"}, "friction": {"mu"}, "payload": {"kg"}}
+
+
+def _parse_item(item: str) -> tuple[str, dict]:
+    kind, _, rest = item.partition(":")
+    kind = kind.strip()
+    if kind not in _KEYS:
+        raise ScenarioError(f"unknown scenario kind {kind!r} in {item!r}; known: {', '.join(_KEYS)}")
+    values: dict = {}
+    for pair in filter(None, (p.strip() for p in rest.split(","))):
+        key, sep, raw = pair.partition("=")
+        if not sep or key not in _KEYS[kind]:
+            raise ScenarioError(f"{item!r}: expected key=value with key in "
+                                f"{sorted(_KEYS[kind]) or 'nothing'}, got {pair!r}")
+        try:
+            values[key] = _KEYS[kind][key](raw)
+        except ValueError:
+            raise ScenarioError(f"{item!r}: {key}={raw!r} is not a {_KEYS[kind][key].__name__}") from None
+    missing = _REQUIRED.get(kind, set()) - set(values)
+    if missing:
+        raise ScenarioError(f"{item!r}: missing {', '.join(sorted(missing))}")
+    return kind, values
+
+
+def parse_scenario(specs: str | Iterable[str]) -> Scenario:
+    """Parse one spec string or several (their items are combined)."""
+    if isinstance(specs, str):
+        specs = [specs]
+    items = [i.strip() for spec in specs for i in spec.split("+") if i.strip()]
+    fields: dict = {}
+    pushes, payloads, terrains = [], [], []
+    for item in items:
+        kind, v = _parse_item(item)
+        if kind in ("flat", "uneven", "slope"):
+            terrains.append(kind)
+            fields["terrain"] = kind
+            if kind == "uneven":
+                if v["h"] < 0:
+                    raise ScenarioError(f"{item!r}: h must be >= 0")
+                fields.update(uneven_height_m=v["h"], uneven_seed=v.get("seed", 0))
+            elif kind == "slope":
+                if not -45.0 < v["deg"] < 45.0:
+                    raise ScenarioError(f"{item!r}: deg must be within (-45, 45)")
+                fields["slope_deg"] = v["deg"]
+        elif kind == "friction":
+            if v["mu"] <= 0:
+                raise ScenarioError(f"{item!r}: mu must be > 0")
+            fields["friction"] = v["mu"]
+        elif kind == "push":
+            dur = v.get("dur")
+            if dur is not None and dur <= 0:
+                raise ScenarioError(f"{item!r}: dur must be > 0 (omit it for a continuous push)")
+            pushes.append(PushEvent((v.get("fx", 0.0), v.get("fy", 0.0), v.get("fz", 0.0)),
+                                    v.get("t", 0.0), dur))
+        elif kind == "payload":
+            if v["kg"] < 0:
+                raise ScenarioError(f"{item!r}: kg must be >= 0")
+            payloads.append(PayloadEvent(v["kg"], (v.get("x", 0.0), v.get("y", 0.0), v.get("z", 0.0)),
+                                         v.get("t", 0.0)))
+    if len(terrains) > 1:
+        raise ScenarioError(f"only one terrain may be given, got {', '.join(terrains)}")
+    return Scenario(pushes=tuple(pushes), payloads=tuple(payloads), **fields)

@@ -1,0 +1,49 @@
+"""ROS-facing helpers shared by the nodes: QoS profiles and config <-> ROS parameters.
+
+Like ``conversions``, this module needs rclpy; the algorithm modules never
+import it.
+
+Parameters: every field of a node's config dataclass is declared as a ROS
+parameter with the dataclass default (nested dataclasses as dotted names, e.g.
+``kalman.process_noise_velocity``), so ``--ros-args --params-file node.yaml``,
+``-p name:=value`` and ``ros2 param`` all work, and the node builds its typed
+config from the declared values (type errors are reported with the key).
+"""
+
+from __future__ import annotations
+
+from typing import TypeVar
+
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from go2_common.config import config_from_dict, flatten, unflatten
+
+T = TypeVar("T")
+
+#: Control topics (/lowstate, /lowcmd, /state_estimate, /ccmpc/output, /policy/action):
+#: reliable, because lockstep mode must not lose a tick; a small queue, because only the
+#: newest few ticks are ever of use.
+CONTROL_QOS = QoSProfile(depth=20, reliability=ReliabilityPolicy.RELIABLE,
+                         history=HistoryPolicy.KEEP_LAST, durability=DurabilityPolicy.VOLATILE)
+#: Status / latched-ish topics (controller status, the last /cmd_vel): late joiners get the last one.
+LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         history=HistoryPolicy.KEEP_LAST,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: Evaluation streams (ground truth, odometry): as control, deeper so a recorder keeps up.
+STREAM_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                        history=HistoryPolicy.KEEP_LAST)
+
+
+def declare_config(node: Node, default: T) -> T:
+    """Declare every field of config ``default`` as a parameter of ``node``; return the config.
+
+    The returned config holds the parameter values (defaults overridden by a
+    params file or ``-p``).  Raises ``go2_common.config.ConfigError`` on a bad value.
+    """
+    flat = flatten(default)
+    for name, value in flat.items():
+        if not node.has_parameter(name):
+            node.declare_parameter(name, value)
+    values = {name: node.get_parameter(name).value for name in flat}
+    return config_from_dict(type(default), unflatten(values))
