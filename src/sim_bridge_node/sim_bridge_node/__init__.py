@@ -1,0 +1,1 @@
+"""MuJoCo bridge emulating the Go2 low-level motor interface (ROS-free core in ``simulator``)."""

@@ -1,0 +1,142 @@
+"""Go2 low-level motor command: the per-motor fields of a LowCmd, its validation and PD law.
+
+All arrays have shape (12,), Unitree motor order FR, FL, RR, RL x (hip, thigh, calf);
+units rad, rad/s, N m/rad, N m s/rad, N m.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from go2_common import constants as C
+
+#: Motor disabled: it outputs no torque (the joint is free, apart from its friction).
+MOTOR_MODE_OFF = 0
+#: Servo (FOC) mode, Unitree ``mode = 0x01``: the PD law below is active.
+MOTOR_MODE_SERVO = 1
+
+_FIELDS = ("q", "dq", "kp", "kd", "tau", "mode")
+
+
+def _zeros() -> np.ndarray:
+    return np.zeros(C.NUM_JOINTS)
+
+
+def _servo() -> np.ndarray:
+    return np.full(C.NUM_JOINTS, MOTOR_MODE_SERVO)
+
+
+@dataclass
+class MotorCommand:
+    """Targets and gains of the 12 motors (motor order).
+
+    The motor driver applies ``tau + kp (q - q_meas) + kd (dq - dq_meas)``, clamped to
+    the torque limit, every physics step.  Fields are stored as given (possibly
+    malformed, e.g. from a message); ``validate_motor_command`` checks them.
+    """
+
+    q: np.ndarray = field(default_factory=_zeros)  # target position, rad
+    dq: np.ndarray = field(default_factory=_zeros)  # target velocity, rad/s
+    kp: np.ndarray = field(default_factory=_zeros)  # stiffness, N m/rad
+    kd: np.ndarray = field(default_factory=_zeros)  # damping, N m s/rad
+    tau: np.ndarray = field(default_factory=_zeros)  # feed-forward torque, N m
+    mode: np.ndarray = field(default_factory=_servo)  # MOTOR_MODE_OFF / MOTOR_MODE_SERVO
+
+    @classmethod
+    def damping(cls, kd: float) -> "MotorCommand":
+        """Damping mode as on the robot: kp = 0, kd = ``kd``, tau = 0, targets 0."""
+        return cls(kd=np.full(C.NUM_JOINTS, float(kd)))
+
+    @classmethod
+    def hold(cls, q, kp: float, kd: float, tau=None) -> "MotorCommand":
+        """PD about positions ``q`` (12,) with scalar gains and optional feed-forward ``tau`` (12,)."""
+        return cls(
+            q=np.array(q, dtype=float),
+            kp=np.full(C.NUM_JOINTS, float(kp)),
+            kd=np.full(C.NUM_JOINTS, float(kd)),
+            tau=_zeros() if tau is None else np.array(tau, dtype=float),
+        )
+
+    def as_arrays(self) -> "MotorCommand":
+        """Copy with every field a fresh float array (mode as int); assumes a valid command."""
+        return MotorCommand(
+            **{n: np.array(getattr(self, n), dtype=float) for n in _FIELDS[:-1]},
+            mode=np.array(self.mode, dtype=int),
+        )
+
+
+# Bounds of the rows (q, dq, kp, kd, tau, mode) of a command stacked as a (6, 12) array.
+_LOWER = np.stack([
+    C.JOINT_LOWER_LIMITS, np.full(12, -C.JOINT_VELOCITY_LIMIT), np.zeros(12), np.zeros(12),
+    -2.0 * C.TORQUE_LIMITS, np.full(12, float(MOTOR_MODE_OFF)),
+])
+_UPPER = np.stack([
+    C.JOINT_UPPER_LIMITS, np.full(12, C.JOINT_VELOCITY_LIMIT), np.full(12, C.MAX_MOTOR_KP),
+    np.full(12, C.MAX_MOTOR_KD), 2.0 * C.TORQUE_LIMITS, np.full(12, float(MOTOR_MODE_SERVO)),
+])
+_WHY = (
+    "outside the joint range +- {margin} rad",
+    f"above {C.JOINT_VELOCITY_LIMIT} rad/s",
+    f"outside [0, {C.MAX_MOTOR_KP}]",
+    f"outside [0, {C.MAX_MOTOR_KD}]",
+    "above twice the torque limit",
+    "not 0 or 1",
+)
+
+
+def validate_motor_command(cmd: MotorCommand, q_margin_rad: float = 0.1) -> tuple[bool, str]:
+    """Check a command before a motor driver may use it.
+
+    Rejects: a field that is not 12 finite numbers; mode not in {0, 1}; kp outside
+    [0, MAX_MOTOR_KP] or kd outside [0, MAX_MOTOR_KD]; |tau| above twice the torque
+    limit (within that, the driver clamps); |dq| above the joint velocity limit; q
+    outside the joint range widened by ``q_margin_rad`` on a motor whose kp > 0 (with
+    kp = 0 the position target is unused, e.g. q = 0 in damping mode, and ignored).
+
+    Returns:
+        (ok, reason): reason is "" when ok, otherwise says which field failed and why.
+    """
+    try:
+        rows = np.array([getattr(cmd, name) for name in _FIELDS], dtype=float)
+    except (TypeError, ValueError):
+        rows = None  # ragged or not numeric: find which field below
+    if rows is None or rows.shape != (len(_FIELDS), C.NUM_JOINTS):
+        for name in _FIELDS:
+            try:
+                arr = np.asarray(getattr(cmd, name), dtype=float)
+            except (TypeError, ValueError):
+                return False, f"{name}: not numeric"
+            if arr.shape != (C.NUM_JOINTS,):
+                return False, f"{name}: shape {arr.shape}, expected ({C.NUM_JOINTS},)"
+        return False, "malformed command"
+    finite = np.isfinite(rows)
+    if not finite.all():
+        r, i = np.argwhere(~finite)[0]
+        return False, f"{_FIELDS[r]}: NaN or inf at motor {i}"
+    lower, upper = _LOWER.copy(), _UPPER.copy()
+    lower[0] -= q_margin_rad
+    upper[0] += q_margin_rad
+    unused_q = rows[2] <= 0.0
+    lower[0, unused_q], upper[0, unused_q] = -np.inf, np.inf
+    bad = (rows < lower) | (rows > upper)
+    bad[5] |= rows[5] != np.round(rows[5])  # mode must be an integer
+    if bad.any():
+        r, i = np.argwhere(bad)[0]
+        return False, f"{_FIELDS[r]}[{i}] = {rows[r, i]:g}: {_WHY[r].format(margin=q_margin_rad)}"
+    return True, ""
+
+
+def motor_torque(cmd: MotorCommand, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+    """Torque (12,) N m the motors output for a VALID ``cmd`` at measured ``q``, ``dq`` (12,).
+
+    ``tau_ff + kp (q_des - q) + kd (dq_des - dq)`` clamped to ``constants.TORQUE_LIMITS``;
+    0 on motors in MOTOR_MODE_OFF.
+    """
+    tau = cmd.tau + cmd.kp * (cmd.q - q) + cmd.kd * (cmd.dq - dq)
+    np.minimum(tau, C.TORQUE_LIMITS, out=tau)
+    np.maximum(tau, -C.TORQUE_LIMITS, out=tau)
+    if cmd.mode.all():  # all motors in servo mode (the usual case)
+        return tau
+    return np.where(cmd.mode == MOTOR_MODE_SERVO, tau, 0.0)
