@@ -22,8 +22,9 @@ import numpy as np
 
 from go2_common import constants as C
 
-#: ``go2_msgs/MotorCmd`` modes.
-MOTOR_MODE_DAMPING = 0
+#: ``go2_msgs/MotorCmd`` modes: OFF outputs no torque (joint free); SERVO applies the PD law.
+#: (Damping, as on the robot, is SERVO with kp = 0, kd > 0, tau = 0.)
+MOTOR_MODE_OFF = 0
 MOTOR_MODE_SERVO = 1
 
 #: ``go2_msgs/MpcOutput`` status values.
@@ -86,6 +87,13 @@ class MotorCommand:
                    kd=np.full(C.NUM_JOINTS, float(kd)),
                    tau=_zeros12() if tau is None else np.array(tau, dtype=float),
                    tick=tick, stamp=stamp)
+
+    def as_arrays(self) -> "MotorCommand":
+        """Copy with every field a fresh float array (mode int); assumes a well-formed command."""
+        return MotorCommand(q=np.array(self.q, dtype=float), dq=np.array(self.dq, dtype=float),
+                            kp=np.array(self.kp, dtype=float), kd=np.array(self.kd, dtype=float),
+                            tau=np.array(self.tau, dtype=float), mode=np.array(self.mode, dtype=int),
+                            tick=self.tick, stamp=self.stamp)
 
 
 @dataclasses.dataclass

@@ -2,8 +2,8 @@
 # The motor driver applies, every physics step:
 #   tau_motor = tau + kp * (q - q_meas) + kd * (dq - dq_meas), clamped to the torque limit.
 
-uint8 MODE_DAMPING = 0   # motor ignores q/dq/kp/tau, applies -kd_damping * dq
-uint8 MODE_SERVO = 1     # normal PD + feed-forward law above
+uint8 MODE_OFF = 0       # motor outputs no torque (joint free)
+uint8 MODE_SERVO = 1     # PD + feed-forward law above (damping = servo with kp 0, kd > 0, tau 0)
 
 uint8 mode      # MODE_*
 float32 q       # target joint position, rad

@@ -1,4 +1,4 @@
-"""Go2 low-level motor command: the per-motor fields of a LowCmd, its validation and PD law.
+"""Go2 low-level motor command (go2_common.types.MotorCommand): validation and the motor PD law.
 
 All arrays have shape (12,), Unitree motor order FR, FL, RR, RL x (hip, thigh, calf);
 units rad, rad/s, N m/rad, N m s/rad, N m.
@@ -6,65 +6,13 @@ units rad, rad/s, N m/rad, N m s/rad, N m.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import numpy as np
 
 from go2_common import constants as C
 
-#: Motor disabled: it outputs no torque (the joint is free, apart from its friction).
-MOTOR_MODE_OFF = 0
-#: Servo (FOC) mode, Unitree ``mode = 0x01``: the PD law below is active.
-MOTOR_MODE_SERVO = 1
+from go2_common.types import MOTOR_MODE_OFF, MOTOR_MODE_SERVO, MotorCommand
 
 _FIELDS = ("q", "dq", "kp", "kd", "tau", "mode")
-
-
-def _zeros() -> np.ndarray:
-    return np.zeros(C.NUM_JOINTS)
-
-
-def _servo() -> np.ndarray:
-    return np.full(C.NUM_JOINTS, MOTOR_MODE_SERVO)
-
-
-@dataclass
-class MotorCommand:
-    """Targets and gains of the 12 motors (motor order).
-
-    The motor driver applies ``tau + kp (q - q_meas) + kd (dq - dq_meas)``, clamped to
-    the torque limit, every physics step.  Fields are stored as given (possibly
-    malformed, e.g. from a message); ``validate_motor_command`` checks them.
-    """
-
-    q: np.ndarray = field(default_factory=_zeros)  # target position, rad
-    dq: np.ndarray = field(default_factory=_zeros)  # target velocity, rad/s
-    kp: np.ndarray = field(default_factory=_zeros)  # stiffness, N m/rad
-    kd: np.ndarray = field(default_factory=_zeros)  # damping, N m s/rad
-    tau: np.ndarray = field(default_factory=_zeros)  # feed-forward torque, N m
-    mode: np.ndarray = field(default_factory=_servo)  # MOTOR_MODE_OFF / MOTOR_MODE_SERVO
-
-    @classmethod
-    def damping(cls, kd: float) -> "MotorCommand":
-        """Damping mode as on the robot: kp = 0, kd = ``kd``, tau = 0, targets 0."""
-        return cls(kd=np.full(C.NUM_JOINTS, float(kd)))
-
-    @classmethod
-    def hold(cls, q, kp: float, kd: float, tau=None) -> "MotorCommand":
-        """PD about positions ``q`` (12,) with scalar gains and optional feed-forward ``tau`` (12,)."""
-        return cls(
-            q=np.array(q, dtype=float),
-            kp=np.full(C.NUM_JOINTS, float(kp)),
-            kd=np.full(C.NUM_JOINTS, float(kd)),
-            tau=_zeros() if tau is None else np.array(tau, dtype=float),
-        )
-
-    def as_arrays(self) -> "MotorCommand":
-        """Copy with every field a fresh float array (mode as int); assumes a valid command."""
-        return MotorCommand(
-            **{n: np.array(getattr(self, n), dtype=float) for n in _FIELDS[:-1]},
-            mode=np.array(self.mode, dtype=int),
-        )
 
 
 # Bounds of the rows (q, dq, kp, kd, tau, mode) of a command stacked as a (6, 12) array.

@@ -35,11 +35,9 @@ from go2_common import scene as scene_mod
 from go2_common.mujoco_indexing import build_indices
 from go2_common.scene import SceneConfig
 
-from sim_bridge_node.motor_command import (
-    MotorCommand,
-    motor_torque,
-    validate_motor_command,
-)
+from go2_common.rotations import quaternion_to_rpy
+from go2_common.types import LowStateData, MotorCommand
+from sim_bridge_node.motor_command import motor_torque, validate_motor_command
 
 __all__ = [
     "Go2Simulator",
@@ -47,7 +45,6 @@ __all__ = [
     "MotorCommand",
     "NoiseConfig",
     "SimulatorConfig",
-    "quat_to_rpy",
     "validate_motor_command",
 ]
 
@@ -124,35 +121,6 @@ class SimulatorConfig:
     def substeps(self) -> int:
         """Physics steps per control tick."""
         return int(round(C.CONTROL_DT / self.scene.physics_dt))
-
-
-@dataclass
-class LowStateData:
-    """What the robot reports each tick (the content of a Go2 LowState).
-
-    Arrays (12,) in motor order; foot forces (4,) in leg order.
-    """
-
-    tick: int  # control ticks since reset
-    time_s: float  # sim time, s (= tick * CONTROL_DT)
-    q: np.ndarray  # joint position, rad
-    dq: np.ndarray  # joint velocity, rad/s
-    ddq: np.ndarray  # joint acceleration over the last physics step, rad/s^2
-    tau_est: np.ndarray  # torque applied by the motors over the last physics step, N m
-    imu_quat_wxyz: np.ndarray  # (4,) orientation world <- IMU (= base), w-x-y-z
-    gyro: np.ndarray  # (3,) angular velocity, IMU/base frame, rad/s
-    accel: np.ndarray  # (3,) specific force, IMU/base frame, m/s^2 (+9.81 z at rest)
-    rpy: np.ndarray  # (3,) roll, pitch, yaw (Z-Y-X Euler) from imu_quat_wxyz, rad
-    foot_force: np.ndarray  # (4,) contact normal force at each foot, N
-
-
-def quat_to_rpy(quat_wxyz: np.ndarray) -> np.ndarray:
-    """Roll, pitch, yaw (rad, (3,)) of a w-x-y-z quaternion, Z-Y-X convention (R = Rz Ry Rx)."""
-    w, x, y, z = quat_wxyz
-    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    pitch = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
-    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return np.array([roll, pitch, yaw])
 
 
 def _as_slice(indices: np.ndarray) -> slice | np.ndarray:
@@ -368,15 +336,15 @@ class Go2Simulator:
             foot = np.maximum(foot + rng.normal(0.0, noise.foot_force_std, 4), 0.0)
         return LowStateData(
             tick=self.tick,
-            time_s=self.tick * C.CONTROL_DT,
+            stamp=self.tick * C.CONTROL_DT,
             q=q,
             dq=dq,
             ddq=self.data.qacc[ix.joint_qvel_adr].copy(),
             tau_est=tau,
-            imu_quat_wxyz=quat,
-            gyro=gyro,
-            accel=acc,
-            rpy=quat_to_rpy(quat),
+            quaternion=quat,
+            gyroscope=gyro,
+            accelerometer=acc,
+            rpy=quaternion_to_rpy(quat),
             foot_force=foot,
         )
 

@@ -13,6 +13,8 @@ import mujoco
 import numpy as np
 import pytest
 
+from go2_common.rotations import quaternion_to_rpy
+
 from go2_common import constants as C
 from go2_common.scene import SceneConfig, TerrainConfig, standing_base_height
 from sim_bridge_node.simulator import (
@@ -20,7 +22,6 @@ from sim_bridge_node.simulator import (
     MotorCommand,
     NoiseConfig,
     SimulatorConfig,
-    quat_to_rpy,
     validate_motor_command,
 )
 
@@ -93,13 +94,13 @@ def test_pd_stand_holds_base_height_for_10_s(standing_run):
 def test_accelerometer_reads_gravity_reaction_at_rest(standing_run):
     sim, _ = standing_run
     state = sim.read_state()
-    assert state.accel[2] == pytest.approx(G, abs=0.05)
-    assert np.linalg.norm(state.accel) == pytest.approx(G, abs=0.01)
-    assert np.all(np.abs(state.gyro) < 1e-3)
+    assert state.accelerometer[2] == pytest.approx(G, abs=0.05)
+    assert np.linalg.norm(state.accelerometer) == pytest.approx(G, abs=0.01)
+    assert np.all(np.abs(state.gyroscope) < 1e-3)
     # Orientation reading agrees with ground truth and rpy with the quaternion.
     _, quat, _, _ = sim.ground_truth()
-    np.testing.assert_allclose(state.imu_quat_wxyz, quat, atol=1e-12)
-    np.testing.assert_allclose(state.rpy, quat_to_rpy(quat), atol=1e-12)
+    np.testing.assert_allclose(state.quaternion, quat, atol=1e-12)
+    np.testing.assert_allclose(state.rpy, quaternion_to_rpy(quat), atol=1e-12)
 
 
 def test_foot_forces_carry_the_weight_at_rest(standing_run):
@@ -240,7 +241,7 @@ def test_one_millisecond_physics_runs_two_steps_per_tick_and_stands():
     sim.set_motor_command(stand_command(sim.total_mass))
     heights = run(sim, TICKS_PER_S)
     assert sim.physics_steps == 2 * TICKS_PER_S
-    assert sim.read_state().time_s == pytest.approx(1.0)
+    assert sim.read_state().stamp == pytest.approx(1.0)
     assert abs(heights[-1] - standing_base_height()) < 0.01
 
 
@@ -254,8 +255,8 @@ def _trajectory(sim: Go2Simulator, seed: int) -> np.ndarray:
             sim.apply_push([30.0, -10.0, 0.0], [0.0, 0.0, 2.0], duration_s=0.1)
         sim.step_tick()
         s = sim.read_state()
-        rows.append(np.concatenate([*sim.ground_truth(), s.q, s.dq, s.ddq, s.tau_est, s.imu_quat_wxyz,
-                                    s.gyro, s.accel, s.foot_force]))
+        rows.append(np.concatenate([*sim.ground_truth(), s.q, s.dq, s.ddq, s.tau_est, s.quaternion,
+                                    s.gyroscope, s.accelerometer, s.foot_force]))
     return np.array(rows)
 
 
