@@ -6,12 +6,15 @@ find_package(rosidl_default_generators REQUIRED)
 find_package(std_msgs REQUIRED)
 find_package(geometry_msgs REQUIRED)
 
-# The message list is read from msg/, so adding a .msg file needs no edit here.
+# The interface lists are read from msg/ and srv/, so adding a file needs no edit here.
 file(GLOB _msg_files CONFIGURE_DEPENDS RELATIVE "${CMAKE_CURRENT_SOURCE_DIR}" "msg/*.msg")
+file(GLOB _srv_files CONFIGURE_DEPENDS RELATIVE "${CMAKE_CURRENT_SOURCE_DIR}" "srv/*.srv")
 list(SORT _msg_files)
+list(SORT _srv_files)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   ${_msg_files}
+  ${_srv_files}
   DEPENDENCIES std_msgs geometry_msgs
 )
 

@@ -19,5 +19,8 @@ setup(
     maintainer_email="maintainers@go2-decoupled.dev",
     description="MuJoCo hardware-in-the-loop bridge emulating the Go2 low-level motor interface (/lowcmd -> /lowstate).",
     license="BSD-3-Clause",
-    entry_points={"console_scripts": [f"{PACKAGE} = {PACKAGE}.node:main"]},
+    entry_points={"console_scripts": [
+        f"{PACKAGE} = {PACKAGE}.node:main",
+        f"lowcmd_responder = {PACKAGE}.responder:main",
+    ]},
 )

@@ -1,0 +1,116 @@
+"""A Node base class whose 500 Hz subscriptions are served by a lean wait loop.
+
+Why: rclpy's executor spends ~200 us of Python per ``spin_once`` (it rebuilds
+its wait set and task machinery each time); at 500 Hz, with several hops per
+tick, that alone would make the stack slower than real time on this 2-core
+machine.  Waiting on an rcl wait set that holds just the tick subscriptions
+costs ~5 us.  So a ``TickNode`` keeps its *tick subscriptions* (created with
+``create_tick_subscription``) out of the executor and serves them in
+``spin_ticks``; everything else (services, parameters, /cmd_vel, timers) stays
+with a normal executor that the node's loop spins now and then
+(``spin_others``).  Callbacks look the same either way: message in, handler
+called.
+
+The lean path uses rclpy's wait-set binding (``rclpy.impl.implementation_singleton``,
+present in Jazzy); if it is missing, tick subscriptions fall back to the
+executor transparently (slower, same behaviour).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import time
+from typing import Any, Callable
+
+from rclpy.executors import Executor
+from rclpy.node import Node
+
+try:  # rclpy's C binding of rcl wait sets (Jazzy); optional, see module docstring
+    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+
+    _HAVE_WAITSET = hasattr(_rclpy, "WaitSet")
+except ImportError:  # pragma: no cover - depends on the rclpy build
+    _rclpy = None
+    _HAVE_WAITSET = False
+
+
+class _TickSubscription:
+    __slots__ = ("subscription", "msg_type", "raw", "handler")
+
+    def __init__(self, subscription, msg_type, raw: bool, handler: Callable[[Any], None]) -> None:
+        self.subscription, self.msg_type, self.raw, self.handler = subscription, msg_type, raw, handler
+
+
+class TickNode(Node):
+    """Node with lean-waited tick subscriptions (see the module docstring)."""
+
+    def __init__(self, node_name: str, **kwargs) -> None:
+        super().__init__(node_name, **kwargs)
+        self._tick_subs: list[_TickSubscription] = []
+        self._tick_sub_ids: set[int] = set()
+        self._waitset = None
+        self.lean_wait = _HAVE_WAITSET
+        self._last_other_spin = 0.0
+
+    def create_tick_subscription(self, msg_type, topic: str, handler: Callable[[Any], None], qos,
+                                 raw: bool = False):
+        """Subscribe ``topic``; ``handler`` gets the message (bytes when ``raw``) in ``spin_ticks``."""
+        sub = self.create_subscription(msg_type, topic, handler, qos, raw=raw)
+        self._tick_subs.append(_TickSubscription(sub, msg_type, raw, handler))
+        self._tick_sub_ids.add(id(sub))
+        self._waitset = None  # rebuilt with the new size on the next wait
+        return sub
+
+    @property
+    def subscriptions(self):
+        """Subscriptions the executor serves: all but the tick subscriptions (lean path)."""
+        subs = super().subscriptions
+        if not self.lean_wait:
+            return subs
+        return [s for s in subs if id(s) not in self._tick_sub_ids]
+
+    def spin_ticks(self, timeout_s: float, executor: Executor | None = None) -> int:
+        """Wait up to ``timeout_s`` for tick messages; call their handlers; return how many.
+
+        Returns as soon as at least one message was handled.  Without the lean
+        path this spins ``executor`` once instead.
+        """
+        if not self.lean_wait:
+            if executor is None:
+                raise ValueError("spin_ticks needs the executor when the lean wait path is missing")
+            executor.spin_once(timeout_sec=timeout_s)
+            return 1
+        if self._waitset is None:
+            with self.context.handle:
+                self._waitset = _rclpy.WaitSet(len(self._tick_subs), 0, 0, 0, 0, 0, self.context.handle)
+        waitset = self._waitset
+        with contextlib.ExitStack() as stack:
+            waitset.clear_entities()
+            for tick_sub in self._tick_subs:
+                stack.enter_context(tick_sub.subscription.handle)
+                waitset.add_subscription(tick_sub.subscription.handle)
+            waitset.wait(max(0, int(timeout_s * 1e9)))
+            ready = waitset.get_ready_entities("subscription")
+            handled = 0
+            if not ready:
+                return 0
+            for tick_sub in self._tick_subs:
+                handle = tick_sub.subscription.handle
+                if handle.pointer not in ready:
+                    continue
+                while True:
+                    taken = handle.take_message(tick_sub.msg_type, tick_sub.raw)
+                    if taken is None:
+                        break
+                    handled += 1
+                    tick_sub.handler(taken[0])
+        return handled
+
+    def spin_others(self, executor: Executor, period_s: float = 0.01) -> None:
+        """Serve services, parameters and non-tick subscriptions, at most every ``period_s``."""
+        now = time.monotonic()
+        if now - self._last_other_spin < period_s:
+            return
+        self._last_other_spin = now
+        for _ in range(4):  # a few ready callbacks per call; each spin_once runs at most one
+            executor.spin_once(timeout_sec=0.0)

@@ -1,0 +1,101 @@
+"""Parameters of the bridge node (``config/sim_bridge_node.yaml``) and their mapping to the simulator.
+
+Every field is a ROS parameter of the same name (``ros2 run sim_bridge_node
+sim_bridge_node --ros-args -p mode:=realtime``).  ROS parameters cannot be
+None, so "off" is written as 0 where noted.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Literal
+
+from go2_common.scenario import ScenarioError, parse_scenario
+from go2_common.scene import SceneConfig, TerrainConfig
+from sim_bridge_node.simulator import NoiseConfig, SimulatorConfig
+
+
+@dataclasses.dataclass
+class BridgeConfig:
+    #: ``lockstep``: advance a tick only when the /lowcmd for it has arrived (deterministic);
+    #: ``realtime``: pace physics to the wall clock and use the latest command.
+    mode: Literal["lockstep", "realtime"] = "lockstep"
+    #: Physics step, s (0.002 or 0.001); the motor PD law is recomputed every step.
+    physics_dt: float = 0.002
+    #: Initial pose: ``lying`` (the robot stands up from the ground), ``standing`` or ``dropped``.
+    initial_pose: Literal["lying", "standing", "dropped"] = "lying"
+    #: Scenario in the bringup grammar (go2_common.scenario), e.g.
+    #: ``uneven:h=0.04,seed=1+push:fx=50,t=5,dur=0.2``; terrain is built at start,
+    #: pushes and payloads are applied at their sim times.
+    scenario: str = "flat"
+    #: Ground friction when the scenario does not set one.
+    friction: float = 1.0
+    #: Seed of sensor noise (and of uneven terrain when the scenario gives none).
+    seed: int = 0
+    #: Sensor noise on/off; the standard deviations below apply when on.
+    sensor_noise: bool = False
+    joint_pos_noise_std: float = 0.0005  #: rad
+    joint_vel_noise_std: float = 0.02  #: rad/s
+    gyro_noise_std: float = 0.005  #: rad/s
+    acc_noise_std: float = 0.05  #: m/s^2
+    #: Without a valid /lowcmd for this long (sim time) the motors go to damping, s (0: never).
+    command_timeout_s: float = 0.1
+    #: kd of damping mode, N m s/rad.
+    damping_kd: float = 5.0
+    #: Lockstep: wall time to wait for the /lowcmd of a tick before reporting the
+    #: timeout and stepping with the held command, s.
+    lockstep_timeout_s: float = 2.0
+    #: Lockstep: before the first /lowcmd arrives the bridge republishes tick 0 at this
+    #: wall period (discovery), s; it never steps before a controller answers.
+    startup_republish_s: float = 0.5
+    #: Realtime: target real-time factor (1.0 = wall clock).
+    realtime_factor: float = 1.0
+    #: Stop after this much sim time, s (0: run until shut down).
+    duration_s: float = 0.0
+    #: Publish /sim/ground_truth every this many ticks (1 = 500 Hz).
+    ground_truth_every: int = 1
+    #: Offscreen video of the run (mp4 path; "" = none).  Needs MUJOCO_GL=osmesa or egl.
+    render_path: str = ""
+    render_fps: float = 30.0
+    render_width: int = 640
+    render_height: int = 480
+
+    def __post_init__(self) -> None:
+        if self.physics_dt not in (0.001, 0.002):
+            raise ValueError(f"physics_dt must be 0.001 or 0.002, got {self.physics_dt}")
+        for name in ("friction", "lockstep_timeout_s", "startup_republish_s", "realtime_factor",
+                     "render_fps"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+        for name in ("command_timeout_s", "duration_s"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"{name} must be >= 0 (0 = off), got {getattr(self, name)}")
+        if self.ground_truth_every < 1:
+            raise ValueError("ground_truth_every must be >= 1")
+        try:
+            parse_scenario(self.scenario)
+        except ScenarioError as exc:
+            raise ValueError(f"scenario: {exc}") from None
+
+
+def simulator_config(cfg: BridgeConfig) -> SimulatorConfig:
+    """The simulator configuration of a bridge configuration (terrain from the scenario)."""
+    scenario = parse_scenario(cfg.scenario)
+    terrain = TerrainConfig(
+        kind=scenario.terrain,
+        friction=scenario.friction if scenario.friction is not None else cfg.friction,
+        uneven_height_range_m=scenario.uneven_height_m if scenario.terrain == "uneven" else 0.05,
+        uneven_seed=scenario.uneven_seed if scenario.terrain == "uneven" else cfg.seed,
+        slope_deg=scenario.slope_deg if scenario.terrain == "slope" else 10.0,
+    )
+    noise = NoiseConfig()
+    if cfg.sensor_noise:
+        noise = NoiseConfig(joint_pos_std=cfg.joint_pos_noise_std, joint_vel_std=cfg.joint_vel_noise_std,
+                            gyro_std=cfg.gyro_noise_std, acc_std=cfg.acc_noise_std)
+    return SimulatorConfig(
+        scene=SceneConfig(terrain=terrain, physics_dt=cfg.physics_dt),
+        damping_kd=cfg.damping_kd,
+        command_timeout_s=cfg.command_timeout_s if cfg.command_timeout_s > 0 else None,
+        noise=noise,
+        seed=cfg.seed,
+    )

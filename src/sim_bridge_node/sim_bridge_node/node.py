@@ -1,0 +1,303 @@
+"""ROS 2 node of the MuJoCo bridge: the Go2 low-level motor interface in simulation.
+
+Topics:
+  publishes  /lowstate (go2_msgs/LowState, every tick), /clock (rosgraph_msgs/Clock),
+             /sim/ground_truth (nav_msgs/Odometry, evaluation only), /diagnostics
+  subscribes /lowcmd (go2_msgs/LowCmd), /sim/push (geometry_msgs/WrenchStamped:
+             continuous push on the base CoM, world frame; a zero wrench ends it)
+Services:    /sim/apply_push (go2_msgs/ApplyPush), /sim/set_payload (go2_msgs/SetPayload),
+             /sim/set_friction (go2_msgs/SetFriction)
+
+Timing (DESIGN.md): in ``lockstep`` mode the node owns time: it publishes the
+LowState of tick k and steps to k + 1 only when the LowCmd with ``tick == k`` has
+arrived (or after ``lockstep_timeout_s`` of wall time, reported as a timeout);
+in ``realtime`` mode it paces physics to the wall clock and applies the latest
+command, counting late commands and overruns.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import WrenchStamped
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rosgraph_msgs.msg import Clock
+
+from go2_common import constants as C
+from go2_common import conversions as cv
+from go2_common.fast_cdr import CdrLayoutError, decode_lowcmd, encode_lowstate
+from go2_common.ros_support import CONTROL_QOS, STREAM_QOS, declare_config
+from go2_common.scenario import parse_scenario
+from go2_common.tick_node import TickNode
+from go2_common.types import GroundTruthData
+from go2_msgs.msg import LowCmd, LowState
+from go2_msgs.srv import ApplyPush, SetFriction, SetPayload
+from nav_msgs.msg import Odometry
+from sim_bridge_node.config import BridgeConfig, simulator_config
+from sim_bridge_node.simulator import Go2Simulator
+
+#: Keep at most this many future/unused commands (a misbehaving publisher cannot grow memory).
+_MAX_PENDING_COMMANDS = 64
+
+
+class SimBridgeNode(TickNode):
+    """Go2 simulator behind /lowcmd -> /lowstate; ``run()`` is the main loop."""
+
+    def __init__(self, **node_kwargs) -> None:
+        super().__init__("sim_bridge", **node_kwargs)
+        self.cfg: BridgeConfig = declare_config(self, BridgeConfig())
+        self.scenario = parse_scenario(self.cfg.scenario)
+        self.sim = Go2Simulator(simulator_config(self.cfg))
+        self.sim.reset(self.cfg.seed, initial=self.cfg.initial_pose)
+        self._events = self._schedule_events()
+
+        self._pub_state = self.create_publisher(LowState, "/lowstate", CONTROL_QOS)
+        self._pub_clock = self.create_publisher(Clock, "/clock", CONTROL_QOS)
+        self._pub_truth = self.create_publisher(Odometry, "/sim/ground_truth", STREAM_QOS)
+        self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        # /lowcmd is read raw and decoded with the numpy CDR codec (go2_common.fast_cdr).
+        self.create_tick_subscription(LowCmd, "/lowcmd", self._on_lowcmd, CONTROL_QOS, raw=True)
+        self.create_subscription(WrenchStamped, "/sim/push", self._on_push_topic, 10)
+        self.create_service(ApplyPush, "/sim/apply_push", self._on_apply_push)
+        self.create_service(SetPayload, "/sim/set_payload", self._on_set_payload)
+        self.create_service(SetFriction, "/sim/set_friction", self._on_set_friction)
+
+        self._commands: dict[int, object] = {}  # tick -> MotorCommand
+        self._latest_command_tick = -1
+        self.stats = {"lockstep_timeouts": 0, "late_commands": 0, "overruns": 0,
+                      "stale_commands_dropped": 0, "undecodable_commands": 0}
+        self._video = None
+        if self.cfg.render_path:
+            from sim_bridge_node.video import FollowCameraVideo  # noqa: PLC0415 (needs GL)
+            self._video = FollowCameraVideo(self.sim, self.cfg.render_path, self.cfg.render_fps,
+                                            self.cfg.render_width, self.cfg.render_height)
+        self.get_logger().info(
+            f"{self.cfg.mode} bridge: {self.scenario.describe()}, physics dt {self.cfg.physics_dt} s, "
+            f"start pose {self.cfg.initial_pose}, total mass {self.sim.total_mass:.3f} kg")
+
+    # ------------------------------------------------------------------ inputs
+
+    def _on_lowcmd(self, raw: bytes) -> None:
+        try:
+            cmd = decode_lowcmd(raw)
+        except CdrLayoutError as exc:
+            self.stats["undecodable_commands"] += 1
+            self.get_logger().warn(f"undecodable /lowcmd ignored: {exc}", throttle_duration_sec=1.0)
+            return
+        if cmd.tick < self.sim.tick:
+            # In lockstep an answer to an old tick is useless; in realtime it is late.
+            self.stats["stale_commands_dropped"] += 1
+            return
+        if len(self._commands) >= _MAX_PENDING_COMMANDS:
+            self._commands.pop(min(self._commands))
+        self._commands[cmd.tick] = cmd
+        self._latest_command_tick = max(self._latest_command_tick, cmd.tick)
+
+    def _apply_command(self, cmd) -> None:
+        ok, reason = self.sim.set_motor_command(cmd)
+        if not ok:
+            self.get_logger().warn(
+                f"rejected /lowcmd for tick {cmd.tick}: {reason} (total rejected: "
+                f"{self.sim.rejected_commands}); holding the last valid command",
+                throttle_duration_sec=1.0)
+
+    def _on_push_topic(self, msg: WrenchStamped) -> None:
+        f, t = msg.wrench.force, msg.wrench.torque
+        wrench = np.array([f.x, f.y, f.z, t.x, t.y, t.z])
+        if not np.all(np.isfinite(wrench)):
+            self.get_logger().warn("ignored /sim/push with NaN/inf")
+            return
+        if not wrench.any():
+            self.sim.clear_push()
+        else:
+            self.sim.apply_push(wrench[:3], wrench[3:], None)
+
+    def _on_apply_push(self, request, response):
+        try:
+            self.sim.apply_push([request.force.x, request.force.y, request.force.z],
+                                [request.torque.x, request.torque.y, request.torque.z],
+                                request.duration_s if request.duration_s > 0 else None)
+            response.success, response.message = True, "push applied"
+        except ValueError as exc:
+            response.success, response.message = False, str(exc)
+        return response
+
+    def _on_set_payload(self, request, response):
+        offset = (request.offset.x, request.offset.y, request.offset.z)
+        try:
+            self.sim.set_payload(request.mass_kg, offset)
+            response.success, response.message = True, f"payload {request.mass_kg:g} kg at {offset}"
+        except ValueError as exc:
+            response.success, response.message = False, str(exc)
+        response.total_mass_kg = float(self.sim.total_mass)
+        return response
+
+    def _on_set_friction(self, request, response):
+        try:
+            self.sim.set_friction(request.mu)
+            response.success, response.message = True, f"ground friction {request.mu:g}"
+        except ValueError as exc:
+            response.success, response.message = False, str(exc)
+        return response
+
+    # ------------------------------------------------------------------ scenario
+
+    def _schedule_events(self) -> dict[int, list]:
+        """Scenario pushes and payloads keyed by the tick at which they start."""
+        events: dict[int, list] = {}
+        for push in self.scenario.pushes:
+            tick = int(round(push.start_s / C.CONTROL_DT))
+            events.setdefault(tick, []).append(
+                lambda p=push: self.sim.apply_push(p.force_world, (0.0, 0.0, 0.0), p.duration_s))
+        for payload in self.scenario.payloads:
+            tick = int(round(payload.start_s / C.CONTROL_DT))
+            events.setdefault(tick, []).append(
+                lambda p=payload: self.sim.set_payload(p.mass_kg, p.offset_base))
+        return events
+
+    # ------------------------------------------------------------------ outputs
+
+    def publish_state(self) -> None:
+        state = self.sim.read_state()
+        stamp = cv.seconds_to_time(state.stamp)
+        self._pub_clock.publish(Clock(clock=stamp))
+        self._pub_state.publish(encode_lowstate(state))
+        if state.tick % self.cfg.ground_truth_every == 0:
+            pos, quat, lin, ang = self.sim.ground_truth()
+            self._pub_truth.publish(cv.ground_truth_to_odometry(GroundTruthData(
+                tick=state.tick, stamp=state.stamp, position=pos, quaternion=quat,
+                linear_velocity_world=lin, angular_velocity_body=ang)))
+        if self._video is not None:
+            self._video.maybe_capture()
+
+    def diagnostics(self, wall_elapsed: float) -> dict[str, float | int | str]:
+        sim_time = self.sim.tick * C.CONTROL_DT
+        return {
+            "tick": self.sim.tick, "sim_time_s": round(sim_time, 6),
+            "rtf": round(sim_time / wall_elapsed, 4) if wall_elapsed > 0 else 0.0,
+            "rejected_commands": self.sim.rejected_commands,
+            "last_rejection": self.sim.last_rejection,
+            "command_timeouts": self.sim.command_timeouts, "divergences": self.sim.divergences,
+            "damping": int(self.sim.damping_active), **self.stats,
+        }
+
+    def _publish_diagnostics(self, wall_elapsed: float) -> None:
+        status = DiagnosticStatus(level=DiagnosticStatus.OK, name="sim_bridge",
+                                  message=f"{self.cfg.mode} tick {self.sim.tick}")
+        status.values = [KeyValue(key=k, value=str(v)) for k, v in self.diagnostics(wall_elapsed).items()]
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = cv.seconds_to_time(self.sim.tick * C.CONTROL_DT)
+        self._pub_diag.publish(msg)
+
+    # ------------------------------------------------------------------ main loop
+
+    def _step(self) -> None:
+        for event in self._events.pop(self.sim.tick, ()):
+            event()
+        self.sim.step_tick()
+        self.publish_state()
+
+    def _done(self) -> bool:
+        return self.cfg.duration_s > 0 and self.sim.tick * C.CONTROL_DT >= self.cfg.duration_s - 1e-9
+
+    def run(self, executor: SingleThreadedExecutor) -> None:
+        """Run until shutdown or ``duration_s``; lockstep or realtime per ``mode``."""
+        start = time.monotonic()
+        last_diag = start
+        self.publish_state()
+        if self.cfg.mode == "lockstep":
+            self._wait_for_first_command(executor)
+            start = time.monotonic()
+        next_deadline = start
+        while rclpy.ok() and not self._done():
+            if self.cfg.mode == "lockstep":
+                self._lockstep_wait(executor)
+                cmd = self._commands.pop(self.sim.tick, None)
+            else:
+                next_deadline += C.CONTROL_DT / self.cfg.realtime_factor
+                self._realtime_wait(executor, next_deadline)
+                cmd = self._take_latest_command()
+            if cmd is not None:
+                self._apply_command(cmd)
+            self._step()
+            self.spin_others(executor)
+            now = time.monotonic()
+            if now - last_diag >= 1.0:
+                self._publish_diagnostics(now - start)
+                last_diag = now
+        self._publish_diagnostics(time.monotonic() - start)
+        if self._video is not None:
+            self._video.close()
+        self.get_logger().info(f"bridge stopped: {self.diagnostics(time.monotonic() - start)}")
+
+    def _wait_for_first_command(self, executor) -> None:
+        """Republish tick 0 until a controller answers (discovery can take a while)."""
+        waited_since = time.monotonic()
+        last_publish = waited_since
+        last_log = waited_since
+        while rclpy.ok() and 0 not in self._commands:
+            self.spin_ticks(0.05, executor)
+            self.spin_others(executor)
+            now = time.monotonic()
+            if now - last_publish >= self.cfg.startup_republish_s:
+                self.publish_state()
+                last_publish = now
+            if now - last_log >= 5.0:
+                self.get_logger().info(f"waiting for the first /lowcmd ({now - waited_since:.0f} s)")
+                last_log = now
+
+    def _lockstep_wait(self, executor) -> None:
+        tick = self.sim.tick
+        deadline = time.monotonic() + self.cfg.lockstep_timeout_s
+        while tick not in self._commands and rclpy.ok():
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                self.stats["lockstep_timeouts"] += 1
+                self.get_logger().warn(
+                    f"no /lowcmd for tick {tick} within {self.cfg.lockstep_timeout_s} s; stepping "
+                    f"with the held command (timeouts: {self.stats['lockstep_timeouts']})",
+                    throttle_duration_sec=1.0)
+                return
+            self.spin_ticks(min(remaining, 0.1), executor)
+
+    def _realtime_wait(self, executor, deadline: float) -> None:
+        now = time.monotonic()
+        if now > deadline + C.CONTROL_DT / self.cfg.realtime_factor:
+            self.stats["overruns"] += 1
+        while time.monotonic() < deadline:
+            self.spin_ticks(max(0.0, deadline - time.monotonic()), executor)
+
+    def _take_latest_command(self):
+        """Realtime: the newest command; its absence for the current tick is a deadline miss."""
+        if 0 <= self._latest_command_tick < self.sim.tick:
+            self.stats["late_commands"] += 1  # the LLC did not answer this tick in time
+        if not self._commands:
+            return None
+        latest = self._commands[max(self._commands)]
+        self._commands.clear()
+        return latest
+
+
+def main(args=None) -> None:
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = SimBridgeNode()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        node.run(executor)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+
+
+if __name__ == "__main__":
+    main()
