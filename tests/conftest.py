@@ -10,6 +10,8 @@ import sys
 from pathlib import Path
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
+# tests/ itself, for the shared helpers (harness.py).
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 for package_dir in sorted((REPO_ROOT / "src").iterdir()):
     if (package_dir / "setup.py").exists() and str(package_dir) not in sys.path:
         sys.path.insert(0, str(package_dir))

@@ -1,0 +1,77 @@
+"""Helpers for node tests: start real node processes, talk to them over real DDS.
+
+Every node test runs the node under test as a separate process (the installed
+``ros2_ws`` entry point, as ``ros2 run`` would) and a test-side rclpy node in the
+pytest process.  ``ROS_DOMAIN_ID`` is set per test run by scripts/test.py.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+
+
+def executable(package: str, name: str) -> str:
+    """Path of an installed node executable (``<prefix>/lib/<package>/<name>``)."""
+    for prefix in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep):
+        candidate = Path(prefix) / "lib" / package / name
+        if candidate.exists():
+            return str(candidate)
+    found = shutil.which(name)
+    if found:
+        return found
+    raise FileNotFoundError(f"{package}/{name} not installed (run scripts/test.py to build ros2_ws)")
+
+
+class NodeProcess:
+    """A node executable run as a child process with ``-p name:=value`` parameters."""
+
+    def __init__(self, package: str, name: str, params: dict | None = None,
+                 log_path: Path | None = None) -> None:
+        args = [executable(package, name), "--ros-args"]
+        for key, value in (params or {}).items():
+            if isinstance(value, bool):
+                value = "true" if value else "false"
+            args += ["-p", f"{key}:={value}"]
+        self.log_path = log_path
+        self._log = open(log_path, "w") if log_path else subprocess.DEVNULL
+        self.proc = subprocess.Popen(args, stdout=self._log, stderr=subprocess.STDOUT,
+                                     start_new_session=True)
+
+    def stop(self, timeout: float = 10.0) -> int:
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGINT)
+            try:
+                self.proc.wait(timeout=timeout)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+        if self.log_path:
+            self._log.close()
+        return self.proc.returncode
+
+    def log(self) -> str:
+        return self.log_path.read_text() if self.log_path and self.log_path.exists() else ""
+
+
+def spin_until(node, predicate, timeout: float, executor=None) -> bool:
+    """Spin ``node`` (a TickNode or Node) until ``predicate()`` or ``timeout`` seconds."""
+    import rclpy  # noqa: PLC0415
+
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        if hasattr(node, "spin_ticks"):
+            node.spin_ticks(0.02, executor)
+            if executor is not None:
+                node.spin_others(executor, period_s=0.0)
+        else:
+            rclpy.spin_once(node, timeout_sec=0.02)
+    return predicate()

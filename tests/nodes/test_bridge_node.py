@@ -1,0 +1,190 @@
+"""sim_bridge_node over real DDS: the bridge runs as its own process; this test answers it.
+
+Checks lockstep behaviour (waits for the tick's command, deterministic), the
+stand hold through the ROS interface, rejection of garbage commands, the
+command timeout -> damping, and the push / payload services.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import time
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip("rclpy", reason="needs the ROS environment (run via scripts/test.py)")
+
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
+from geometry_msgs.msg import Vector3  # noqa: E402
+from nav_msgs.msg import Odometry  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+
+from go2_common import constants as C  # noqa: E402
+from go2_common import conversions as cv  # noqa: E402
+from go2_common.fast_cdr import decode_lowstate, encode_lowcmd  # noqa: E402
+from go2_common.ros_support import CONTROL_QOS, STREAM_QOS  # noqa: E402
+from go2_common.tick_node import TickNode  # noqa: E402
+from go2_common.types import MotorCommand  # noqa: E402
+from go2_msgs.msg import LowCmd, LowState  # noqa: E402
+from go2_msgs.srv import ApplyPush, SetPayload  # noqa: E402
+
+from harness import NodeProcess, spin_until  # noqa: E402
+
+pytestmark = pytest.mark.dds
+
+TOTAL_MASS = 15.206408  # kg, sum of the MJCF body masses (tests/unit/go2_common/test_model.py)
+
+
+def stand_command() -> MotorCommand:
+    return MotorCommand.hold(C.DEFAULT_JOINT_POSITIONS, kp=50.0, kd=1.5)
+
+
+class BridgeClient(TickNode):
+    """Answers /lowstate tick k with ``policy(state)`` (None = no answer); records everything."""
+
+    def __init__(self, policy):
+        super().__init__("bridge_test_client")
+        self.policy = policy
+        self.states, self.truth, self.diagnostics = [], [], {}
+        self._pub = self.create_publisher(LowCmd, "/lowcmd", CONTROL_QOS)
+        self.create_tick_subscription(LowState, "/lowstate", self._on_state, CONTROL_QOS, raw=True)
+        self.create_tick_subscription(Odometry, "/sim/ground_truth", self._on_truth, STREAM_QOS)
+        self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 10)
+
+    def _on_state(self, raw):
+        state = decode_lowstate(raw)
+        if self.states and state.tick == self.states[-1].tick:
+            return  # tick 0 is republished until the first answer
+        self.states.append(state)
+        cmd = self.policy(state)
+        if cmd is not None:
+            cmd.tick, cmd.stamp = state.tick, state.stamp
+            self._pub.publish(encode_lowcmd(cmd))
+
+    def _on_truth(self, msg):
+        truth = cv.odometry_to_ground_truth(msg)
+        if self.truth and truth.stamp <= self.truth[-1].stamp:
+            return  # tick 0 is republished until the first answer
+        self.truth.append(truth)
+
+    def _on_diag(self, msg):
+        for status in msg.status:
+            if status.name == "sim_bridge":
+                self.diagnostics = {kv.key: kv.value for kv in status.values}
+
+
+@pytest.fixture
+def ros_context():
+    rclpy.init()
+    yield
+    rclpy.shutdown()
+
+
+def _run(tmp_path, policy, params, until, timeout=60.0, name="bridge"):
+    """Start the bridge with ``params``, answer with ``policy`` until ``until(client)``."""
+    bridge = NodeProcess("sim_bridge_node", "sim_bridge_node", params, tmp_path / f"{name}.log")
+    client = BridgeClient(policy)
+    executor = SingleThreadedExecutor()
+    executor.add_node(client)
+    try:
+        reached = spin_until(client, lambda: until(client), timeout, executor)
+    finally:
+        bridge.stop()
+        client.destroy_node()
+    assert reached, f"condition not reached; bridge log:\n{bridge.log()[-3000:]}"
+    return client, bridge
+
+
+def test_lockstep_waits_for_the_command_of_each_tick(tmp_path, ros_context):
+    # Nobody answers: for 3 s (discovery included) the bridge only republishes tick 0.
+    deadline = time.monotonic() + 3.0
+    client, _ = _run(tmp_path, lambda s: None, {"initial_pose": "standing"},
+                     until=lambda c: time.monotonic() > deadline and bool(c.states), timeout=10.0)
+    assert [s.tick for s in client.states] == [0]
+
+
+def test_stand_hold_through_ros_and_lockstep_determinism(tmp_path, ros_context):
+    params = {"initial_pose": "standing", "duration_s": 3.0, "seed": 4}
+    first, _ = _run(tmp_path, lambda s: stand_command(), params,
+                    until=lambda c: len(c.truth) >= 1500, name="first")
+    heights = np.array([t.position[2] for t in first.truth[500:1500]])
+    assert np.ptp(heights) < 0.01, "base height varies by more than 1 cm while standing"
+    assert [s.tick for s in first.states[:1500]] == list(range(1500)), "a tick was skipped"
+
+    # Second run with the other core busy: bit-identical trajectory.
+    busy = multiprocessing.Process(target=_burn_cpu, args=(20.0,), daemon=True)
+    busy.start()
+    try:
+        second, _ = _run(tmp_path, lambda s: stand_command(), params,
+                         until=lambda c: len(c.truth) >= 1500, name="second")
+    finally:
+        busy.terminate()
+    # Compare from tick 1 on (the test may subscribe after tick 0's first publication).
+    a = {round(t.stamp / C.CONTROL_DT): np.concatenate([t.position, t.quaternion]) for t in first.truth}
+    b = {round(t.stamp / C.CONTROL_DT): np.concatenate([t.position, t.quaternion]) for t in second.truth}
+    ticks = range(1, 1400)
+    np.testing.assert_array_equal(np.array([a[k] for k in ticks]), np.array([b[k] for k in ticks]))
+
+
+def _burn_cpu(seconds: float) -> None:
+    end = time.monotonic() + seconds
+    x = 0
+    while time.monotonic() < end:
+        x += 1
+
+
+def test_garbage_commands_are_rejected_and_the_last_valid_one_held(tmp_path, ros_context):
+    def policy(state):
+        if state.tick % 50 == 7:
+            bad = stand_command()
+            bad.q[3] = np.nan if state.tick % 100 == 7 else bad.q[3]
+            bad.kp[:] = 1e6 if state.tick % 100 == 57 else bad.kp
+            return bad
+        return stand_command()
+
+    client, _ = _run(tmp_path, policy, {"initial_pose": "standing"},
+                     until=lambda c: len(c.states) > 1000 and int(c.diagnostics.get("tick", 0)) > 1000)
+    rejected = int(client.diagnostics["rejected_commands"])
+    assert rejected >= 18, client.diagnostics  # ticks 7, 57, 107, ... up to > 1000
+    heights = np.array([t.position[2] for t in client.truth[200:1000]])
+    assert np.ptp(heights) < 0.01, "rejected commands disturbed the stand"
+
+
+def test_command_timeout_puts_the_motors_in_damping(tmp_path, ros_context):
+    # Answer 200 ticks, then go silent: after lockstep timeouts (0.05 s wall each) the
+    # bridge steps with the held command and, after command_timeout_s of sim time, damps.
+    client, _ = _run(tmp_path, lambda s: stand_command() if s.tick < 200 else None,
+                     {"initial_pose": "standing", "lockstep_timeout_s": 0.02, "command_timeout_s": 0.1},
+                     until=lambda c: c.diagnostics.get("damping") == "1", timeout=60.0)
+    assert int(client.diagnostics["command_timeouts"]) >= 1
+    assert int(client.diagnostics["lockstep_timeouts"]) >= 50
+
+
+def test_push_and_payload_services(tmp_path, ros_context):
+    bridge = NodeProcess("sim_bridge_node", "sim_bridge_node",
+                         {"initial_pose": "standing"}, tmp_path / "bridge.log")
+    client = BridgeClient(lambda s: stand_command())
+    executor = SingleThreadedExecutor()
+    executor.add_node(client)
+    push = client.create_client(ApplyPush, "/sim/apply_push")
+    payload = client.create_client(SetPayload, "/sim/set_payload")
+    try:
+        assert spin_until(client, lambda: len(client.truth) > 300 and push.service_is_ready()
+                          and payload.service_is_ready(), 60.0, executor), bridge.log()[-2000:]
+        future = payload.call_async(SetPayload.Request(mass_kg=5.0, offset=Vector3(x=0.0, y=0.0, z=0.05)))
+        assert spin_until(client, future.done, 10.0, executor)
+        assert future.result().success
+        assert future.result().total_mass_kg == pytest.approx(TOTAL_MASS + 5.0, abs=1e-6)
+        n_before = len(client.truth)
+        before = client.truth[-1].linear_velocity_world[0]
+        future = push.call_async(ApplyPush.Request(force=Vector3(x=60.0), duration_s=0.2))
+        assert spin_until(client, future.done, 10.0, executor) and future.result().success
+        assert spin_until(client, lambda: len(client.truth) > n_before + 150, 20.0, executor)
+        peak = max(t.linear_velocity_world[0] for t in client.truth[n_before:])
+        # F t / m = 60 * 0.2 / 20.2 = 0.59 m/s on a free body; the stance feet resist, so less.
+        assert peak - before > 0.1
+        assert peak - before < 60.0 * 0.2 / (TOTAL_MASS + 5.0) + 0.05
+    finally:
+        bridge.stop()
+        client.destroy_node()
