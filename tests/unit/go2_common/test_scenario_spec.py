@@ -1,10 +1,10 @@
-"""--scenario SPEC parsing (go2_bringup.scenario)."""
+"""--scenario SPEC parsing (go2_common.scenario)."""
 
 from __future__ import annotations
 
 import pytest
 
-from go2_bringup.scenario import PayloadEvent, PushEvent, ScenarioError, parse_scenario
+from go2_common.scenario import PayloadEvent, PushEvent, ScenarioError, parse_scenario
 
 
 def test_default_is_flat():
