@@ -1,0 +1,176 @@
+#!/usr/bin/env python3
+"""Per-tick cost of the state estimator node's core (estimator + state machine + LLC).
+
+One tick = what the node does per 2 ms LowState: ``ControlCore.on_mpc_output``
+(an MPC output every tick), ``on_policy_action`` (every 10th tick, 50 Hz) and
+``control_tick(lowstate)``: input validation, leg kinematics
+(``go2_common.leg_kinematics``), contact probability, orientation, Kalman predict +
+update, the safety state machine and the LLC command.  The inputs are a
+synthetic trotting robot (pre-generated, not timed); the core is first driven
+through PASSIVE -> STAND_UP -> HOLD into LOCOMOTION, then ``--ticks`` ticks are
+timed one by one with ``time.perf_counter_ns``.  Component costs (kinematics
+alone, estimator alone) are timed the same way for the breakdown.
+
+Prints one JSON line: median / p99 / max per tick in microseconds, medians of
+blocks of 1000 ticks, the target, the breakdown and the 1-minute load average
+(timings on a shared 2-core machine rise with its load).  Usage::
+
+    PYTHONPATH=src/go2_common:src/state_estimator_node .venv/bin/python scripts/bench_estimator.py
+    ... --backend filterpy --controller mpc_pd --ticks 5000
+"""
+
+from __future__ import annotations
+
+import argparse
+import gc
+import json
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+_ROOT = Path(__file__).resolve().parents[1]
+for _p in (_ROOT / "src" / "go2_common", _ROOT / "src" / "state_estimator_node"):
+    if str(_p) not in sys.path:
+        sys.path.insert(0, str(_p))
+
+from go2_common.constants import CONTROL_DT, DEFAULT_JOINT_POSITIONS, LYING_JOINT_POSITIONS  # noqa: E402
+from go2_common.types import LowStateData, MpcOutputData, PolicyActionData  # noqa: E402
+
+from state_estimator_node.config import KalmanConfig, LLCConfig, StateEstimatorConfig  # noqa: E402
+from state_estimator_node.core import ControlCore  # noqa: E402
+from state_estimator_node.estimator import StateEstimator, foot_kinematics_base  # noqa: E402
+
+TARGET_MEDIAN_US = 200.0
+
+
+def make_inputs(n: int, start_tick: int, rng: np.random.Generator):
+    """Synthetic trot: joint angles oscillating around the default pose, IMU near upright."""
+    lows, mpcs, pols = [], [], []
+    for k in range(start_tick, start_tick + n):
+        t = k * CONTROL_DT
+        phase = 2.0 * np.pi * t / 0.4
+        q = DEFAULT_JOINT_POSITIONS + 0.15 * np.sin(phase + np.repeat([0.0, np.pi, np.pi, 0.0], 3))
+        dq = 0.15 * (2.0 * np.pi / 0.4) * np.cos(phase + np.repeat([0.0, np.pi, np.pi, 0.0], 3))
+        yaw = 0.05 * np.sin(0.5 * t)
+        quat = np.array([np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)]) + rng.normal(0, 1e-3, 4)
+        stance = np.array([1.0, 0.0, 0.0, 1.0]) if np.sin(phase) >= 0 else np.array([0.0, 1.0, 1.0, 0.0])
+        lows.append(
+            LowStateData(
+                tick=k,
+                stamp=t,
+                q=q + rng.normal(0, 1e-3, 12),
+                dq=dq + rng.normal(0, 1e-2, 12),
+                quaternion=quat / np.linalg.norm(quat),
+                gyroscope=rng.normal(0, 0.02, 3),
+                accelerometer=np.array([0.0, 0.0, 9.81]) + rng.normal(0, 0.1, 3),
+                foot_force=60.0 * stance + rng.normal(0, 1.0, 4),
+            )
+        )
+        mpcs.append(
+            MpcOutputData(
+                tick=k - 1 if k > 0 else 0,
+                stamp=t,
+                tau_ff=rng.normal(0, 3.0, 12),
+                q_ref=q,
+                contact=stance,
+                phase_time_left=np.full(4, 0.2 - (t % 0.2)),
+            )
+        )
+        pols.append(PolicyActionData(tick=k, stamp=t, action=q + 0.01) if k % 10 == 0 else None)
+    return lows, mpcs, pols
+
+
+def stats(samples_ns: list[int]) -> dict:
+    a = np.asarray(samples_ns, dtype=float) / 1000.0
+    return {
+        "median_us": round(float(np.median(a)), 2),
+        "p99_us": round(float(np.percentile(a, 99)), 2),
+        "max_us": round(float(a.max()), 2),
+        "mean_us": round(float(a.mean()), 2),
+    }
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--ticks", type=int, default=5000)
+    ap.add_argument("--backend", choices=("fast", "filterpy"), default="fast")
+    ap.add_argument("--controller", choices=("ours", "baseline", "baseline_dr", "mpc_pd"), default="ours")
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args()
+    rng = np.random.default_rng(args.seed)
+
+    cfg = StateEstimatorConfig(kalman=KalmanConfig(backend=args.backend), llc=LLCConfig(controller=args.controller))
+    core = ControlCore(cfg)
+    warm = int(round((cfg.safety.passive_duration_s + cfg.safety.stand_up_duration_s + cfg.safety.hold_duration_s) / CONTROL_DT)) + 50
+    lows, mpcs, pols = make_inputs(warm + args.ticks, 0, rng)
+    # Warm-up: lying -> standing -> locomotion (joint angles of the warm-up are not physical; fine).
+    for k in range(warm):
+        lows[k].q = LYING_JOINT_POSITIONS if k < 100 else DEFAULT_JOINT_POSITIONS
+        core.on_mpc_output(mpcs[k])
+        if pols[k] is not None:
+            core.on_policy_action(pols[k])
+        core.control_tick(lows[k])
+    if str(core.state) != "LOCOMOTION":
+        print(json.dumps({"error": f"core did not reach LOCOMOTION (state {core.state})"}))
+        return 1
+
+    gc_was = gc.isenabled()
+    timings: list[int] = []
+    pc = time.perf_counter_ns
+    for k in range(warm, warm + args.ticks):
+        low, mpc, pol = lows[k], mpcs[k], pols[k]
+        t0 = pc()
+        core.on_mpc_output(mpc)
+        if pol is not None:
+            core.on_policy_action(pol)
+        out = core.control_tick(low)
+        timings.append(pc() - t0)
+    final_state = str(out.state)
+    total = stats(timings)
+    # Medians of consecutive blocks of 1000 ticks: shows load from other processes
+    # (this machine is shared) as blocks that are slower than the rest.
+    blocks = [
+        round(float(np.median(timings[i : i + 1000])) / 1000.0, 1) for i in range(0, len(timings), 1000)
+    ]
+
+    # Breakdown: kinematics alone, estimator alone (same inputs).
+    kin, est_t = [], []
+    est = StateEstimator(cfg.kalman, cfg.contact)
+    for k in range(warm, warm + args.ticks):
+        low = lows[k]
+        t0 = pc()
+        foot_kinematics_base(low.q, low.dq)
+        t1 = pc()
+        est.update(low, mpcs[k].contact, mpcs[k].phase_time_left)
+        t2 = pc()
+        kin.append(t1 - t0)
+        est_t.append(t2 - t1)
+
+    result = {
+        "bench": "state_estimator_core_tick",
+        "ticks": args.ticks,
+        "backend": args.backend,
+        "controller": args.controller,
+        **total,
+        "block_medians_us": blocks,
+        "target_median_us": TARGET_MEDIAN_US,
+        "meets_target": total["median_us"] <= TARGET_MEDIAN_US,
+        "final_state": final_state,
+        "kinematics_median_us": stats(kin)["median_us"],
+        "estimator_incl_kinematics_median_us": stats(est_t)["median_us"],
+        "gc_enabled": gc_was,
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "cpu_count": os.cpu_count(),
+        "loadavg_1min": round(os.getloadavg()[0], 2),
+    }
+    print(json.dumps(result))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,250 @@
+"""Typed configuration of the state estimator node (estimator + LLC + safety).
+
+One YAML file per node (``ros__parameters``), loaded with
+``go2_common.config.load_config``; nested sections map to nested dataclasses
+(``kalman.process_noise_velocity`` as a flat ROS parameter).  Every field has a
+default, a unit and a one-line meaning below.  Noise values are *variances*
+(squared units), process noises are variance *rates* (the per-step ``Q`` block is
+``value * dt``), as in the MIT Cheetah estimator whose values are the defaults.
+
+Sources of the defaults:
+
+* [CHEETAH] MIT Cheetah-Software ``LinearKFPositionVelocityEstimator``
+  (Bledt et al. 2018): ``Q0 = dt/20 * 0.02`` (position), ``dt * 9.8/20 * 0.02``
+  (velocity), ``dt * 0.002`` (feet); ``R`` 0.001 (foot position), 0.1 (foot
+  velocity), 0.001 (foot height); swing inflation ``1 + (1 - trust) * 100``;
+  trust window 0.3 of the stance phase.
+* [GO2] ``go2_common.constants`` (gains, foot radius, control tick).
+* [DESIGN] ``DESIGN.md``: trot with 0.4 s cycle and 0.5 duty -> 0.2 s stance.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Literal
+
+from go2_common.config import load_config
+from go2_common.constants import CONTROL_DT, FOOT_RADIUS, LLC_KD, LLC_KP
+
+ControllerVariant = Literal["ours", "baseline", "baseline_dr", "mpc_pd"]
+#: The controller variants, in a fixed order (for parameter descriptions, loops).
+CONTROLLER_VARIANTS: tuple[str, ...] = ("ours", "baseline", "baseline_dr", "mpc_pd")
+
+
+def _positive(name: str, value: float) -> None:
+    if not value > 0.0:
+        raise ValueError(f"{name} must be > 0, got {value!r}")
+
+
+def _non_negative(name: str, value: float) -> None:
+    if not value >= 0.0:
+        raise ValueError(f"{name} must be >= 0, got {value!r}")
+
+
+@dataclasses.dataclass
+class KalmanConfig:
+    """Linear Kalman filter (state: base position, base velocity, 4 foot positions; world)."""
+
+    #: Nominal tick length, s.  ``dt`` of one predict step is ``(tick - last_tick) * dt``.
+    dt: float = CONTROL_DT
+    #: Largest dt of one predict step, s (after missed ticks; longer gaps are capped).
+    max_dt: float = 0.02
+    #: ``"fast"``: the same equations evaluated in place with precomputed structure
+    #: (state kept in the ``filterpy.kalman.KalmanFilter`` object's ``x``/``P``);
+    #: ``"filterpy"``: ``KalmanFilter.predict`` / ``update`` (Joseph form).  Both give
+    #: the same result to round-off (tested); ``fast`` is ~3x cheaper.
+    backend: Literal["fast", "filterpy"] = "fast"
+    #: Process noise of the base position, m^2/s (Q block = value * dt) [CHEETAH].
+    process_noise_position: float = 1.0e-3
+    #: Process noise of the base velocity (IMU acceleration noise), (m/s)^2/s [CHEETAH].
+    process_noise_velocity: float = 9.8e-3
+    #: Process noise of a stance foot's world position (slip), m^2/s [CHEETAH].
+    process_noise_foot: float = 2.0e-3
+    #: Noise of the kinematic foot position relative to the base (world axes), m^2 [CHEETAH].
+    measurement_noise_foot_position: float = 1.0e-3
+    #: Noise of the base velocity measured through one stance foot, (m/s)^2 [CHEETAH].
+    measurement_noise_foot_velocity: float = 0.1
+    #: Noise of a stance foot's height measurement (foot centre at ground + radius), m^2 [CHEETAH].
+    measurement_noise_foot_height: float = 1.0e-3
+    #: Variance multiplier for a foot with contact probability p: ``1 + (1 - p) * factor``,
+    #: applied to that foot's process noise, velocity and height measurement noise
+    #: (dimensionless; [CHEETAH] uses 100; larger = swing feet are trusted less).
+    swing_noise_factor: float = 1000.0
+    #: Also blend a foot's velocity/height measurement towards the prediction by its
+    #: contact probability p (``z = p z_meas + (1 - p) z_pred``), as [CHEETAH] does.
+    blend_swing_measurements: bool = True
+    #: Initial variance of the base position, m^2 (the first LowState initialises the state).
+    initial_position_variance: float = 1.0e-4
+    #: Initial variance of the base velocity, (m/s)^2 (initial velocity 0).
+    initial_velocity_variance: float = 1.0e-2
+    #: Initial variance of each foot position, m^2.
+    initial_foot_variance: float = 1.0e-4
+    #: Initial base x, y in the world (odom) frame, m (z comes from the leg kinematics).
+    initial_xy: tuple[float, float] = (0.0, 0.0)
+    #: World z of the (flat) ground under the feet, m.
+    ground_height: float = 0.0
+    #: Foot sphere radius, m: a stance foot centre is measured at ground_height + radius [GO2].
+    foot_radius: float = FOOT_RADIUS
+
+    def __post_init__(self) -> None:
+        _positive("kalman.dt", self.dt)
+        _positive("kalman.max_dt", self.max_dt)
+        for name in (
+            "process_noise_position",
+            "process_noise_velocity",
+            "process_noise_foot",
+            "measurement_noise_foot_position",
+            "measurement_noise_foot_velocity",
+            "measurement_noise_foot_height",
+            "initial_position_variance",
+            "initial_velocity_variance",
+            "initial_foot_variance",
+        ):
+            _positive(f"kalman.{name}", getattr(self, name))
+        _non_negative("kalman.swing_noise_factor", self.swing_noise_factor)
+        _non_negative("kalman.foot_radius", self.foot_radius)
+        if self.backend not in ("fast", "filterpy"):
+            raise ValueError(f"kalman.backend must be 'fast' or 'filterpy', got {self.backend!r}")
+
+
+@dataclasses.dataclass
+class ContactConfig:
+    """Contact probability per foot: MPC contact schedule blended with the foot force."""
+
+    #: Foot force at or below which the force says "no contact" (probability 0), N.
+    force_low_N: float = 5.0
+    #: Foot force at or above which the force says "contact" (probability 1), N; linear between.
+    force_high_N: float = 30.0
+    #: Weight of the schedule in the blend ``w * p_schedule + (1 - w) * p_force`` when both
+    #: are available (dimensionless, 0..1); with only one source, that source is used alone.
+    schedule_weight: float = 0.5
+    #: Fraction of the scheduled stance phase, at its start and at its end, over which the
+    #: schedule's trust ramps linearly 0 -> 1 -> 0 (0 disables the ramp) [CHEETAH 0.3].
+    trust_window: float = 0.2
+    #: Scheduled stance duration, s, to turn the MPC's ``phase_time_left`` into a stance
+    #: phase fraction [DESIGN: 0.4 s cycle, 0.5 duty].
+    stance_duration_s: float = 0.2
+    #: Use the MPC contact schedule (when a fresh MPC output is available).
+    use_schedule: bool = True
+    #: Use the LowState foot forces.
+    use_foot_force: bool = True
+    #: Probability used when neither source is available (e.g. before the MPC starts and
+    #: with foot forces disabled), 0..1.
+    fallback_probability: float = 1.0
+
+    def __post_init__(self) -> None:
+        if not self.force_high_N > self.force_low_N:
+            raise ValueError(
+                f"contact.force_high_N ({self.force_high_N}) must exceed force_low_N ({self.force_low_N})"
+            )
+        for name in ("schedule_weight", "fallback_probability"):
+            value = getattr(self, name)
+            if not 0.0 <= value <= 1.0:
+                raise ValueError(f"contact.{name} must be in [0, 1], got {value!r}")
+        if not 0.0 <= self.trust_window <= 0.5:
+            raise ValueError(f"contact.trust_window must be in [0, 0.5], got {self.trust_window!r}")
+        _positive("contact.stance_duration_s", self.stance_duration_s)
+
+
+@dataclasses.dataclass
+class LLCConfig:
+    """Low-level controller: ``q = a, dq = 0, kp, kd, tau = tau_ff`` per motor."""
+
+    #: ``ours`` (policy a, MPC tau_ff), ``baseline`` / ``baseline_dr`` (policy a,
+    #: tau_ff = 0), ``mpc_pd`` (a = MPC q_ref, MPC tau_ff, no policy).
+    controller: ControllerVariant = "ours"
+    #: Position gain sent to every motor, N m/rad [GO2 LLC_KP, paper Kp = 28].
+    kp: float = LLC_KP
+    #: Velocity gain sent to every motor, N m s/rad [GO2 LLC_KD, paper Kd = 1].
+    kd: float = LLC_KD
+    #: Clip q to the joint limits and tau to the torque limits (``go2_common.constants``)
+    #: so that the bridge never rejects a command; in-range values pass unchanged.
+    clip_to_limits: bool = True
+
+    def __post_init__(self) -> None:
+        if self.controller not in CONTROLLER_VARIANTS:
+            raise ValueError(f"llc.controller must be one of {CONTROLLER_VARIANTS}, got {self.controller!r}")
+        _non_negative("llc.kp", self.kp)
+        _non_negative("llc.kd", self.kd)
+
+
+@dataclasses.dataclass
+class SafetyConfig:
+    """Safety state machine: PASSIVE -> STAND_UP -> HOLD -> LOCOMOTION, DAMPING on faults."""
+
+    #: Velocity gain in PASSIVE and DAMPING (kp = 0, tau = 0), N m s/rad.
+    damping_kd: float = 2.0
+    #: Position gain during STAND_UP and HOLD, N m/rad.
+    stand_kp: float = 50.0
+    #: Velocity gain during STAND_UP and HOLD, N m s/rad.
+    stand_kd: float = 3.0
+    #: Duration of the stand-up interpolation (smoothstep from the measured joint
+    #: positions at entry to ``constants.DEFAULT_JOINT_POSITIONS``), s.
+    stand_up_duration_s: float = 1.8
+    #: Leave PASSIVE by itself (after ``passive_duration_s``) instead of waiting for
+    #: ``request_stand_up()``.
+    auto_stand_up: bool = True
+    #: Minimum time in PASSIVE before the automatic stand-up, s.
+    passive_duration_s: float = 0.2
+    #: Leave HOLD for LOCOMOTION by itself (after ``hold_duration_s``, once the inputs
+    #: the controller needs are fresh) instead of waiting for ``request_locomotion()``.
+    auto_locomotion: bool = True
+    #: Minimum time in HOLD (standing at the default pose) before locomotion, s
+    #: (0: go on as soon as the inputs are fresh).
+    hold_duration_s: float = 0.5
+    #: Largest age of the MPC output, ticks (LowState tick - MpcOutput tick), in
+    #: LOCOMOTION; older -> DAMPING.  10 ticks = 20 ms.
+    max_mpc_age_ticks: int = 10
+    #: Largest age of the policy action, ticks, in LOCOMOTION (not used by ``mpc_pd``);
+    #: the policy runs every 10 ticks, so 25 ticks = 50 ms allows one late action.
+    max_policy_age_ticks: int = 25
+    #: The ``baseline`` variants need a fresh MPC output too (the policy's observation
+    #: holds the MPC reference); False: only the policy action is checked.
+    mpc_required_for_baseline: bool = True
+    #: Largest time since the last accepted LowState when ``tick(t)`` runs, s; older ->
+    #: DAMPING (outside PASSIVE).
+    max_lowstate_age_s: float = 0.02
+    #: Fall when the projected gravity's body z exceeds this (upright: -1; tilt angle
+    #: theta gives -cos theta; -0.5 = 60 deg), dimensionless.  Checked outside PASSIVE.
+    fall_projected_gravity_z: float = -0.5
+    #: Fall when the estimated base height above the stance feet is below this, m
+    #: (checked in HOLD and LOCOMOTION; the Go2 stands at 0.333 m in the default pose,
+    #: its lying pose puts the base 0.115 m above the feet).
+    fall_min_base_height_m: float = 0.15
+    #: A non-finite or wrongly sized input (or a diverged estimate) sends STAND_UP, HOLD
+    #: and LOCOMOTION to DAMPING (it is always rejected and counted).
+    damp_on_invalid_input: bool = True
+    #: An out-of-order or duplicate tick also sends them to DAMPING (otherwise it is
+    #: only rejected and counted; staleness catches a source that stops).
+    damp_on_out_of_order: bool = False
+    #: Accepted deviation of the IMU quaternion norm from 1 (dimensionless).
+    quaternion_norm_tolerance: float = 0.1
+    #: Number of transitions kept in ``SafetyStateMachine.transitions``.
+    transition_log_size: int = 1000
+
+    def __post_init__(self) -> None:
+        for name in ("damping_kd", "stand_kp", "stand_kd", "passive_duration_s", "hold_duration_s"):
+            _non_negative(f"safety.{name}", getattr(self, name))
+        for name in ("stand_up_duration_s", "max_lowstate_age_s", "quaternion_norm_tolerance"):
+            _positive(f"safety.{name}", getattr(self, name))
+        for name in ("max_mpc_age_ticks", "max_policy_age_ticks"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"safety.{name} must be >= 0, got {getattr(self, name)!r}")
+        if self.transition_log_size < 1:
+            raise ValueError("safety.transition_log_size must be >= 1")
+
+
+@dataclasses.dataclass
+class StateEstimatorConfig:
+    """Configuration of the whole node core (``ros__parameters`` of ``state_estimator``)."""
+
+    kalman: KalmanConfig = dataclasses.field(default_factory=KalmanConfig)
+    contact: ContactConfig = dataclasses.field(default_factory=ContactConfig)
+    llc: LLCConfig = dataclasses.field(default_factory=LLCConfig)
+    safety: SafetyConfig = dataclasses.field(default_factory=SafetyConfig)
+
+
+def load_state_estimator_config(path: str | Path, node_name: str | None = None) -> StateEstimatorConfig:
+    """Load ``StateEstimatorConfig`` from the ``ros__parameters`` of a node YAML file."""
+    return load_config(StateEstimatorConfig, path, node_name)
