@@ -1,0 +1,206 @@
+"""``python3 scripts/bringup.py``: start the stack, run it, say what happened.
+
+Nodes run as separate processes (bridge, estimator + LLC, CCMPC, and the policy
+when the controller needs one), each with its YAML parameters from
+``src/<package>/config/`` plus the overrides this command derives from its
+options.  Logs are streamed with ``[node]`` prefixes and kept under
+``runs/<time>/logs``; Ctrl-C or the end of ``--duration`` stops everything.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+
+from go2_common.scenario import ScenarioError, parse_scenario
+from go2_bringup.launcher import LaunchError, NodeSpec, ProcessGroup
+from go2_bringup.monitor import RunMonitor
+from go2_bringup.summary import describe, summarize
+
+CONTROLLERS = ("ours", "baseline", "baseline_dr", "mpc_pd")
+#: Node name (as in ``ros2 node list``) of each process, for the start-up wait.
+NODE_NAMES = {"bridge": "sim_bridge", "estimator": "state_estimator", "ccmpc": "ccmpc",
+              "policy": "policy"}
+#: After a fall the run goes on this long (sim time) so the recording shows it, s.
+AFTER_FALL_S = 1.0
+
+
+def _repo_root() -> Path:
+    return Path(os.environ.get("GO2_REPO_ROOT", Path(__file__).resolve().parents[3]))
+
+
+def trained_policy(controller: str) -> Path | None:
+    """The exported policy of ``controller`` if one has been trained and committed."""
+    path = _repo_root() / "src" / "policy_node" / "policies" / controller / "policy.pt"
+    return path if path.exists() else None
+
+
+def default_controller() -> str:
+    return "ours" if trained_policy("ours") else "mpc_pd"
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="bringup.py", description=__doc__.splitlines()[0])
+    p.add_argument("--controller", choices=CONTROLLERS, default=None,
+                   help="ours (policy + MPC feed-forward), baseline, baseline_dr (policy only), "
+                        "mpc_pd (MPC alone, a = q_ref). Default: ours once trained policies "
+                        "exist, else mpc_pd")
+    p.add_argument("--cmd-vel", nargs=3, type=float, default=(0.5, 0.0, 0.0),
+                   metavar=("VX", "VY", "WZ"), help="velocity command, body frame (m/s, m/s, rad/s)")
+    p.add_argument("--duration", type=float, default=20.0, metavar="SECONDS", help="sim time")
+    p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
+    p.add_argument("--scenario", action="append", default=[], metavar="SPEC",
+                   help="flat; push:fx=..,fy=..,t=..,dur=..; payload:kg=..,y=..; uneven:h=..,seed=..; "
+                        "slope:deg=..; friction:mu=.. (join with + or repeat the option)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--record", metavar="DIR", default=None, help="record a rosbag2 (mcap) to DIR")
+    p.add_argument("--render", metavar="FILE.mp4", default=None, help="offscreen video of the run")
+    p.add_argument("--summary", metavar="FILE.json", default=None, help="write the run summary")
+    p.add_argument("--setup-only", action="store_true", help="only set up the environment")
+    p.add_argument("--start-timeout", type=float, default=60.0,
+                   help="wall seconds to wait for each node to come up")
+    return p
+
+
+def _node_specs(args, controller: str) -> list[NodeSpec]:
+    root = _repo_root()
+    scenario_spec = "+".join(args.scenario) or "flat"
+    common = {"mode": args.mode}
+    specs = [
+        NodeSpec("estimator", "state_estimator_node", "state_estimator_node",
+                 root / "src/state_estimator_node/config/state_estimator_node.yaml",
+                 {**common, "use_sim_time": True, "llc.controller": controller}),
+        NodeSpec("ccmpc", "ccmpc_node", "ccmpc_node", root / "src/ccmpc_node/config/ccmpc_node.yaml",
+                 {**common, "use_sim_time": True, "cmd_vel": list(args.cmd_vel)}),
+    ]
+    if controller != "mpc_pd":
+        policy = trained_policy(controller)
+        if policy is None:
+            raise LaunchError(f"no trained policy for {controller!r} "
+                              f"(expected src/policy_node/policies/{controller}/policy.pt); "
+                              "train one with scripts/train_policy.py or use --controller mpc_pd")
+        specs.append(NodeSpec("policy", "policy_node", "policy_node",
+                              root / "src/policy_node/config/policy_node.yaml",
+                              {**common, "use_sim_time": True, "policy_path": str(policy),
+                               "cmd_vel": list(args.cmd_vel)}))
+    bridge_params = {**common, "duration_s": float(args.duration), "scenario": scenario_spec,
+                     "seed": args.seed}
+    if args.render:
+        bridge_params["render_path"] = str(Path(args.render).resolve())
+    specs.append(NodeSpec("bridge", "sim_bridge_node", "sim_bridge_node",
+                          root / "src/sim_bridge_node/config/sim_bridge_node.yaml", bridge_params))
+    return specs
+
+
+def _wait_for_nodes(monitor: RunMonitor, executor, names: list[str], group: ProcessGroup,
+                    timeout: float) -> None:
+    deadline = time.monotonic() + timeout
+    missing = set(names)
+    while missing:
+        monitor.spin_others(executor, period_s=0.0)
+        monitor.spin_ticks(0.05, executor)
+        missing -= set(monitor.get_node_names())
+        crashed = group.crashed()
+        if crashed:
+            raise LaunchError(f"node(s) exited during start-up: {crashed}")
+        if time.monotonic() > deadline:
+            raise LaunchError(f"node(s) not up after {timeout:.0f} s: {sorted(missing)}")
+
+
+def main(argv: list[str]) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        scenario = parse_scenario(args.scenario or ["flat"])
+    except ScenarioError as exc:
+        print(f"bringup: bad --scenario: {exc}", file=sys.stderr)
+        return 2
+    if args.duration <= 0:
+        print("bringup: --duration must be > 0", file=sys.stderr)
+        return 2
+    controller = args.controller or default_controller()
+    run_dir = _repo_root() / "runs" / datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
+    env = dict(os.environ)
+    if args.render:
+        env.setdefault("MUJOCO_GL", "osmesa")
+    print(f"bringup: controller {controller}, {args.mode}, {args.duration:g} s, "
+          f"cmd_vel {tuple(args.cmd_vel)}, {scenario.describe()}; logs in {run_dir / 'logs'}")
+    try:
+        specs = _node_specs(args, controller)
+    except LaunchError as exc:
+        print(f"bringup: {exc}", file=sys.stderr)
+        return 2
+
+    rclpy.init()
+    monitor = RunMonitor(tuple(args.cmd_vel), scenario)
+    executor = SingleThreadedExecutor()
+    executor.add_node(monitor)
+    group = ProcessGroup(log_dir=run_dir / "logs")
+    group.expected_exit.add("bridge")  # it stops by itself after --duration
+    code, wall_start, bag = 0, time.monotonic(), None
+    try:
+        if args.record:
+            bag = str(Path(args.record).resolve())
+            # The recorder is its own process (the project's `ros2 bag record`), started
+            # first so that it sees every topic from the first tick on.
+            group.start_command("recorder", ["ros2", "bag", "record", "-a", "-o", bag], env=env)
+        for spec in specs:
+            group.start(spec, env=env)
+        _wait_for_nodes(monitor, executor, [NODE_NAMES[s.name] for s in specs], group,
+                        args.start_timeout)
+        wall_start = time.monotonic()
+        code = _run(monitor, executor, group, args.duration)
+    except LaunchError as exc:
+        print(f"bringup: {exc}", file=sys.stderr)
+        code = 1
+    except KeyboardInterrupt:
+        print("bringup: interrupted, stopping the nodes", file=sys.stderr)
+        code = 130
+    finally:
+        wall = time.monotonic() - wall_start
+        group.stop_all()
+        # The last few messages in flight.
+        for _ in range(20):
+            monitor.spin_ticks(0.01, executor)
+    summary = summarize(monitor.record, controller=controller, mode=args.mode,
+                        command=tuple(args.cmd_vel), sim_duration_s=monitor.last_sim_time,
+                        wall_s=wall, bridge_stats=monitor.bridge_stats, bag=bag)
+    monitor.destroy_node()
+    rclpy.shutdown()
+    print("\n" + describe(summary))
+    if args.summary:
+        Path(args.summary).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.summary).write_text(json.dumps(summary, indent=2) + "\n")
+        print(f"summary written to {args.summary}")
+    return code
+
+
+def _run(monitor: RunMonitor, executor, group: ProcessGroup, duration: float) -> int:
+    """Spin until the bridge finished (``--duration``), a fall, or a crashed node."""
+    while True:
+        monitor.spin_ticks(0.05, executor)
+        monitor.spin_others(executor)
+        crashed = group.crashed()
+        if crashed:
+            names = ", ".join(f"{n} (exit {c})" for n, c in crashed)
+            print(f"bringup: node crashed: {names}; stopping", file=sys.stderr)
+            return 1
+        if group.exited("bridge"):
+            return 0 if group.procs["bridge"].returncode == 0 else 1
+        rec = monitor.record
+        if rec.truth_t:
+            from go2_bringup.summary import fall_time  # noqa: PLC0415
+
+            fell = fall_time(rec.truth_t[-1:], rec.truth_height[-1:], rec.truth_tilt[-1:])
+            if fell is not None and not hasattr(monitor, "_fall_seen"):
+                monitor._fall_seen = fell
+            if hasattr(monitor, "_fall_seen") and rec.truth_t[-1] > monitor._fall_seen + AFTER_FALL_S:
+                print(f"bringup: the robot fell at t = {monitor._fall_seen:.2f} s; ending the run")
+                return 0

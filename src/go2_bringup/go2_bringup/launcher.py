@@ -1,0 +1,132 @@
+"""Start node executables as child processes, stream their logs, stop them cleanly.
+
+A small replacement for ``ros2 launch`` (no launch wheel exists): each node runs
+in its own process group, its output lines are printed with a ``[name]``
+prefix, a node that exits unexpectedly is reported, and ``stop_all`` sends
+SIGINT, then SIGTERM, then SIGKILL, so no process is left behind.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+from typing import TextIO
+
+
+class LaunchError(RuntimeError):
+    """A node could not be started (missing executable, bad parameter file)."""
+
+
+@dataclasses.dataclass
+class NodeSpec:
+    name: str  #: log prefix, e.g. "bridge"
+    package: str
+    executable: str
+    params_file: Path | None = None
+    params: dict = dataclasses.field(default_factory=dict)  #: -p name:=value overrides
+
+
+def find_executable(package: str, executable: str) -> Path:
+    """``<prefix>/lib/<package>/<executable>`` over AMENT_PREFIX_PATH (how ``ros2 run`` finds it)."""
+    for prefix in filter(None, os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep)):
+        candidate = Path(prefix) / "lib" / package / executable
+        if candidate.is_file() and os.access(candidate, os.X_OK):
+            return candidate
+    raise LaunchError(f"no executable {package}/{executable} on AMENT_PREFIX_PATH; "
+                      "was the workspace built (python3 scripts/bringup.py --setup-only)?")
+
+
+def _param_value(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        # Quote so that ROS' YAML parsing keeps it a string (e.g. "flat", "1.0").
+        return "'" + value.replace("'", "''") + "'"
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_param_value(v) for v in value) + "]"
+    return repr(value)
+
+
+def node_command(spec: NodeSpec) -> list[str]:
+    cmd = [str(find_executable(spec.package, spec.executable)), "--ros-args"]
+    if spec.params_file is not None:
+        if not spec.params_file.exists():
+            raise LaunchError(f"parameter file {spec.params_file} does not exist")
+        cmd += ["--params-file", str(spec.params_file)]
+    for key, value in spec.params.items():
+        cmd += ["-p", f"{key}:={_param_value(value)}"]
+    return cmd
+
+
+class ProcessGroup:
+    """The running nodes of one bringup."""
+
+    def __init__(self, out: TextIO = sys.stdout, log_dir: Path | None = None) -> None:
+        self._out = out
+        self._lock = threading.Lock()
+        self._log_dir = log_dir
+        self.procs: dict[str, subprocess.Popen] = {}
+        self._threads: list[threading.Thread] = []
+        self.expected_exit: set[str] = set()
+
+    def start(self, spec: NodeSpec, env: dict | None = None) -> None:
+        self.start_command(spec.name, node_command(spec), env)
+
+    def start_command(self, name: str, cmd: list[str], env: dict | None = None) -> None:
+        """Run ``cmd`` as process ``name`` (log prefix), in its own process group."""
+        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                                bufsize=1, env=env, start_new_session=True,
+                                stdin=subprocess.DEVNULL)
+        self.procs[name] = proc
+        log_file = None
+        if self._log_dir is not None:
+            self._log_dir.mkdir(parents=True, exist_ok=True)
+            log_file = open(self._log_dir / f"{name}.log", "w")
+        thread = threading.Thread(target=self._pump, args=(name, proc, log_file), daemon=True)
+        thread.start()
+        self._threads.append(thread)
+
+    def _pump(self, name: str, proc: subprocess.Popen, log_file) -> None:
+        prefix = f"[{name}] "
+        for line in proc.stdout:
+            with self._lock:
+                self._out.write(prefix + line if line.endswith("\n") else prefix + line + "\n")
+                self._out.flush()
+            if log_file is not None:
+                log_file.write(line)
+        if log_file is not None:
+            log_file.close()
+
+    def crashed(self) -> list[tuple[str, int]]:
+        """Nodes that exited although they were not expected to: (name, return code)."""
+        return [(name, proc.returncode) for name, proc in self.procs.items()
+                if proc.poll() is not None and name not in self.expected_exit]
+
+    def exited(self, name: str) -> bool:
+        return self.procs[name].poll() is not None
+
+    def stop_all(self, grace_s: float = 5.0) -> None:
+        """SIGINT every node, then SIGTERM, then SIGKILL whatever is left; wait for all."""
+        for sig, wait_s in ((signal.SIGINT, grace_s), (signal.SIGTERM, 3.0), (signal.SIGKILL, 3.0)):
+            alive = [p for p in self.procs.values() if p.poll() is None]
+            if not alive:
+                break
+            for proc in alive:
+                try:
+                    os.killpg(proc.pid, sig)
+                except ProcessLookupError:
+                    pass
+            deadline = time.monotonic() + wait_s
+            for proc in alive:
+                try:
+                    proc.wait(timeout=max(0.0, deadline - time.monotonic()))
+                except subprocess.TimeoutExpired:
+                    pass
+        for thread in self._threads:
+            thread.join(timeout=2.0)

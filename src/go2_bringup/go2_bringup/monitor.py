@@ -1,0 +1,113 @@
+"""The bringup's own node: publishes /cmd_vel and records what the summary needs.
+
+It reads ground truth only for evaluation (the controllers never do).  All
+500 Hz topics are tick subscriptions (``go2_common.tick_node``) so the monitor
+keeps up without stealing much CPU from the stack.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import Twist
+from nav_msgs.msg import Odometry
+from std_msgs.msg import String
+
+from go2_common import conversions as cv
+from go2_common.ros_support import CONTROL_QOS, LATCHED_QOS, STREAM_QOS
+from go2_common.rotations import quaternion_to_rotation_matrix
+from go2_common.scenario import Scenario
+from go2_common.tick_node import TickNode
+from go2_common.types import MPC_STATUS_FALLBACK_PREVIOUS, MPC_STATUS_FALLBACK_STATIC
+from go2_msgs.msg import EstimatedState, LowCmd, MpcOutput, PolicyAction
+from go2_bringup.summary import RunRecord
+
+#: /controller/status carries "STATE: reason"; this state means the gait controller runs.
+LOCOMOTION_STATE = "LOCOMOTION"
+
+
+def ground_height(scenario: Scenario, x: float) -> float:
+    """Approximate ground height under the base, m (slope rises towards +x; uneven is centred on 0)."""
+    if scenario.terrain == "slope":
+        return x * math.tan(math.radians(scenario.slope_deg))
+    return 0.0
+
+
+class RunMonitor(TickNode):
+    def __init__(self, command: tuple[float, float, float], scenario: Scenario, **kwargs) -> None:
+        super().__init__("bringup_monitor", **kwargs)
+        self.record = RunRecord()
+        self.scenario = scenario
+        self.bridge_stats: dict = {}
+        self.last_sim_time = 0.0
+        self._cmd_pub = self.create_publisher(Twist, "/cmd_vel", LATCHED_QOS)
+        self.publish_command(command)
+        self.create_tick_subscription(Odometry, "/sim/ground_truth", self._on_truth, STREAM_QOS)
+        self.create_tick_subscription(MpcOutput, "/ccmpc/output", self._on_mpc, CONTROL_QOS)
+        self.create_tick_subscription(LowCmd, "/lowcmd", self._on_lowcmd, CONTROL_QOS, raw=True)
+        self.create_tick_subscription(PolicyAction, "/policy/action", self._on_policy, CONTROL_QOS,
+                                      raw=True)
+        self.create_tick_subscription(EstimatedState, "/state_estimate", self._on_estimate, CONTROL_QOS)
+        self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 10)
+        self.create_subscription(String, "/controller/status", self._on_status, LATCHED_QOS)
+
+    def publish_command(self, command: tuple[float, float, float]) -> None:
+        msg = Twist()
+        msg.linear.x, msg.linear.y, msg.angular.z = (float(c) for c in command)
+        self._cmd_pub.publish(msg)
+
+    # ------------------------------------------------------------------ callbacks
+
+    def _on_truth(self, msg: Odometry) -> None:
+        truth = cv.odometry_to_ground_truth(msg)
+        rec = self.record
+        if rec.truth_t and truth.stamp <= rec.truth_t[-1]:
+            return  # the bridge republishes tick 0 until the controller answers
+        rot = quaternion_to_rotation_matrix(truth.quaternion)
+        rec.truth_t.append(truth.stamp)
+        rec.truth_height.append(truth.position[2] - ground_height(self.scenario, truth.position[0]))
+        rec.truth_tilt.append(math.acos(max(-1.0, min(1.0, rot[2, 2]))))
+        rec.truth_v_body.append(rot.T @ truth.linear_velocity_world)
+        rec.truth_w_body.append(truth.angular_velocity_body)
+        rec.truth_v_world[round(truth.stamp, 6)] = truth.linear_velocity_world
+        self.last_sim_time = truth.stamp
+
+    def _on_mpc(self, msg: MpcOutput) -> None:
+        rec = self.record
+        rec.mpc_count += 1
+        rec.mpc_solve_ms.append(msg.solve_time_ms)
+        if msg.status in (MPC_STATUS_FALLBACK_PREVIOUS, MPC_STATUS_FALLBACK_STATIC):
+            rec.mpc_fallbacks += 1
+
+    def _on_lowcmd(self, _raw) -> None:
+        self.record.lowcmd_count += 1
+
+    def _on_policy(self, _raw) -> None:
+        self.record.policy_count += 1
+
+    def _on_estimate(self, msg: EstimatedState) -> None:
+        v = msg.linear_velocity_world
+        stamp = round(cv.time_to_seconds(msg.header.stamp), 6)
+        self.record.estimate_v_world[stamp] = np.array([v.x, v.y, v.z])
+
+    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
+        for status in msg.status:
+            if status.name == "sim_bridge":
+                self.bridge_stats = {kv.key: _number(kv.value) for kv in status.values}
+
+    def _on_status(self, msg: String) -> None:
+        state, _, reason = msg.data.partition(":")
+        state = state.strip()
+        self.record.controller_states.append((round(self.last_sim_time, 4), state, reason.strip()))
+        if state == LOCOMOTION_STATE and self.record.locomotion_start_s is None:
+            self.record.locomotion_start_s = self.last_sim_time
+
+
+def _number(text: str):
+    try:
+        value = float(text)
+    except ValueError:
+        return text
+    return int(value) if value.is_integer() and "." not in text else value

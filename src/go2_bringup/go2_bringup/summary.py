@@ -1,0 +1,137 @@
+"""Run metrics of a bringup, computed from what the monitor recorded (ROS-free).
+
+Everything here works on plain arrays so that it is unit-tested with
+hand-computed numbers; ``go2_bringup.monitor`` fills a ``RunRecord`` from the
+topics of a running stack.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+#: A base whose body z axis is tilted more than this from vertical has fallen, rad.
+FALL_TILT_RAD = math.radians(60.0)
+#: ... or whose height above the ground is below this, m (standing: ~0.30 m).
+FALL_HEIGHT_M = 0.12
+
+
+@dataclasses.dataclass
+class RunRecord:
+    """Time series of one run; all times are sim time, s."""
+
+    truth_t: list = dataclasses.field(default_factory=list)
+    truth_height: list = dataclasses.field(default_factory=list)  #: base height above ground, m
+    truth_tilt: list = dataclasses.field(default_factory=list)  #: angle of body z from vertical, rad
+    truth_v_body: list = dataclasses.field(default_factory=list)  #: (3,) linear velocity, body, m/s
+    truth_w_body: list = dataclasses.field(default_factory=list)  #: (3,) angular velocity, body, rad/s
+    truth_v_world: dict = dataclasses.field(default_factory=dict)  #: stamp -> (3,) world velocity
+    estimate_v_world: dict = dataclasses.field(default_factory=dict)  #: stamp -> (3,) estimated
+    mpc_solve_ms: list = dataclasses.field(default_factory=list)
+    mpc_count: int = 0
+    mpc_fallbacks: int = 0
+    policy_count: int = 0
+    lowcmd_count: int = 0
+    locomotion_start_s: float | None = None
+    controller_states: list = dataclasses.field(default_factory=list)  #: (t, state, reason)
+
+
+def fall_time(t: np.ndarray, height: np.ndarray, tilt: np.ndarray) -> float | None:
+    """First time the base is below FALL_HEIGHT_M or tilted beyond FALL_TILT_RAD, else None."""
+    fallen = (np.asarray(height) < FALL_HEIGHT_M) | (np.asarray(tilt) > FALL_TILT_RAD)
+    idx = np.flatnonzero(fallen)
+    return float(np.asarray(t)[idx[0]]) if idx.size else None
+
+
+def velocity_rmse(t: np.ndarray, measured: np.ndarray, command: float, t_start: float,
+                  t_end: float | None = None) -> float | None:
+    """RMS of (measured - command) over samples with t_start <= t < t_end; None if no sample."""
+    t = np.asarray(t)
+    mask = t >= t_start
+    if t_end is not None:
+        mask &= t < t_end
+    if not mask.any():
+        return None
+    err = np.asarray(measured)[mask] - command
+    return float(np.sqrt(np.mean(err ** 2)))
+
+
+def estimator_rmse(truth: dict, estimate: dict, t_start: float) -> float | None:
+    """RMS norm of the world velocity error over stamps present in both, from t_start."""
+    stamps = sorted(s for s in estimate if s in truth and s >= t_start)
+    if not stamps:
+        return None
+    err = np.array([np.asarray(estimate[s]) - np.asarray(truth[s]) for s in stamps])
+    return float(np.sqrt(np.mean(np.sum(err ** 2, axis=1))))
+
+
+def summarize(record: RunRecord, *, controller: str, mode: str, command: tuple[float, float, float],
+              sim_duration_s: float, wall_s: float, bridge_stats: dict, bag: str | None) -> dict:
+    """The JSON summary of issue 6 (keys fixed; None where a figure is not available)."""
+    t = np.asarray(record.truth_t)
+    fell_at = fall_time(t, record.truth_height, record.truth_tilt) if t.size else None
+    start = record.locomotion_start_s
+    v = np.asarray(record.truth_v_body).reshape(-1, 3)
+    w = np.asarray(record.truth_w_body).reshape(-1, 3)
+    rmse = {}
+    for key, series, cmd in (("rmse_vx", v[:, 0] if v.size else v, command[0]),
+                             ("rmse_vy", v[:, 1] if v.size else v, command[1]),
+                             ("rmse_wz", w[:, 2] if w.size else w, command[2])):
+        rmse[key] = (None if start is None or not t.size
+                     else velocity_rmse(t, series, cmd, start + 1.0, fell_at))
+    solve = np.asarray(record.mpc_solve_ms)
+    sim_t = max(sim_duration_s, 1e-9)
+    return {
+        "controller": controller,
+        "mode": mode,
+        "command": list(command),
+        "duration_s": round(sim_duration_s, 4),
+        "wall_s": round(wall_s, 3),
+        "fell": fell_at is not None,
+        "fall_time_s": fell_at,
+        "locomotion_start_s": start,
+        **rmse,
+        "rtf": round(sim_duration_s / wall_s, 4) if wall_s > 0 else None,
+        "mpc_cycle_ms_p50": float(np.percentile(solve, 50)) if solve.size else None,
+        "mpc_cycle_ms_p99": float(np.percentile(solve, 99)) if solve.size else None,
+        "mpc_rate_hz": round(record.mpc_count / sim_t, 2),
+        "mpc_fallbacks": record.mpc_fallbacks,
+        "policy_rate_hz": round(record.policy_count / sim_t, 2),
+        "llc_rate_hz": round(record.lowcmd_count / sim_t, 2),
+        "estimator_vel_rmse": estimator_rmse(record.truth_v_world, record.estimate_v_world,
+                                             (start or 0.0)),
+        "deadline_misses": (int(bridge_stats.get("late_commands", 0)) if mode == "realtime" else 0),
+        "bridge": bridge_stats,
+        "controller_states": record.controller_states,
+        "bag": bag,
+    }
+
+
+def describe(summary: dict) -> str:
+    """A few sentences saying what happened, for the terminal."""
+    lines = []
+    cmd = summary["command"]
+    if summary["locomotion_start_s"] is None:
+        lines.append("The controller never reached locomotion (see the controller state log above).")
+    else:
+        lines.append(f"The Go2 stood up and started locomotion at t = {summary['locomotion_start_s']:.2f} s "
+                     f"(command vx {cmd[0]:g} m/s, vy {cmd[1]:g} m/s, wz {cmd[2]:g} rad/s).")
+    if summary["fell"]:
+        lines.append(f"It FELL at t = {summary['fall_time_s']:.2f} s.")
+    else:
+        lines.append(f"It did not fall in {summary['duration_s']:.1f} s of sim time.")
+    if summary["rmse_vx"] is not None:
+        lines.append(f"Velocity tracking RMSE: vx {summary['rmse_vx']:.3f} m/s, vy {summary['rmse_vy']:.3f} m/s, "
+                     f"wz {summary['rmse_wz']:.3f} rad/s.")
+    if summary["estimator_vel_rmse"] is not None:
+        lines.append(f"Estimator velocity RMSE: {summary['estimator_vel_rmse']:.3f} m/s.")
+    p50 = summary["mpc_cycle_ms_p50"]
+    lines.append(f"Rates: MPC {summary['mpc_rate_hz']:.0f} Hz"
+                 + (f" (cycle p50 {p50:.2f} ms, p99 {summary['mpc_cycle_ms_p99']:.2f} ms)" if p50 is not None else "")
+                 + f", policy {summary['policy_rate_hz']:.0f} Hz, LLC {summary['llc_rate_hz']:.0f} Hz; "
+                 f"real-time factor {summary['rtf']} ({summary['mode']}).")
+    if summary["bag"]:
+        lines.append(f"Recorded to {summary['bag']}.")
+    return "\n".join(lines)

@@ -1,0 +1,199 @@
+"""ROS 2 node of the main control thread: Kalman state estimator + low-level controller.
+
+Topics:
+  subscribes /lowstate (go2_msgs/LowState), /ccmpc/output (go2_msgs/MpcOutput),
+             /policy/action (go2_msgs/PolicyAction)
+  publishes  /lowcmd (go2_msgs/LowCmd), /state_estimate (go2_msgs/EstimatedState),
+             /odom (nav_msgs/Odometry), /controller/status (std_msgs/String "STATE: reason",
+             latched, one per transition)
+
+Every /lowstate tick k gets exactly one /lowcmd of tick k.  In ``lockstep`` mode
+the node first waits (up to ``input_timeout_s`` wall) for the inputs due at k:
+the MPC output of tick ``k - mpc_latency_ticks`` and, for the policy
+controllers, the action of the last policy tick ``<= k - policy_latency_ticks``
+(policy ticks are multiples of ``policy_period_ticks``).  That makes runs
+independent of CPU speed.  In ``realtime`` mode it uses what has arrived and
+counts the inputs that were late (deadline misses).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from typing import Literal
+
+import rclpy
+from nav_msgs.msg import Odometry
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from std_msgs.msg import String
+
+from go2_common import conversions as cv
+from go2_common.fast_cdr import CdrLayoutError, decode_lowstate, encode_lowcmd
+from go2_common.ros_support import CONTROL_QOS, LATCHED_QOS, STREAM_QOS, declare_config
+from go2_common.tick_node import TickNode
+from go2_msgs.msg import EstimatedState, LowCmd, LowState, MpcOutput, PolicyAction
+from state_estimator_node.config import StateEstimatorConfig
+from state_estimator_node.core import ControlCore
+
+
+@dataclasses.dataclass
+class TimingConfig:
+    """How the node lines up its inputs (see the module docstring)."""
+
+    mode: Literal["lockstep", "realtime"] = "lockstep"
+    #: The LLC at tick k uses the MPC output of tick k - this (the MPC solves in parallel).
+    mpc_latency_ticks: int = 1
+    #: ... and the policy action of the last policy tick <= k - this.
+    policy_latency_ticks: int = 1
+    #: Policy period in ticks (50 Hz at 500 Hz ticks).
+    policy_period_ticks: int = 10
+    #: Lockstep: wall time to wait for a tick's due inputs before going on without them, s.
+    input_timeout_s: float = 2.0
+
+    def __post_init__(self) -> None:
+        if self.mpc_latency_ticks < 1 or self.policy_latency_ticks < 1:
+            raise ValueError("latencies must be >= 1 tick (the inputs are computed in parallel)")
+        if self.policy_period_ticks < 1 or not self.input_timeout_s > 0:
+            raise ValueError("policy_period_ticks must be >= 1 and input_timeout_s > 0")
+
+
+class StateEstimatorNode(TickNode):
+    def __init__(self, **node_kwargs) -> None:
+        super().__init__("state_estimator", **node_kwargs)
+        self.timing: TimingConfig = declare_config(self, TimingConfig())
+        self.core = ControlCore(declare_config(self, StateEstimatorConfig()))
+        self._uses_policy = self.core.safety.needs_policy
+        self._pub_cmd = self.create_publisher(LowCmd, "/lowcmd", CONTROL_QOS)
+        self._pub_est = self.create_publisher(EstimatedState, "/state_estimate", CONTROL_QOS)
+        self._pub_odom = self.create_publisher(Odometry, "/odom", STREAM_QOS)
+        self._pub_status = self.create_publisher(String, "/controller/status", LATCHED_QOS)
+        self.create_tick_subscription(LowState, "/lowstate", self._on_lowstate, CONTROL_QOS, raw=True)
+        self.create_tick_subscription(MpcOutput, "/ccmpc/output", self._on_mpc, CONTROL_QOS)
+        self.create_tick_subscription(PolicyAction, "/policy/action", self._on_policy, CONTROL_QOS)
+        self._pending = None  # LowStateData waiting for its inputs (lockstep)
+        self._pending_since = 0.0
+        self._mpc_tick = -1  # newest MPC output tick received
+        self._policy_tick = -1
+        self._last_tick = -1
+        self._answered: bytes | None = None  # the /lowcmd of the last tick (re-sent if asked again)
+        self.stats = {"ticks": 0, "input_timeouts": 0, "late_mpc": 0, "late_policy": 0,
+                      "undecodable_lowstates": 0}
+        self._publish_status(f"{self.core.state}: node started ({self.core.safety.variant}, "
+                             f"{self.timing.mode})")
+        self.get_logger().info(f"controller {self.core.safety.variant}, {self.timing.mode} mode")
+
+    # ------------------------------------------------------------------ inputs
+
+    def _on_lowstate(self, raw: bytes) -> None:
+        try:
+            state = decode_lowstate(raw)
+        except CdrLayoutError as exc:
+            self.stats["undecodable_lowstates"] += 1
+            self.get_logger().warn(f"undecodable /lowstate ignored: {exc}", throttle_duration_sec=1.0)
+            return
+        if state.tick <= self._last_tick:
+            if state.tick < self._last_tick - 1000:  # the simulation restarted from tick 0
+                self.get_logger().warn("LowState ticks restarted; resetting the estimator")
+                self.core.reset()
+                self._last_tick = -1
+            elif state.tick == self._last_tick and self._answered is not None:
+                self._pub_cmd.publish(self._answered)  # a republished tick: answer again
+                return
+            else:
+                return
+        self._pending, self._pending_since = state, time.monotonic()
+        self._try_process()
+
+    def _on_mpc(self, msg: MpcOutput) -> None:
+        data = cv.mpc_output_from_msg(msg)
+        self.core.on_mpc_output(data)
+        self._mpc_tick = max(self._mpc_tick, data.tick)
+        self._try_process()
+
+    def _on_policy(self, msg: PolicyAction) -> None:
+        data = cv.policy_action_from_msg(msg)
+        self.core.on_policy_action(data)
+        self._policy_tick = max(self._policy_tick, data.tick)
+        self._try_process()
+
+    # ------------------------------------------------------------------ tick
+
+    def _due(self, tick: int) -> tuple[int, int]:
+        """(MPC tick, policy tick) the LLC needs at ``tick``; -1 where nothing is due yet."""
+        t = self.timing
+        mpc_due = tick - t.mpc_latency_ticks
+        pol = tick - t.policy_latency_ticks
+        policy_due = (pol // t.policy_period_ticks) * t.policy_period_ticks if (
+            self._uses_policy and pol >= 0) else -1
+        return mpc_due, policy_due
+
+    def _try_process(self, force: bool = False) -> None:
+        state = self._pending
+        if state is None:
+            return
+        mpc_due, policy_due = self._due(state.tick)
+        missing_mpc = self._mpc_tick < mpc_due
+        missing_policy = self._policy_tick < policy_due
+        if self.timing.mode == "lockstep" and (missing_mpc or missing_policy) and not force:
+            return  # wait for them (the main loop enforces the timeout)
+        if self.timing.mode == "realtime":
+            self.stats["late_mpc"] += int(missing_mpc and mpc_due >= 0)
+            self.stats["late_policy"] += int(missing_policy)
+        self._pending = None
+        self._process(state)
+
+    def _process(self, state) -> None:
+        out = self.core.control_tick(state)
+        self._answered = encode_lowcmd(out.command)
+        self._pub_cmd.publish(self._answered)  # first: the bridge waits for it
+        self._last_tick = state.tick
+        self.stats["ticks"] += 1
+        if out.estimate is not None:
+            self._pub_est.publish(cv.estimated_state_to_msg(out.estimate))
+            self._pub_odom.publish(cv.estimated_state_to_odometry(out.estimate))
+        for tr in self.core.safety.pop_transitions():
+            text = f"{tr.to_state}: {tr.reason}"
+            self.get_logger().info(f"t={tr.time:.3f} s {tr.from_state} -> {text}")
+            self._publish_status(text)
+        for rej in self.core.safety.pop_rejections():
+            self.get_logger().warn(f"rejected input: {rej.reason}", throttle_duration_sec=1.0)
+
+    def _publish_status(self, text: str) -> None:
+        self._pub_status.publish(String(data=text))
+
+    def run(self, executor) -> None:
+        while rclpy.ok():
+            self.spin_ticks(0.05, executor)
+            self.spin_others(executor)
+            if self._pending is not None and \
+                    time.monotonic() - self._pending_since > self.timing.input_timeout_s:
+                self.stats["input_timeouts"] += 1
+                mpc_due, policy_due = self._due(self._pending.tick)
+                self.get_logger().warn(
+                    f"tick {self._pending.tick}: inputs not there after {self.timing.input_timeout_s} s "
+                    f"(MPC output {mpc_due}: {'ok' if self._mpc_tick >= mpc_due else 'missing'}, "
+                    f"policy action {policy_due}: {'ok' if self._policy_tick >= policy_due else 'missing'}); "
+                    "going on without them", throttle_duration_sec=1.0)
+                self._try_process(force=True)
+
+
+def main(args=None) -> None:
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = StateEstimatorNode()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        node.run(executor)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.get_logger().info(f"stopped: {node.stats}")
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+
+
+if __name__ == "__main__":
+    main()
