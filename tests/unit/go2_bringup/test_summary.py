@@ -1,0 +1,58 @@
+"""Run metrics of bringup (go2_bringup.summary) against hand-computed values."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from go2_bringup.summary import (RunRecord, describe, estimator_rmse, fall_time, summarize,
+                                 velocity_rmse)
+
+
+def test_fall_time_is_the_first_low_or_tilted_sample():
+    t = np.array([0.0, 0.1, 0.2, 0.3])
+    assert fall_time(t, [0.3, 0.3, 0.3, 0.3], [0.0, 0.1, 0.2, 0.3]) is None
+    assert fall_time(t, [0.3, 0.3, 0.10, 0.3], [0.0, 0.0, 0.0, 0.0]) == 0.2
+    assert fall_time(t, [0.3, 0.3, 0.3, 0.3], [0.0, math.radians(61), 0.0, 0.0]) == 0.1
+
+
+def test_velocity_rmse_over_the_window():
+    t = np.array([0.0, 1.0, 2.0, 3.0, 4.0])
+    v = np.array([9.0, 0.4, 0.6, 0.4, 9.0])
+    # window [1, 4): errors -0.1, 0.1, -0.1 against 0.5 -> RMSE 0.1
+    assert velocity_rmse(t, v, 0.5, 1.0, 4.0) == pytest.approx(0.1)
+    assert velocity_rmse(t, v, 0.5, 10.0) is None
+
+
+def test_estimator_rmse_matches_stamps():
+    truth = {0.0: [0, 0, 0], 0.002: [1.0, 0, 0], 0.004: [1.0, 0, 0]}
+    est = {0.002: [1.0, 0.3, 0.0], 0.004: [1.0, 0.0, 0.4], 0.006: [5, 5, 5]}
+    # errors 0.3 and 0.4 -> sqrt((0.09 + 0.16) / 2)
+    assert estimator_rmse(truth, est, 0.0) == pytest.approx(math.sqrt(0.125))
+
+
+def test_summary_keys_and_values():
+    rec = RunRecord()
+    for i in range(1000):
+        t = i * 0.01
+        rec.truth_t.append(t)
+        rec.truth_height.append(0.3)
+        rec.truth_tilt.append(0.0)
+        rec.truth_v_body.append(np.array([0.45 if i % 2 else 0.55, 0.0, 0.0]))
+        rec.truth_w_body.append(np.zeros(3))
+    rec.locomotion_start_s = 2.0
+    rec.mpc_solve_ms = [0.4] * 99 + [2.0]
+    rec.mpc_count, rec.lowcmd_count, rec.policy_count = 5000, 5000, 500
+    s = summarize(rec, controller="mpc_pd", mode="lockstep", command=(0.5, 0.0, 0.0),
+                  sim_duration_s=10.0, wall_s=20.0, bridge_stats={}, bag=None)
+    for key in ("controller", "mode", "duration_s", "fell", "fall_time_s", "rmse_vx", "rmse_vy",
+                "rmse_wz", "rtf", "mpc_cycle_ms_p50", "mpc_cycle_ms_p99", "mpc_rate_hz",
+                "policy_rate_hz", "llc_rate_hz", "estimator_vel_rmse", "deadline_misses", "bag"):
+        assert key in s
+    assert s["fell"] is False and s["rtf"] == 0.5
+    assert s["rmse_vx"] == pytest.approx(0.05)  # +-0.05 alternating from t = 3 s on
+    assert s["mpc_rate_hz"] == 500 and s["policy_rate_hz"] == 50 and s["llc_rate_hz"] == 500
+    assert s["mpc_cycle_ms_p50"] == pytest.approx(0.4)
+    assert "did not fall" in describe(s)
