@@ -8,9 +8,10 @@
 3. (wheels only) the wheels' CMake export files, which name the wheel build
    machine's interpreter (``/opt/python/cp311-cp311/...``), point at this venv;
 4. the colcon workspace ``ros2_ws/`` is built from the packages under ``src/``
-   (per package, only when its build inputs changed: package.xml, CMakeLists.txt,
-   setup.py/cfg, resource/, msg/ ...; Python sources are symlink-installed, so
-   editing them needs no rebuild);
+   (per package, only when one of its files changed: package.xml, CMakeLists.txt,
+   setup.py/cfg, msg/, config/, and the Python sources, which are installed as
+   copies: colcon's ``--symlink-install`` relies on ``setup.py develop``, which
+   setuptools >= 80 no longer provides, and torch needs setuptools >= 77.0.3);
 5. the process runs inside that environment (it re-executes itself with the
    venv's interpreter and the workspace's ``local_setup.bash`` environment).
 
@@ -50,6 +51,9 @@ SUPPORTED_PYTHONS = ((3, 10), (3, 11), (3, 12), (3, 13))
 #: Files of a package whose change requires ``colcon build`` of that package.
 BUILD_INPUT_NAMES = ("package.xml", "CMakeLists.txt", "setup.py", "setup.cfg")
 BUILD_INPUT_DIRS = ("msg", "srv", "action", "resource", "launch", "config")
+BUILD_INPUT_SUFFIXES = (".py", ".xml", ".yaml", ".msg", ".srv", ".pt", ".onnx", ".json")
+#: Bump when the way the workspace is built changes (forces a clean rebuild).
+WORKSPACE_LAYOUT = 2  # 2: copies instead of --symlink-install
 
 #: Wheel-built CMake exports name this interpreter; rewritten to the venv's.
 WHEEL_BUILD_PYTHON = "/opt/python/cp311-cp311"
@@ -187,6 +191,10 @@ def _ensure_venv() -> bool:
     for lock in locks:
         cmd += ["-r", str(lock)]
     if _run_logged(cmd, log, heartbeat="pip is installing") != 0:
+        if "ResolutionImpossible" in log.read_text(errors="replace"):
+            _fail("installing the pinned dependencies", log,
+                  "the pins in requirements/*.lock conflict with each other (see above); "
+                  "fix the lock files")
         _fail("installing the pinned dependencies", log,
               "check the network access to the package index, then rerun; "
               f"to start over delete {venv_dir().relative_to(REPO_ROOT)}/")
@@ -234,7 +242,10 @@ def _package_build_key(directory: Path) -> str:
     inputs = [directory / name for name in BUILD_INPUT_NAMES if (directory / name).exists()]
     for sub in BUILD_INPUT_DIRS:
         inputs += [p for p in (directory / sub).rglob("*") if p.is_file()]
-    return _hash_files(inputs)
+    # The Python package itself (installed as a copy), without caches.
+    inputs += [p for p in directory.rglob("*")
+               if p.is_file() and p.suffix in BUILD_INPUT_SUFFIXES and "__pycache__" not in p.parts]
+    return _hash_files(sorted(set(inputs)))
 
 
 def _build_env() -> dict[str, str]:
@@ -258,6 +269,11 @@ def _ensure_workspace(force_repair: bool) -> list[str]:
             _say(f"repaired {fixed} ROS wheel CMake export files (interpreter paths -> this venv)")
     packages = _package_dirs()
     stamp = _read_stamp("workspace")
+    if stamp and stamp.get("layout") != WORKSPACE_LAYOUT:
+        _say("the workspace layout changed: rebuilding ros2_ws from scratch")
+        for sub in ("build", "install", "log"):
+            shutil.rmtree(WORKSPACE / sub, ignore_errors=True)
+        stamp = {}
     built = stamp.get("packages", {})
     install = WORKSPACE / "install"
     keys = {name: _package_build_key(d) for name, d in packages.items()}
@@ -272,7 +288,8 @@ def _ensure_workspace(force_repair: bool) -> list[str]:
         shutil.rmtree(install / name, ignore_errors=True)
         shutil.rmtree(WORKSPACE / "build" / name, ignore_errors=True)
     if not stale:
-        _write_stamp("workspace", {"packages": keys, "venv": _read_stamp("venv").get("key")})
+        _write_stamp("workspace", {"packages": keys, "venv": _read_stamp("venv").get("key"),
+                                   "layout": WORKSPACE_LAYOUT})
         return []
     log = STATE_DIR / "colcon.log"
     log.write_text("")
@@ -280,7 +297,7 @@ def _ensure_workspace(force_repair: bool) -> list[str]:
     WORKSPACE.mkdir(exist_ok=True)
     cmd = [str(venv_dir() / "bin" / "colcon"), "--log-base", str(WORKSPACE / "log"), "build",
            "--base-paths", str(SRC_DIR), "--build-base", str(WORKSPACE / "build"),
-           "--install-base", str(install), "--symlink-install",
+           "--install-base", str(install),
            "--event-handlers", "console_cohesion+", "--packages-select", *stale,
            "--cmake-args", f"-DPython3_EXECUTABLE={venv_python()}", "-DBUILD_TESTING=OFF"]
     if not (venv_dir() / "bin" / "colcon").exists():
@@ -289,7 +306,8 @@ def _ensure_workspace(force_repair: bool) -> list[str]:
         _fail("colcon build", log,
               "read the compiler/rosidl error above (a .msg syntax error names its file and line); "
               "fix it and rerun. To rebuild from scratch: rm -rf ros2_ws/build ros2_ws/install")
-    _write_stamp("workspace", {"packages": keys, "venv": _read_stamp("venv").get("key")})
+    _write_stamp("workspace", {"packages": keys, "venv": _read_stamp("venv").get("key"),
+                               "layout": WORKSPACE_LAYOUT})
     return stale
 
 
@@ -308,6 +326,7 @@ def runtime_env() -> dict[str, str]:
     for noise in ("SHLVL", "_", "OLDPWD", "PWD"):
         result.pop(noise, None)
     result[READY_FLAG] = "1"
+    result["GO2_REPO_ROOT"] = str(REPO_ROOT)  # where runs/, data/ and trained policies live
     result.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
     # Keep DDS discovery on this machine (loopback) unless the user asks otherwise:
     # the simulated stack has no reason to talk to the network.

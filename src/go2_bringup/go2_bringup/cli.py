@@ -23,7 +23,7 @@ from rclpy.executors import SingleThreadedExecutor
 from go2_common.scenario import ScenarioError, parse_scenario
 from go2_bringup.launcher import LaunchError, NodeSpec, ProcessGroup
 from go2_bringup.monitor import RunMonitor
-from go2_bringup.summary import describe, summarize
+from go2_bringup.summary import describe, fall_time, summarize
 
 CONTROLLERS = ("ours", "baseline", "baseline_dr", "mpc_pd")
 #: Node name (as in ``ros2 node list``) of each process, for the start-up wait.
@@ -34,7 +34,16 @@ AFTER_FALL_S = 1.0
 
 
 def _repo_root() -> Path:
-    return Path(os.environ.get("GO2_REPO_ROOT", Path(__file__).resolve().parents[3]))
+    """The checkout (set by scripts/project_env.py); runs/ and trained policies live there."""
+    root = os.environ.get("GO2_REPO_ROOT")
+    return Path(root) if root else Path.cwd()
+
+
+def _config_file(package: str) -> Path:
+    """The installed default parameter file of a node package (share/<pkg>/config/<pkg>.yaml)."""
+    from ament_index_python.packages import get_package_share_directory  # noqa: PLC0415
+
+    return Path(get_package_share_directory(package)) / "config" / f"{package}.yaml"
 
 
 def trained_policy(controller: str) -> Path | None:
@@ -76,9 +85,9 @@ def _node_specs(args, controller: str) -> list[NodeSpec]:
     common = {"mode": args.mode}
     specs = [
         NodeSpec("estimator", "state_estimator_node", "state_estimator_node",
-                 root / "src/state_estimator_node/config/state_estimator_node.yaml",
+                 _config_file("state_estimator_node"),
                  {**common, "use_sim_time": True, "llc.controller": controller}),
-        NodeSpec("ccmpc", "ccmpc_node", "ccmpc_node", root / "src/ccmpc_node/config/ccmpc_node.yaml",
+        NodeSpec("ccmpc", "ccmpc_node", "ccmpc_node", _config_file("ccmpc_node"),
                  {**common, "use_sim_time": True, "cmd_vel": list(args.cmd_vel)}),
     ]
     if controller != "mpc_pd":
@@ -88,7 +97,7 @@ def _node_specs(args, controller: str) -> list[NodeSpec]:
                               f"(expected src/policy_node/policies/{controller}/policy.pt); "
                               "train one with scripts/train_policy.py or use --controller mpc_pd")
         specs.append(NodeSpec("policy", "policy_node", "policy_node",
-                              root / "src/policy_node/config/policy_node.yaml",
+                              _config_file("policy_node"),
                               {**common, "use_sim_time": True, "policy_path": str(policy),
                                "cmd_vel": list(args.cmd_vel)}))
     bridge_params = {**common, "duration_s": float(args.duration), "scenario": scenario_spec,
@@ -96,7 +105,7 @@ def _node_specs(args, controller: str) -> list[NodeSpec]:
     if args.render:
         bridge_params["render_path"] = str(Path(args.render).resolve())
     specs.append(NodeSpec("bridge", "sim_bridge_node", "sim_bridge_node",
-                          root / "src/sim_bridge_node/config/sim_bridge_node.yaml", bridge_params))
+                          _config_file("sim_bridge_node"), bridge_params))
     return specs
 
 
@@ -184,6 +193,7 @@ def main(argv: list[str]) -> int:
 
 def _run(monitor: RunMonitor, executor, group: ProcessGroup, duration: float) -> int:
     """Spin until the bridge finished (``--duration``), a fall, or a crashed node."""
+    fall_seen = None
     while True:
         monitor.spin_ticks(0.05, executor)
         monitor.spin_others(executor)
@@ -195,12 +205,9 @@ def _run(monitor: RunMonitor, executor, group: ProcessGroup, duration: float) ->
         if group.exited("bridge"):
             return 0 if group.procs["bridge"].returncode == 0 else 1
         rec = monitor.record
-        if rec.truth_t:
-            from go2_bringup.summary import fall_time  # noqa: PLC0415
-
-            fell = fall_time(rec.truth_t[-1:], rec.truth_height[-1:], rec.truth_tilt[-1:])
-            if fell is not None and not hasattr(monitor, "_fall_seen"):
-                monitor._fall_seen = fell
-            if hasattr(monitor, "_fall_seen") and rec.truth_t[-1] > monitor._fall_seen + AFTER_FALL_S:
-                print(f"bringup: the robot fell at t = {monitor._fall_seen:.2f} s; ending the run")
-                return 0
+        if rec.truth_t and fall_seen is None:
+            fall_seen = fall_time(rec.truth_t[-1:], rec.truth_height[-1:], rec.truth_tilt[-1:],
+                                  rec.locomotion_start_s)
+        if fall_seen is not None and rec.truth_t[-1] > fall_seen + AFTER_FALL_S:
+            print(f"bringup: the robot fell at t = {fall_seen:.2f} s; ending the run")
+            return 0

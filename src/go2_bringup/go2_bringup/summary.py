@@ -38,9 +38,15 @@ class RunRecord:
     controller_states: list = dataclasses.field(default_factory=list)  #: (t, state, reason)
 
 
-def fall_time(t: np.ndarray, height: np.ndarray, tilt: np.ndarray) -> float | None:
-    """First time the base is below FALL_HEIGHT_M or tilted beyond FALL_TILT_RAD, else None."""
-    fallen = (np.asarray(height) < FALL_HEIGHT_M) | (np.asarray(tilt) > FALL_TILT_RAD)
+def fall_time(t: np.ndarray, height: np.ndarray, tilt: np.ndarray,
+              after_s: float | None = 0.0) -> float | None:
+    """First time >= ``after_s`` the base is below FALL_HEIGHT_M or tilted beyond
+    FALL_TILT_RAD, else None.  The robot starts lying (base ~0.12 m), so callers pass
+    the start of locomotion as ``after_s``; None means "not standing yet": no fall."""
+    if after_s is None:
+        return None
+    fallen = ((np.asarray(height) < FALL_HEIGHT_M) | (np.asarray(tilt) > FALL_TILT_RAD)) \
+        & (np.asarray(t) >= after_s)
     idx = np.flatnonzero(fallen)
     return float(np.asarray(t)[idx[0]]) if idx.size else None
 
@@ -71,8 +77,8 @@ def summarize(record: RunRecord, *, controller: str, mode: str, command: tuple[f
               sim_duration_s: float, wall_s: float, bridge_stats: dict, bag: str | None) -> dict:
     """The JSON summary of issue 6 (keys fixed; None where a figure is not available)."""
     t = np.asarray(record.truth_t)
-    fell_at = fall_time(t, record.truth_height, record.truth_tilt) if t.size else None
     start = record.locomotion_start_s
+    fell_at = fall_time(t, record.truth_height, record.truth_tilt, start) if t.size else None
     v = np.asarray(record.truth_v_body).reshape(-1, 3)
     w = np.asarray(record.truth_w_body).reshape(-1, 3)
     rmse = {}

@@ -47,3 +47,42 @@ def declare_config(node: Node, default: T) -> T:
             node.declare_parameter(name, value)
     values = {name: node.get_parameter(name).value for name in flat}
     return config_from_dict(type(default), unflatten(values))
+
+
+def run_tick_node(node_factory, args=None) -> None:
+    """``main()`` of a node with a ``run(executor)`` loop: init, run, clean shutdown.
+
+    rclpy's own signal handler is replaced: SIGINT and SIGTERM raise
+    KeyboardInterrupt in the loop, so the node can log its final statistics
+    while its context is still valid, then it is destroyed and rclpy shut down.
+    """
+    import signal  # noqa: PLC0415
+
+    import rclpy  # noqa: PLC0415
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor  # noqa: PLC0415
+    from rclpy.signals import SignalHandlerOptions  # noqa: PLC0415
+
+    def _interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, _interrupt)
+    signal.signal(signal.SIGTERM, _interrupt)
+    node = None
+    try:
+        node = node_factory()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        node.run(executor)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        if node is not None:
+            stats = getattr(node, "stats", None)
+            if stats is not None:
+                node.get_logger().info(f"stopped: {stats}")
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()

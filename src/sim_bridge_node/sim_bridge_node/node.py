@@ -24,13 +24,13 @@ import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rosgraph_msgs.msg import Clock
 
 from go2_common import constants as C
 from go2_common import conversions as cv
 from go2_common.fast_cdr import CdrLayoutError, decode_lowcmd, encode_lowstate
-from go2_common.ros_support import CONTROL_QOS, STREAM_QOS, declare_config
+from go2_common.ros_support import CONTROL_QOS, STREAM_QOS, declare_config, run_tick_node
 from go2_common.scenario import parse_scenario
 from go2_common.tick_node import TickNode
 from go2_common.types import GroundTruthData
@@ -283,20 +283,7 @@ class SimBridgeNode(TickNode):
 
 
 def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = SimBridgeNode()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        node.run(executor)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+    run_tick_node(SimBridgeNode, args)
 
 
 if __name__ == "__main__":

@@ -9,11 +9,10 @@ so the lockstep tick rate it achieves is the bridge's own real-time factor.
 from __future__ import annotations
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
 from go2_common import constants as C
 from go2_common.fast_cdr import decode_lowstate, encode_lowcmd
-from go2_common.ros_support import CONTROL_QOS
+from go2_common.ros_support import CONTROL_QOS, run_tick_node
 from go2_common.tick_node import TickNode
 from go2_common.types import MotorCommand
 from go2_msgs.msg import LowCmd, LowState
@@ -42,17 +41,7 @@ class LowCmdResponder(TickNode):
 
 
 def main(args=None) -> None:
-    rclpy.init(args=args)
-    try:
-        node = LowCmdResponder()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        node.run(executor)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if rclpy.ok():
-            rclpy.shutdown()
+    run_tick_node(LowCmdResponder, args)
 
 
 if __name__ == "__main__":

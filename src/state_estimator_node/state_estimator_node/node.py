@@ -24,12 +24,11 @@ from typing import Literal
 
 import rclpy
 from nav_msgs.msg import Odometry
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from std_msgs.msg import String
 
 from go2_common import conversions as cv
 from go2_common.fast_cdr import CdrLayoutError, decode_lowstate, encode_lowcmd
-from go2_common.ros_support import CONTROL_QOS, LATCHED_QOS, STREAM_QOS, declare_config
+from go2_common.ros_support import CONTROL_QOS, LATCHED_QOS, STREAM_QOS, declare_config, run_tick_node
 from go2_common.tick_node import TickNode
 from go2_msgs.msg import EstimatedState, LowCmd, LowState, MpcOutput, PolicyAction
 from state_estimator_node.config import StateEstimatorConfig
@@ -178,21 +177,7 @@ class StateEstimatorNode(TickNode):
 
 
 def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = StateEstimatorNode()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        node.run(executor)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.get_logger().info(f"stopped: {node.stats}")
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+    run_tick_node(StateEstimatorNode, args)
 
 
 if __name__ == "__main__":

@@ -16,6 +16,9 @@ def test_fall_time_is_the_first_low_or_tilted_sample():
     assert fall_time(t, [0.3, 0.3, 0.3, 0.3], [0.0, 0.1, 0.2, 0.3]) is None
     assert fall_time(t, [0.3, 0.3, 0.10, 0.3], [0.0, 0.0, 0.0, 0.0]) == 0.2
     assert fall_time(t, [0.3, 0.3, 0.3, 0.3], [0.0, math.radians(61), 0.0, 0.0]) == 0.1
+    # Lying at the start is not a fall: only samples from after_s on count.
+    assert fall_time(t, [0.10, 0.3, 0.3, 0.10], [0.0] * 4, after_s=0.1) == 0.3
+    assert fall_time(t, [0.10] * 4, [0.0] * 4, after_s=None) is None
 
 
 def test_velocity_rmse_over_the_window():

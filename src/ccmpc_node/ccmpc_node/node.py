@@ -1,0 +1,141 @@
+"""ROS 2 node of the chance-constrained MPC (500 Hz).
+
+Topics:
+  subscribes /state_estimate (go2_msgs/EstimatedState), /lowstate (go2_msgs/LowState,
+             for the measured joint positions of the same tick), /cmd_vel
+             (geometry_msgs/Twist, latched QoS; clamped to the dataset grid with a warning)
+  publishes  /ccmpc/output (go2_msgs/MpcOutput): one per estimate tick k, tagged k
+
+The MPC solves for tick k once it has both the estimate and the LowState of k.
+In ``lockstep`` mode every tick is solved in order; in ``realtime`` mode a
+backlog is skipped to the newest tick (each skipped tick counts as a deadline
+miss).  The controller itself never raises: failures give fallback outputs with
+their status (go2_msgs/MpcOutput.STATUS_*).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Literal
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import Twist
+
+from go2_common import conversions as cv
+from go2_common.fast_cdr import CdrLayoutError, decode_lowstate
+from go2_common.kinematics import Go2Model
+from go2_common.ros_support import CONTROL_QOS, LATCHED_QOS, declare_config, run_tick_node
+from go2_common.tick_node import TickNode
+from go2_msgs.msg import EstimatedState, LowState, MpcOutput
+from ccmpc_node.config import CcmpcConfig
+from ccmpc_node.controller import BaseState, CcmpcController
+
+#: Keep this many ticks of unmatched LowStates / estimates (a few are in flight at most).
+_MAX_BUFFER = 50
+
+
+@dataclasses.dataclass
+class CcmpcNodeConfig:
+    mode: Literal["lockstep", "realtime"] = "lockstep"
+    #: Initial velocity command (vx m/s, vy m/s, wz rad/s, body frame) until /cmd_vel arrives.
+    cmd_vel: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+
+class CcmpcNode(TickNode):
+    def __init__(self, **node_kwargs) -> None:
+        super().__init__("ccmpc", **node_kwargs)
+        self.node_cfg: CcmpcNodeConfig = declare_config(self, CcmpcNodeConfig())
+        self.controller = CcmpcController.from_model(declare_config(self, CcmpcConfig()), Go2Model())
+        self.command = np.array(self.node_cfg.cmd_vel, dtype=float)
+        self._check_command_clamp()
+        self._pub = self.create_publisher(MpcOutput, "/ccmpc/output", CONTROL_QOS)
+        self.create_tick_subscription(EstimatedState, "/state_estimate", self._on_estimate, CONTROL_QOS)
+        self.create_tick_subscription(LowState, "/lowstate", self._on_lowstate, CONTROL_QOS, raw=True)
+        self.create_subscription(Twist, "/cmd_vel", self._on_cmd_vel, LATCHED_QOS)
+        self._q_by_tick: dict[int, np.ndarray] = {}
+        self._estimates: dict[int, object] = {}
+        self.stats = {"solved": 0, "fallbacks": 0, "skipped_ticks": 0, "undecodable_lowstates": 0}
+        self.get_logger().info(
+            f"{self.node_cfg.mode} CCMPC: {'chance-constrained' if self.controller.cfg.chance.chance_constrained else 'nominal'}, "
+            f"horizon {self.controller.cfg.mpc.horizon} x {self.controller.cfg.mpc.dt} s, "
+            f"command {self.command.tolist()}")
+
+    # ------------------------------------------------------------------ inputs
+
+    def _on_cmd_vel(self, msg: Twist) -> None:
+        command = np.array([msg.linear.x, msg.linear.y, msg.angular.z])
+        if not np.all(np.isfinite(command)):
+            self.get_logger().warn(f"ignored /cmd_vel with NaN/inf: {command.tolist()}")
+            return
+        self.command = command
+        self._check_command_clamp()
+
+    def _check_command_clamp(self) -> None:
+        clamped, was_clamped = self.controller.clamp_command(self.command)
+        if was_clamped:
+            self.get_logger().warn(
+                f"command {self.command.tolist()} is outside the dataset grid "
+                f"(vx [-0.5, 1], vy [-0.5, 0.5], wz [-1, 1]); using {np.round(clamped, 3).tolist()}")
+
+    def _on_lowstate(self, raw: bytes) -> None:
+        try:
+            state = decode_lowstate(raw)
+        except CdrLayoutError as exc:
+            self.stats["undecodable_lowstates"] += 1
+            self.get_logger().warn(f"undecodable /lowstate ignored: {exc}", throttle_duration_sec=1.0)
+            return
+        self._q_by_tick[state.tick] = state.q
+        self._prune(self._q_by_tick)
+        self._solve_ready()
+
+    def _on_estimate(self, msg: EstimatedState) -> None:
+        est = cv.estimated_state_from_msg(msg)
+        self._estimates[est.tick] = est
+        self._prune(self._estimates)
+        self._solve_ready()
+
+    @staticmethod
+    def _prune(buffer: dict) -> None:
+        while len(buffer) > _MAX_BUFFER:
+            buffer.pop(min(buffer))
+
+    # ------------------------------------------------------------------ solve
+
+    def _solve_ready(self) -> None:
+        ready = sorted(t for t in self._estimates if t in self._q_by_tick)
+        if not ready:
+            return
+        if self.node_cfg.mode == "realtime" and len(ready) > 1:
+            self.stats["skipped_ticks"] += len(ready) - 1
+            for tick in ready[:-1]:
+                self._estimates.pop(tick)
+            ready = ready[-1:]
+        for tick in ready:
+            est = self._estimates.pop(tick)
+            q = self._q_by_tick.pop(tick)
+            for old in [t for t in self._q_by_tick if t < tick]:
+                self._q_by_tick.pop(old)
+            out = self.controller.step(BaseState.from_estimate(est), q, self.command, est.stamp)
+            record = out.to_record(tick, est.stamp)
+            record.solve_time_ms = 1e3 * out.cycle_time_s  # end-to-end: state in -> tau_ff out
+            self._pub.publish(cv.mpc_output_to_msg(record))
+            if out.status.is_fallback:
+                self.stats["fallbacks"] += 1
+                self.get_logger().warn(f"tick {tick}: MPC fallback ({out.status.name}: {out.detail})",
+                                       throttle_duration_sec=1.0)
+            else:
+                self.stats["solved"] += 1
+
+    def run(self, executor) -> None:
+        while rclpy.ok():
+            self.spin_ticks(0.05, executor)
+            self.spin_others(executor)
+
+
+def main(args=None) -> None:
+    run_tick_node(CcmpcNode, args)
+
+
+if __name__ == "__main__":
+    main()
