@@ -15,9 +15,6 @@ their status (go2_msgs/MpcOutput.STATUS_*).
 
 from __future__ import annotations
 
-import dataclasses
-from typing import Literal
-
 import numpy as np
 import rclpy
 from geometry_msgs.msg import Twist
@@ -29,17 +26,11 @@ from go2_common.ros_support import CONTROL_QOS, LATCHED_QOS, declare_config, run
 from go2_common.tick_node import TickNode
 from go2_msgs.msg import EstimatedState, LowState, MpcOutput
 from ccmpc_node.config import CcmpcConfig
+from ccmpc_node.node_config import CcmpcNodeConfig
 from ccmpc_node.controller import BaseState, CcmpcController
 
 #: Keep this many ticks of unmatched LowStates / estimates (a few are in flight at most).
 _MAX_BUFFER = 50
-
-
-@dataclasses.dataclass
-class CcmpcNodeConfig:
-    mode: Literal["lockstep", "realtime"] = "lockstep"
-    #: Initial velocity command (vx m/s, vy m/s, wz rad/s, body frame) until /cmd_vel arrives.
-    cmd_vel: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 
 class CcmpcNode(TickNode):

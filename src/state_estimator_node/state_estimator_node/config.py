@@ -248,3 +248,24 @@ class StateEstimatorConfig:
 def load_state_estimator_config(path: str | Path, node_name: str | None = None) -> StateEstimatorConfig:
     """Load ``StateEstimatorConfig`` from the ``ros__parameters`` of a node YAML file."""
     return load_config(StateEstimatorConfig, path, node_name)
+
+
+@dataclasses.dataclass
+class TimingConfig:
+    """How the node lines up its inputs in time (see state_estimator_node/node.py)."""
+
+    mode: Literal["lockstep", "realtime"] = "lockstep"
+    #: The LLC at tick k uses the MPC output of tick k - this (the MPC solves in parallel).
+    mpc_latency_ticks: int = 1
+    #: ... and the policy action of the last policy tick <= k - this.
+    policy_latency_ticks: int = 1
+    #: Policy period in ticks (50 Hz at 500 Hz ticks).
+    policy_period_ticks: int = 10
+    #: Lockstep: wall time to wait for a tick's due inputs before going on without them, s.
+    input_timeout_s: float = 2.0
+
+    def __post_init__(self) -> None:
+        if self.mpc_latency_ticks < 1 or self.policy_latency_ticks < 1:
+            raise ValueError("latencies must be >= 1 tick (the inputs are computed in parallel)")
+        if self.policy_period_ticks < 1 or not self.input_timeout_s > 0:
+            raise ValueError("policy_period_ticks must be >= 1 and input_timeout_s > 0")

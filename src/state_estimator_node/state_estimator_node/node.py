@@ -18,9 +18,7 @@ counts the inputs that were late (deadline misses).
 
 from __future__ import annotations
 
-import dataclasses
 import time
-from typing import Literal
 
 import rclpy
 from nav_msgs.msg import Odometry
@@ -31,29 +29,8 @@ from go2_common.fast_cdr import CdrLayoutError, decode_lowstate, encode_lowcmd
 from go2_common.ros_support import CONTROL_QOS, LATCHED_QOS, STREAM_QOS, declare_config, run_tick_node
 from go2_common.tick_node import TickNode
 from go2_msgs.msg import EstimatedState, LowCmd, LowState, MpcOutput, PolicyAction
-from state_estimator_node.config import StateEstimatorConfig
+from state_estimator_node.config import StateEstimatorConfig, TimingConfig
 from state_estimator_node.core import ControlCore
-
-
-@dataclasses.dataclass
-class TimingConfig:
-    """How the node lines up its inputs (see the module docstring)."""
-
-    mode: Literal["lockstep", "realtime"] = "lockstep"
-    #: The LLC at tick k uses the MPC output of tick k - this (the MPC solves in parallel).
-    mpc_latency_ticks: int = 1
-    #: ... and the policy action of the last policy tick <= k - this.
-    policy_latency_ticks: int = 1
-    #: Policy period in ticks (50 Hz at 500 Hz ticks).
-    policy_period_ticks: int = 10
-    #: Lockstep: wall time to wait for a tick's due inputs before going on without them, s.
-    input_timeout_s: float = 2.0
-
-    def __post_init__(self) -> None:
-        if self.mpc_latency_ticks < 1 or self.policy_latency_ticks < 1:
-            raise ValueError("latencies must be >= 1 tick (the inputs are computed in parallel)")
-        if self.policy_period_ticks < 1 or not self.input_timeout_s > 0:
-            raise ValueError("policy_period_ticks must be >= 1 and input_timeout_s > 0")
 
 
 class StateEstimatorNode(TickNode):
