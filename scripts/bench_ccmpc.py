@@ -1,0 +1,103 @@
+#!/usr/bin/env python3
+"""Benchmark the CCMPC end to end (state in -> tau_ff out) on a synthetic trot.
+
+A closed-loop roll-out of the controller on the nonlinear single-rigid-body
+model at 500 Hz (``ccmpc_node.rollout.SrbdRollout``) with a varying command
+(forward speed ramp, lateral and turning components), once with the nominal
+MPC and once with the chance-constrained MPC.  Timed per call: the whole
+``CcmpcController.step`` (gait, foot planning, IK, matrix updates, chance
+tightening, OSQP, ``tau_ff`` through the pinocchio model).  The simulator and
+the generation of the "measured" joint angles are outside the timed region.
+
+Prints ONE JSON line::
+
+    {"cycles": 2000, "rate_hz": 500, "nominal": {"median_ms": .., "p99_ms": ..,
+     "max_ms": .., "iter_median": .., "iter_p99": .., "solve_median_ms": ..,
+     "fallbacks": ..}, "chance_constrained": {...}, "warmup": .., "loadavg": [..]}
+
+Usage: ``python scripts/bench_ccmpc.py [--cycles 2000] [--warmup 100]``
+(run from the repository root; it puts ``src/go2_common`` and
+``src/ccmpc_node`` on the path itself).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+for pkg in ("go2_common", "ccmpc_node"):
+    path = str(ROOT / "src" / pkg)
+    if path not in sys.path:
+        sys.path.insert(0, path)
+
+import numpy as np  # noqa: E402
+
+from ccmpc_node.config import CcmpcConfig  # noqa: E402
+from ccmpc_node.controller import CcmpcController  # noqa: E402
+from ccmpc_node.rollout import SrbdRollout  # noqa: E402
+
+RATE_HZ = 500
+DT = 1.0 / RATE_HZ
+
+
+def command_at(t: float) -> np.ndarray:
+    """Synthetic command schedule: ramp to 0.8 m/s, some lateral and turning motion."""
+    vx = min(0.8, 0.4 * t)
+    vy = 0.2 * np.sin(0.5 * t)
+    wz = 0.5 * np.sin(0.3 * t)
+    return np.array([vx, vy, wz])
+
+
+def run(chance_constrained: bool, cycles: int, warmup: int) -> dict:
+    cfg = CcmpcConfig()
+    cfg.chance.chance_constrained = chance_constrained
+    ctrl = CcmpcController.from_model(cfg)
+    ro = SrbdRollout(ctrl, command_at(0.0))
+    times, iters, solve, statuses = [], [], [], []
+    for i in range(warmup + cycles):
+        ro.command = command_at(ro.t)
+        base = ro.base_state()
+        t0 = time.perf_counter()
+        out = ctrl.step(base, ro.q, ro.command, ro.t)
+        t1 = time.perf_counter()
+        if i >= warmup:
+            times.append(t1 - t0)
+            iters.append(out.iterations)
+            solve.append(out.solve_time_s)
+            statuses.append(int(out.status))
+        ro.advance(out, DT)
+    ms = np.asarray(times) * 1e3
+    it = np.asarray(iters)
+    return {
+        "median_ms": round(float(np.median(ms)), 4),
+        "p99_ms": round(float(np.percentile(ms, 99)), 4),
+        "max_ms": round(float(ms.max()), 4),
+        "iter_median": float(np.median(it)),
+        "iter_p99": float(np.percentile(it, 99)),
+        "solve_median_ms": round(float(np.median(solve)) * 1e3, 4),
+        "fallbacks": int(sum(s >= 2 for s in statuses)),
+        "final_speed_mps": round(float(np.linalg.norm(ro.state.lin_vel[:2])), 3),
+        "final_height_m": round(float(ro.state.position[2]), 4),
+    }
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--cycles", type=int, default=2000)
+    ap.add_argument("--warmup", type=int, default=100)
+    args = ap.parse_args()
+    result = {"cycles": args.cycles, "rate_hz": RATE_HZ, "warmup": args.warmup}
+    result["nominal"] = run(False, args.cycles, args.warmup)
+    result["chance_constrained"] = run(True, args.cycles, args.warmup)
+    result["loadavg"] = [round(x, 2) for x in os.getloadavg()]
+    print(json.dumps(result))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

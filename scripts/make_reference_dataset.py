@@ -1,0 +1,75 @@
+#!/usr/bin/env python3
+"""Generate the CCMPC reference dataset over the paper's command grid.
+
+One gait cycle per command (vx in [-0.5, 1], vy in [-0.5, 0.5], wz in [-1, 1],
+step 0.1: 3696 commands x 20 steps) rolled out on the single-rigid-body model
+from the desired state; schema in ``ccmpc_node/dataset.py``.  The robot's mass
+and inertia come from the pinocchio model of the packaged MJCF.
+
+Usage (from the repository root)::
+
+    python scripts/make_reference_dataset.py [--out data/reference_dataset.npz]
+        [--nominal] [--config ccmpc.yaml] [--step 0.1] [--no-progress]
+
+Prints the output path, size, sha256 and the generation time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+for pkg in ("go2_common", "ccmpc_node"):
+    path = str(ROOT / "src" / pkg)
+    if path not in sys.path:
+        sys.path.insert(0, path)
+
+from go2_common.config import load_config  # noqa: E402
+
+from ccmpc_node.config import CcmpcConfig  # noqa: E402
+from ccmpc_node.controller import CcmpcController  # noqa: E402
+from ccmpc_node.dataset import command_grid, dataset_meta, generate_reference_dataset, save_dataset  # noqa: E402
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--out", default=str(ROOT / "data" / "reference_dataset.npz"))
+    ap.add_argument("--config", help="ros__parameters YAML of the CCMPC node (default: built-in defaults)")
+    ap.add_argument("--nominal", action="store_true", help="nominal MPC instead of chance-constrained")
+    ap.add_argument("--step", type=float, default=0.1, help="grid step (default 0.1)")
+    ap.add_argument("--no-progress", action="store_true")
+    args = ap.parse_args()
+
+    cfg = load_config(CcmpcConfig, args.config) if args.config else CcmpcConfig()
+    if args.nominal:
+        cfg.chance.chance_constrained = False
+    ctrl = CcmpcController.from_model(cfg)
+    lim = cfg.command_limits
+    gx, gy, gw, cmds = command_grid(lim.vx, lim.vy, lim.wz, args.step)
+    t0 = time.time()
+    data = generate_reference_dataset(ctrl, cmds, (gx, gy, gw), progress=not args.no_progress)
+    elapsed = time.time() - t0
+    fallbacks = int((data["status"] >= 2).sum())
+    # (No timing in the stored meta: the file is a pure function of code + config.)
+    meta = dataset_meta(ctrl, grid_step=args.step, fallback_steps=fallbacks)
+    digest = save_dataset(args.out, data, meta)
+    out = Path(args.out)
+    print(json.dumps({
+        "path": str(out),
+        "commands": int(cmds.shape[0]),
+        "steps_per_cycle": int(data["time"].size),
+        "size_bytes": out.stat().st_size,
+        "sha256": digest,
+        "generation_time_s": round(elapsed, 1),
+        "fallback_steps": fallbacks,
+        "chance_constrained": cfg.chance.chance_constrained,
+    }))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

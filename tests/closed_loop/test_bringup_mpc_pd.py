@@ -1,0 +1,55 @@
+"""Closed loop through the whole ROS stack: ``bringup.py --controller mpc_pd``.
+
+The real bridge, estimator + LLC and CCMPC run as processes in lockstep; the
+Go2 stands up from lying and trots at 0.5 m/s on flat ground.  The numbers
+come from the run summary (ground truth of the bridge, never seen by the
+controllers).
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+pytestmark = [pytest.mark.dds, pytest.mark.closed_loop]
+
+REPO_ROOT = Path(__file__).resolve().parents[2]
+
+
+def _bringup(tmp_path: Path, *args: str, timeout: float = 600.0) -> dict:
+    summary = tmp_path / "summary.json"
+    run = subprocess.run([sys.executable, str(REPO_ROOT / "scripts" / "bringup.py"), *args,
+                          "--summary", str(summary)], capture_output=True, text=True,
+                         timeout=timeout, check=False)
+    assert run.returncode == 0, run.stdout[-4000:] + run.stderr[-4000:]
+    return json.loads(summary.read_text())
+
+
+@pytest.fixture(scope="module")
+def trot_summary(tmp_path_factory) -> dict:
+    return _bringup(tmp_path_factory.mktemp("trot"), "--controller", "mpc_pd", "--duration", "10")
+
+
+def test_mpc_pd_trots_without_falling(trot_summary):
+    s = trot_summary
+    assert s["controller"] == "mpc_pd" and s["mode"] == "lockstep"
+    assert s["locomotion_start_s"] is not None and s["locomotion_start_s"] < 4.0
+    assert s["fell"] is False
+    assert s["duration_s"] == pytest.approx(10.0, abs=0.01)
+
+
+def test_summary_carries_rmse_and_rates(trot_summary):
+    s = trot_summary
+    for key in ("rmse_vx", "rmse_vy", "rmse_wz", "estimator_vel_rmse", "mpc_cycle_ms_p50",
+                "mpc_cycle_ms_p99", "rtf"):
+        assert isinstance(s[key], float), key
+    # Every tick has its MPC output and its LowCmd (500 Hz in sim time).
+    assert s["mpc_rate_hz"] == pytest.approx(500.0, rel=0.02)
+    assert s["llc_rate_hz"] == pytest.approx(500.0, rel=0.02)
+    assert s["mpc_fallbacks"] == 0
+    # The trot tracks the command (issue 5 asks <= 0.10 m/s over 20 s; see the 20 s test).
+    assert s["rmse_vx"] < 0.2

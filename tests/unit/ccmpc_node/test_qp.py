@@ -1,0 +1,91 @@
+"""OSQP wrapper and the MPC QP layout."""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+
+from ccmpc_node.config import CcmpcConfig, QpConfig
+from ccmpc_node.qp import NU, NX, MpcQp, OsqpQp, QpStatus
+from ccmpc_node.srbd import HorizonModel
+
+TIGHT = dict(QpConfig(eps_abs=1e-8, eps_rel=1e-8, max_iter=20000).osqp_settings())
+
+
+def test_tiny_qp_hand_optimum():
+    # min (x1-1)^2 + (x2-2)^2  s.t.  x1 + x2 <= 2,  x >= 0.
+    # Unconstrained optimum (1, 2) violates x1 + x2 <= 2; projection onto the line
+    # x1 + x2 = 2 along (1, 1): (1, 2) - 0.5 (1, 1) = (0.5, 1.5); both >= 0.
+    P = sp.diags([2.0, 2.0], format="csc")
+    q = np.array([-2.0, -4.0])
+    A = sp.csc_matrix(np.array([[1.0, 1.0], [1.0, 0.0], [0.0, 1.0]]))
+    l = np.array([-np.inf, 0.0, 0.0])
+    u = np.array([2.0, np.inf, np.inf])
+    qp = OsqpQp(P, q, A, l, u, TIGHT)
+    res = qp.solve()
+    assert res.status == QpStatus.SOLVED
+    np.testing.assert_allclose(res.x, [0.5, 1.5], atol=1e-6)
+    # Objective 1/2 x'Px + q'x + const: (0.5-1)^2 + (1.5-2)^2 - 1 - 4 = 0.5 - 5.
+    assert abs(res.objective - (0.5 - 5.0)) < 1e-6
+    assert res.iterations > 0 and res.solve_time_s >= 0.0
+
+    # In-place update of values (same pattern): x1 + 2 x2 <= 2 -> optimum by hand:
+    # minimise on the line x1 = 2 - 2 x2: d/dx2 [(1 - 2 x2)^2 + (x2 - 2)^2] = 0
+    # -> -4 (1 - 2 x2) + 2 (x2 - 2) = 0 -> 10 x2 = 8 -> x2 = 0.8, x1 = 0.4.
+    Ax = A.copy()
+    Ax[0, 1] = 2.0
+    qp.update(Ax=sp.csc_matrix(Ax).data)
+    res = qp.solve()
+    np.testing.assert_allclose(res.x, [0.4, 0.8], atol=1e-6)
+
+
+def test_infeasible_qp_reports_status_without_raising():
+    P = sp.diags([1.0], format="csc")
+    A = sp.csc_matrix(np.array([[1.0], [1.0]]))
+    qp = OsqpQp(P, np.zeros(1), A, np.array([1.0, -np.inf]), np.array([np.inf, 0.0]), TIGHT)
+    res = qp.solve()
+    assert res.status == QpStatus.PRIMAL_INFEASIBLE
+    assert not res.usable(1.0)
+
+
+def _random_problem(rng, N):
+    yaws = rng.uniform(-np.pi, np.pi) + 0.02 * np.arange(N)
+    r = rng.normal(size=(N, 4, 3)) * 0.2
+    return yaws, r
+
+
+def test_mpc_constraint_matrix_matches_dense_model(robot):
+    """The CSC index maps put every model entry in its place (independent dense build)."""
+    cfg = CcmpcConfig()
+    N, dt = 4, 0.02
+    rng = np.random.default_rng(0)
+    for method in ("zoh", "euler"):
+        model = HorizonModel(robot.mass, robot.inertia_body, dt, method)
+        qp = MpcQp(N, dt, np.ones(13), 1e-4, 0.6, robot.mass, method == "zoh", cfg.qp, box_rows=True)
+        pattern_before = (qp._A_indices.copy(), qp._A_indptr.copy())
+        yaws, r = _random_problem(rng, N)
+        Rz, A_rw, B_w, B_rpy = model.blocks(yaws, r)
+        x0 = rng.normal(size=NX)
+        contact = rng.random((N, 4)) > 0.5
+        qp.set_problem(A_rw, B_w, B_rpy, x0, np.zeros((N, NX)), -9.81, contact, None)
+        A_qp = qp.constraint_matrix().toarray()
+        A_d, B_d = model.full_matrices(yaws, r)
+        s = qp.force_scale
+        expected = np.zeros_like(A_qp)
+        for k in range(N):
+            rows = slice(k * NX, (k + 1) * NX)
+            expected[rows, k * NX:(k + 1) * NX] = np.eye(NX)
+            if k >= 1:
+                expected[rows, (k - 1) * NX:k * NX] = -A_d[k][:12, :12]
+            expected[rows, N * NX + k * NU:N * NX + (k + 1) * NU] = -B_d[k][:12] * s
+        m_dyn = N * NX
+        np.testing.assert_allclose(A_qp[:m_dyn], expected[:m_dyn], atol=1e-12)
+        # Dynamics rhs: A_0 x_0 + gravity column * g_state on step 0, gravity only later.
+        l, u = qp.bounds()
+        g_col = A_d[0][:12, 12]
+        np.testing.assert_allclose(l[:NX], A_d[0][:12, :12] @ x0 + g_col * -9.81, atol=1e-12)
+        np.testing.assert_allclose(l[NX:m_dyn], np.tile(g_col * -9.81, N - 1), atol=1e-12)
+        np.testing.assert_array_equal(l[:m_dyn], u[:m_dyn])
+        # The pattern never changes.
+        assert np.array_equal(pattern_before[0], qp._A_indices)
+        assert np.array_equal(pattern_before[1], qp._A_indptr)
