@@ -53,4 +53,6 @@ def test_ccmpc_parameters():
     params = load_ros_parameters(SRC / "ccmpc_node/config/ccmpc_node.yaml", "ccmpc")
     node_cfg, cfg = _split(params, CcmpcNodeConfig, CcmpcConfig)
     assert cfg.mpc.horizon == 10 and cfg.mpc.dt == pytest.approx(0.02)
+    # Online MPC and the offline reference dataset use the same parameters (paper, Sec. III-D).
+    assert cfg == CcmpcConfig()
     assert cfg.gait.cycle_time == pytest.approx(0.4) and cfg.gait.duty_factor == pytest.approx(0.5)

@@ -1,5 +1,7 @@
 # Parameters of the CCMPC node. Every key is documented in ccmpc_node/config.py
-# (gait, footholds, mpc, chance, qp, command_limits) and node.py (mode, cmd_vel).
+# (gait, footholds, mpc, chance, qp, command_limits) and node_config.py (mode, cmd_vel).
+# The controller values must equal those the reference dataset was generated with
+# (the CcmpcConfig defaults; tests/unit/test_node_parameter_files.py checks it).
 ccmpc:
   ros__parameters:
     mode: lockstep
@@ -16,7 +18,7 @@ ccmpc:
       horizon: 10
       dt: 0.02
       desired_height: 0.3
-      state_weights: [2.0, 2.0, 10.0, 2.0, 2.0, 50.0, 0.1, 0.1, 0.3, 0.5, 0.5, 0.2,
+      state_weights: [2.0, 2.0, 10.0, 2.0, 2.0, 50.0, 0.1, 0.1, 0.3, 1.0, 1.0, 0.2,
         0.0]
       force_weight: 1.0e-05
       force_reference: static
@@ -37,6 +39,7 @@ ccmpc:
       lqr_state_weights: [1.0, 1.0, 1.0, 10.0, 10.0, 10.0]
       lqr_force_weight: 0.01
       max_tightening: 30.0
+      tighten_first_step: false
     qp: {eps_abs: 0.001, eps_rel: 0.001, max_iter: 200, time_limit_s: 0.0, rho: 0.1,
       sigma: 1.0e-06, relaxation: 1.6, check_termination: 5, adaptive_rho: true, scaling: 0,
       polishing: false, warm_starting: true, max_accepted_residual: 0.5}
