@@ -1,0 +1,26 @@
+from setuptools import find_packages, setup
+
+PACKAGE = "go2_tools"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=False,
+    maintainer="Go2 decoupled locomotion maintainers",
+    maintainer_email="maintainers@go2-decoupled.dev",
+    description="ros2 command line subset, rosbag2 recorder/reader (rosbags) and bag plots.",
+    license="BSD-3-Clause",
+    entry_points={
+        "console_scripts": [
+            # `ros2 run go2_tools plot_bag BAG` and `ros2 run go2_tools ros2cli topic list`
+            "plot_bag = go2_tools.plot_bag:main",
+            "ros2cli = go2_tools.ros2cli.main:main",
+        ],
+    },
+)
