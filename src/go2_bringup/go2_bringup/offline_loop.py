@@ -1,0 +1,114 @@
+"""The whole control stack in one process, without ROS: for tuning, studies and fast tests.
+
+Same parts and the same timing as the lockstep ROS pipeline (DESIGN.md,
+Timing): per tick k the bridge's simulator produces LowState k; the estimator
++ LLC (``ControlCore``) answers with the LowCmd of tick k using the MPC output
+of tick k - 1; the CCMPC (``CcmpcController``) solves for tick k from the
+estimate and LowState of k.  The ROS run and this loop therefore compute the
+same trajectory up to float32 rounding of the messages (LowState/LowCmd carry
+float32, as on the robot; this loop rounds them the same way).
+
+``mpc_pd`` only: the policy controllers need the policy node's observation
+builder, which the ROS pipeline provides.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from go2_common import constants as C
+from go2_common.kinematics import Go2Model
+from go2_common.rotations import quaternion_to_rotation_matrix
+from go2_common.scenario import Scenario, parse_scenario
+from go2_common.types import LowStateData
+from ccmpc_node.config import CcmpcConfig
+from ccmpc_node.controller import BaseState, CcmpcController
+from sim_bridge_node.config import BridgeConfig, simulator_config
+from sim_bridge_node.simulator import Go2Simulator
+from state_estimator_node.config import StateEstimatorConfig
+from state_estimator_node.core import ControlCore
+
+
+@dataclasses.dataclass
+class LoopResult:
+    """Per-tick series of an offline run (sim time ``t``, s)."""
+
+    t: np.ndarray
+    base_position: np.ndarray  #: (T, 3) ground truth, world
+    base_velocity_body: np.ndarray  #: (T, 3) ground truth, body frame
+    base_angular_velocity_body: np.ndarray  #: (T, 3)
+    estimate_velocity_world: np.ndarray  #: (T, 3) (NaN before the first estimate)
+    truth_velocity_world: np.ndarray  #: (T, 3)
+    tau_ff: np.ndarray  #: (T, 12) of the MPC output used by the LLC
+    states: list  #: controller state name per tick
+    locomotion_start_s: float | None
+    mpc_fallbacks: int
+
+
+def _float32(state: LowStateData) -> LowStateData:
+    """The LowState as it arrives through the float32 message."""
+    for name in ("q", "dq", "ddq", "tau_est", "quaternion", "gyroscope", "accelerometer", "rpy",
+                 "foot_force"):
+        setattr(state, name, np.asarray(getattr(state, name), dtype=np.float32).astype(float))
+    return state
+
+
+def run_offline(duration_s: float, command=(0.5, 0.0, 0.0), scenario: str | Scenario = "flat",
+                ccmpc: CcmpcConfig | None = None, estimator: StateEstimatorConfig | None = None,
+                seed: int = 0) -> LoopResult:
+    """Run ``mpc_pd`` from lying for ``duration_s`` of sim time; return the series."""
+    spec = scenario if isinstance(scenario, str) else None
+    bridge_cfg = BridgeConfig(scenario=spec or "flat", seed=seed, initial_pose="lying")
+    sim = Go2Simulator(simulator_config(bridge_cfg))
+    sim.reset(seed, initial="lying")
+    scen = parse_scenario(spec) if spec is not None else scenario
+    events = {}
+    for push in scen.pushes:
+        events.setdefault(int(round(push.start_s / C.CONTROL_DT)), []).append(
+            lambda p=push: sim.apply_push(p.force_world, (0, 0, 0), p.duration_s))
+    for payload in scen.payloads:
+        events.setdefault(int(round(payload.start_s / C.CONTROL_DT)), []).append(
+            lambda p=payload: sim.set_payload(p.mass_kg, p.offset_base))
+
+    est_cfg = estimator or StateEstimatorConfig()
+    est_cfg.llc.controller = "mpc_pd"
+    core = ControlCore(est_cfg)
+    mpc = CcmpcController.from_model(ccmpc or CcmpcConfig(), Go2Model())
+    command = np.asarray(command, dtype=float)
+
+    n = int(round(duration_s / C.CONTROL_DT))
+    out = {k: [] for k in ("t", "p", "vb", "wb", "ve", "vw", "tau")}
+    states, fallbacks, pending_mpc = [], 0, None
+    for k in range(n):
+        for event in events.pop(k, ()):
+            event()
+        state = _float32(sim.read_state())
+        if pending_mpc is not None:
+            core.on_mpc_output(pending_mpc)  # MPC output of tick k - 1
+        result = core.control_tick(state)
+        sim.set_motor_command(result.command)
+        pos, quat, lin, ang = sim.ground_truth()
+        rot = quaternion_to_rotation_matrix(quat)
+        est = result.estimate
+        out["t"].append(state.stamp)
+        out["p"].append(pos)
+        out["vb"].append(rot.T @ lin)
+        out["wb"].append(ang)
+        out["vw"].append(lin)
+        out["ve"].append(est.linear_velocity_world if est is not None else np.full(3, np.nan))
+        out["tau"].append(np.zeros(12) if pending_mpc is None else np.asarray(pending_mpc.tau_ff))
+        states.append(str(result.state))
+        if est is not None:
+            mpc_out = mpc.step(BaseState.from_estimate(est), state.q, command, state.stamp)
+            fallbacks += int(mpc_out.status.is_fallback)
+            pending_mpc = mpc_out.to_record(state.tick, state.stamp)
+        sim.step_tick()
+    start = next((out["t"][i] for i, s in enumerate(states) if s == "LOCOMOTION"), None)
+    return LoopResult(t=np.array(out["t"]), base_position=np.array(out["p"]),
+                      base_velocity_body=np.array(out["vb"]),
+                      base_angular_velocity_body=np.array(out["wb"]),
+                      estimate_velocity_world=np.array(out["ve"]),
+                      truth_velocity_world=np.array(out["vw"]), tau_ff=np.array(out["tau"]),
+                      states=states, locomotion_start_s=start, mpc_fallbacks=fallbacks)
