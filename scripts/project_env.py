@@ -331,6 +331,9 @@ def runtime_env() -> dict[str, str]:
     # Keep DDS discovery on this machine (loopback) unless the user asks otherwise:
     # the simulated stack has no reason to talk to the network.
     result.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    # Faster discovery on localhost (see the comment in the profile file).
+    if "FASTRTPS_DEFAULT_PROFILES_FILE" not in result and "FASTDDS_DEFAULT_PROFILES_FILE" not in result:
+        result["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(REPO_ROOT / "config" / "fastdds_profile.xml")
     result["PATH"] = f"{REPO_ROOT / 'bin'}{os.pathsep}{result.get('PATH', '')}"
     return result
 
