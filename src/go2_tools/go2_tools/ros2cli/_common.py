@@ -98,8 +98,9 @@ def _others(node) -> list[tuple[str, str]]:
 
 
 def wait_for_graph(node, spin_time: float, snapshot: Callable[[], object] | None = None,
-                   settle: float = 0.3) -> None:
-    """Spin until a (non-hidden) node has been discovered and ``snapshot()`` stopped changing.
+                   settle: float = 0.7) -> None:
+    """Spin until a (non-hidden) node has been discovered and ``snapshot()`` stopped changing
+    for ``settle`` s (over two of the 0.3 s discovery announcements of config/fastdds_profile.xml).
 
     Gives up after ``spin_time`` s (then whatever was discovered is used).
     """
