@@ -174,6 +174,7 @@ def main(argv: list[str]) -> int:
         code = 130
     finally:
         wall = time.monotonic() - wall_start
+        cpu = group.cpu_seconds()  # before stopping: the bridge may have exited already
         group.stop_all()
         # The last few messages in flight.
         for _ in range(20):
@@ -181,6 +182,7 @@ def main(argv: list[str]) -> int:
     summary = summarize(monitor.record, controller=controller, mode=args.mode,
                         command=tuple(args.cmd_vel), sim_duration_s=monitor.last_sim_time,
                         wall_s=wall, bridge_stats=monitor.bridge_stats, bag=bag)
+    summary["cpu_s"] = {name: round(value, 2) for name, value in cpu.items()}
     monitor.destroy_node()
     rclpy.shutdown()
     print("\n" + describe(summary))
@@ -194,9 +196,13 @@ def main(argv: list[str]) -> int:
 def _run(monitor: RunMonitor, executor, group: ProcessGroup, duration: float) -> int:
     """Spin until the bridge finished (``--duration``), a fall, or a crashed node."""
     fall_seen = None
+    last_cpu_sample = 0.0
     while True:
         monitor.spin_ticks(0.05, executor)
         monitor.spin_others(executor)
+        if time.monotonic() - last_cpu_sample > 0.5:
+            group.cpu_seconds()  # remembered per node, also after a node exits
+            last_cpu_sample = time.monotonic()
         crashed = group.crashed()
         if crashed:
             names = ", ".join(f"{n} (exit {c})" for n, c in crashed)

@@ -74,6 +74,7 @@ class ProcessGroup:
         self.procs: dict[str, subprocess.Popen] = {}
         self._threads: list[threading.Thread] = []
         self.expected_exit: set[str] = set()
+        self._cpu_seen: dict[str, float] = {}
 
     def start(self, spec: NodeSpec, env: dict | None = None) -> None:
         self.start_command(spec.name, node_command(spec), env)
@@ -107,6 +108,22 @@ class ProcessGroup:
         """Nodes that exited although they were not expected to: (name, return code)."""
         return [(name, proc.returncode) for name, proc in self.procs.items()
                 if proc.poll() is not None and name not in self.expected_exit]
+
+    def cpu_seconds(self) -> dict[str, float]:
+        """User + system CPU time used by each node process, s (Linux /proc).
+
+        A process that has exited keeps the last value sampled while it ran, so
+        call this now and then during the run (``_cpu_seen``).
+        """
+        ticks_per_s = os.sysconf("SC_CLK_TCK")
+        usage = self._cpu_seen
+        for name, proc in self.procs.items():
+            try:
+                fields = Path(f"/proc/{proc.pid}/stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            usage[name] = (int(fields[11]) + int(fields[12])) / ticks_per_s  # utime + stime
+        return dict(usage)
 
     def exited(self, name: str) -> bool:
         return self.procs[name].poll() is not None

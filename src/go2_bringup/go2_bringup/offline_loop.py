@@ -40,6 +40,7 @@ class LoopResult:
     base_velocity_body: np.ndarray  #: (T, 3) ground truth, body frame
     base_angular_velocity_body: np.ndarray  #: (T, 3)
     estimate_velocity_world: np.ndarray  #: (T, 3) (NaN before the first estimate)
+    estimate_position: np.ndarray  #: (T, 3) estimated base position, world (NaN before the first)
     truth_velocity_world: np.ndarray  #: (T, 3)
     tau_ff: np.ndarray  #: (T, 12) of the MPC output used by the LLC
     states: list  #: controller state name per tick
@@ -79,7 +80,7 @@ def run_offline(duration_s: float, command=(0.5, 0.0, 0.0), scenario: str | Scen
     command = np.asarray(command, dtype=float)
 
     n = int(round(duration_s / C.CONTROL_DT))
-    out = {k: [] for k in ("t", "p", "vb", "wb", "ve", "vw", "tau")}
+    out = {k: [] for k in ("t", "p", "vb", "wb", "ve", "pe", "vw", "tau")}
     states, fallbacks, pending_mpc = [], 0, None
     for k in range(n):
         for event in events.pop(k, ()):
@@ -98,6 +99,7 @@ def run_offline(duration_s: float, command=(0.5, 0.0, 0.0), scenario: str | Scen
         out["wb"].append(ang)
         out["vw"].append(lin)
         out["ve"].append(est.linear_velocity_world if est is not None else np.full(3, np.nan))
+        out["pe"].append(np.array(est.position) if est is not None else np.full(3, np.nan))
         out["tau"].append(np.zeros(12) if pending_mpc is None else np.asarray(pending_mpc.tau_ff))
         states.append(str(result.state))
         if est is not None:
@@ -110,5 +112,6 @@ def run_offline(duration_s: float, command=(0.5, 0.0, 0.0), scenario: str | Scen
                       base_velocity_body=np.array(out["vb"]),
                       base_angular_velocity_body=np.array(out["wb"]),
                       estimate_velocity_world=np.array(out["ve"]),
+                      estimate_position=np.array(out["pe"]),
                       truth_velocity_world=np.array(out["vw"]), tau_ff=np.array(out["tau"]),
                       states=states, locomotion_start_s=start, mpc_fallbacks=fallbacks)
