@@ -106,11 +106,14 @@ class TickNode(Node):
                     tick_sub.handler(taken[0])
         return handled
 
-    def spin_others(self, executor: Executor, period_s: float = 0.01) -> None:
-        """Serve services, parameters and non-tick subscriptions, at most every ``period_s``."""
+    def spin_others(self, executor: Executor, period_s: float = 0.02) -> None:
+        """Serve services, parameters and non-tick subscriptions: one ready callback per ``period_s``.
+
+        One ``spin_once`` costs ~0.2-0.5 ms of Python even when nothing is ready, so
+        it runs at most every ``period_s`` (50 Hz: fine for /cmd_vel and services).
+        """
         now = time.monotonic()
         if now - self._last_other_spin < period_s:
             return
         self._last_other_spin = now
-        for _ in range(4):  # a few ready callbacks per call; each spin_once runs at most one
-            executor.spin_once(timeout_sec=0.0)
+        executor.spin_once(timeout_sec=0.0)

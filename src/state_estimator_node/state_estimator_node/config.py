@@ -263,9 +263,13 @@ class TimingConfig:
     policy_period_ticks: int = 10
     #: Lockstep: wall time to wait for a tick's due inputs before going on without them, s.
     input_timeout_s: float = 2.0
+    #: Publish /odom every this many ticks (10 = 50 Hz; /state_estimate is every tick).
+    odom_every_ticks: int = 10
 
     def __post_init__(self) -> None:
         if self.mpc_latency_ticks < 1 or self.policy_latency_ticks < 1:
             raise ValueError("latencies must be >= 1 tick (the inputs are computed in parallel)")
+        if self.odom_every_ticks < 1:
+            raise ValueError("odom_every_ticks must be >= 1")
         if self.policy_period_ticks < 1 or not self.input_timeout_s > 0:
             raise ValueError("policy_period_ticks must be >= 1 and input_timeout_s > 0")

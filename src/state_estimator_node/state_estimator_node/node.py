@@ -4,7 +4,7 @@ Topics:
   subscribes /lowstate (go2_msgs/LowState), /ccmpc/output (go2_msgs/MpcOutput),
              /policy/action (go2_msgs/PolicyAction)
   publishes  /lowcmd (go2_msgs/LowCmd), /state_estimate (go2_msgs/EstimatedState),
-             /odom (nav_msgs/Odometry), /controller/status (std_msgs/String "STATE: reason",
+             /odom (nav_msgs/Odometry, every ``odom_every_ticks``), /controller/status (std_msgs/String "STATE: reason",
              latched, one per transition)
 
 Every /lowstate tick k gets exactly one /lowcmd of tick k.  In ``lockstep`` mode
@@ -126,7 +126,8 @@ class StateEstimatorNode(TickNode):
         self.stats["ticks"] += 1
         if out.estimate is not None:
             self._pub_est.publish(cv.estimated_state_to_msg(out.estimate))
-            self._pub_odom.publish(cv.estimated_state_to_odometry(out.estimate))
+            if state.tick % self.timing.odom_every_ticks == 0:
+                self._pub_odom.publish(cv.estimated_state_to_odometry(out.estimate))
         for tr in self.core.safety.pop_transitions():
             text = f"{tr.to_state}: {tr.reason}"
             self.get_logger().info(f"t={tr.time:.3f} s {tr.from_state} -> {text}")
