@@ -3,7 +3,7 @@
 Topics:
   subscribes /state_estimate (go2_msgs/EstimatedState), /lowstate (go2_msgs/LowState,
              for the measured joint positions of the same tick), /cmd_vel
-             (geometry_msgs/Twist, latched QoS; clamped to the dataset grid with a warning)
+             (geometry_msgs/Twist, reliable volatile QoS; clamped to the dataset grid with a warning)
   publishes  /ccmpc/output (go2_msgs/MpcOutput): one per estimate tick k, tagged k
 
 The MPC solves for tick k once it has both the estimate and the LowState of k.
@@ -22,7 +22,7 @@ from geometry_msgs.msg import Twist
 from go2_common import conversions as cv
 from go2_common.fast_cdr import CdrLayoutError, decode_lowstate
 from go2_common.kinematics import Go2Model
-from go2_common.ros_support import CONTROL_QOS, LATCHED_QOS, declare_config, run_tick_node
+from go2_common.ros_support import COMMAND_QOS, CONTROL_QOS, declare_config, run_tick_node
 from go2_common.tick_node import TickNode
 from go2_msgs.msg import EstimatedState, LowState, MpcOutput
 from ccmpc_node.config import CcmpcConfig
@@ -43,7 +43,7 @@ class CcmpcNode(TickNode):
         self._pub = self.create_publisher(MpcOutput, "/ccmpc/output", CONTROL_QOS)
         self.create_tick_subscription(EstimatedState, "/state_estimate", self._on_estimate, CONTROL_QOS)
         self.create_tick_subscription(LowState, "/lowstate", self._on_lowstate, CONTROL_QOS, raw=True)
-        self.create_subscription(Twist, "/cmd_vel", self._on_cmd_vel, LATCHED_QOS)
+        self.create_subscription(Twist, "/cmd_vel", self._on_cmd_vel, COMMAND_QOS)
         self._q_by_tick: dict[int, np.ndarray] = {}
         self._estimates: dict[int, object] = {}
         self.stats = {"solved": 0, "fallbacks": 0, "skipped_ticks": 0, "undecodable_lowstates": 0}

@@ -109,6 +109,18 @@ def _node_specs(args, controller: str) -> list[NodeSpec]:
     return specs
 
 
+def _render_problem(backend: str) -> str | None:
+    """Why offscreen rendering with MUJOCO_GL=``backend`` cannot work here, or None."""
+    import ctypes.util  # noqa: PLC0415
+
+    library = {"osmesa": "OSMesa", "egl": "EGL"}.get(backend)
+    if library and ctypes.util.find_library(library) is None:
+        package = {"OSMesa": "libosmesa6", "EGL": "libegl1"}[library]
+        return (f"MUJOCO_GL={backend} needs lib{library} (Debian/Ubuntu: sudo apt-get install "
+                f"{package}), or set MUJOCO_GL to a backend this machine has")
+    return None
+
+
 def _wait_for_nodes(monitor: RunMonitor, executor, names: list[str], group: ProcessGroup,
                     timeout: float) -> None:
     deadline = time.monotonic() + timeout
@@ -139,6 +151,10 @@ def main(argv: list[str]) -> int:
     env = dict(os.environ)
     if args.render:
         env.setdefault("MUJOCO_GL", "osmesa")
+        problem = _render_problem(env["MUJOCO_GL"])
+        if problem:
+            print(f"bringup: --render: {problem}", file=sys.stderr)
+            return 2
     print(f"bringup: controller {controller}, {args.mode}, {args.duration:g} s, "
           f"cmd_vel {tuple(args.cmd_vel)}, {scenario.describe()}; logs in {run_dir / 'logs'}")
     try:

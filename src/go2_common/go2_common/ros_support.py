@@ -30,6 +30,11 @@ CONTROL_QOS = QoSProfile(depth=20, reliability=ReliabilityPolicy.RELIABLE,
 LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          history=HistoryPolicy.KEEP_LAST,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: Subscriptions to user commands (/cmd_vel): reliable and VOLATILE, so both a latched
+#: (transient-local) publisher and a plain one such as ``ros2 topic pub`` match (a
+#: transient-local subscription would refuse volatile publishers).
+COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                         history=HistoryPolicy.KEEP_LAST, durability=DurabilityPolicy.VOLATILE)
 #: Evaluation streams (ground truth, odometry): as control, deeper so a recorder keeps up.
 STREAM_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
                         history=HistoryPolicy.KEEP_LAST)
