@@ -6,8 +6,12 @@ need the environment of ``scripts/test.py`` (venv + sourced ros2_ws).
 
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
+
+# Offscreen rendering in tests (mujoco reads this when it is first imported).
+os.environ.setdefault("MUJOCO_GL", "osmesa")
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 # tests/ itself, for the shared helpers (harness.py).
