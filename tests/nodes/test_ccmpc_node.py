@@ -1,0 +1,123 @@
+"""ccmpc_node over real DDS: one output per tick, forces that carry the robot, bad input survived.
+
+The test feeds the node what the bridge and the estimator would send for a
+robot standing still at the default pose (LowState + EstimatedState of each
+tick), then garbage, and reads /ccmpc/output.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip("rclpy", reason="needs the ROS environment (run via scripts/test.py)")
+
+from geometry_msgs.msg import Twist  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+
+from go2_common import constants as C  # noqa: E402
+from go2_common import conversions as cv  # noqa: E402
+from go2_common import leg_kinematics as lk  # noqa: E402
+from go2_common.fast_cdr import encode_lowstate  # noqa: E402
+from go2_common.ros_support import COMMAND_QOS, CONTROL_QOS  # noqa: E402
+from go2_common.tick_node import TickNode  # noqa: E402
+from go2_common.types import (MPC_STATUS_FALLBACK_PREVIOUS, MPC_STATUS_FALLBACK_STATIC,  # noqa: E402
+                              MPC_STATUS_SOLVED, MPC_STATUS_SOLVED_INACCURATE,
+                              EstimatedStateData, LowStateData)
+from go2_msgs.msg import EstimatedState, LowState, MpcOutput  # noqa: E402
+
+from harness import NodeProcess, spin_until  # noqa: E402
+
+pytestmark = pytest.mark.dds
+
+TOTAL_MASS = 15.206408  # kg, sum of the MJCF body masses
+HEIGHT = 0.30  # m, the MPC's desired height (CcmpcConfig.mpc.desired_height)
+
+
+def _inputs(tick: int, nan: bool = False) -> tuple[LowStateData, EstimatedStateData]:
+    """A robot standing still at HEIGHT with the feet under the hips (on the ground)."""
+    stamp = tick * C.CONTROL_DT
+    feet_base = lk.foot_positions_base(C.DEFAULT_JOINT_POSITIONS).copy()
+    feet_base[:, 2] = -HEIGHT + C.FOOT_RADIUS
+    q = lk.inverse_kinematics(feet_base, clamp=True)
+    low = LowStateData(tick=tick, stamp=stamp, q=q, dq=np.zeros(12), quaternion=[1.0, 0, 0, 0],
+                       gyroscope=np.zeros(3), accelerometer=[0.0, 0.0, 9.81],
+                       foot_force=np.full(4, TOTAL_MASS * 9.81 / 4), tau_est=np.zeros(12),
+                       ddq=np.zeros(12), rpy=np.zeros(3))
+    position = np.array([0.0, 0.0, np.nan if nan else HEIGHT])
+    est = EstimatedStateData(tick=tick, stamp=stamp, position=position,
+                             quaternion=np.array([1.0, 0, 0, 0]), rpy=np.zeros(3),
+                             linear_velocity_world=np.zeros(3), linear_velocity_body=np.zeros(3),
+                             angular_velocity_body=np.zeros(3), angular_velocity_world=np.zeros(3),
+                             foot_positions_world=feet_base + position,
+                             contact_probability=np.ones(4), covariance_diagonal=np.full(18, 1e-4))
+    return low, est
+
+
+class MpcClient(TickNode):
+    def __init__(self):
+        super().__init__("ccmpc_test_client")
+        self.outputs: dict[int, MpcOutput] = {}
+        self._low = self.create_publisher(LowState, "/lowstate", CONTROL_QOS)
+        self._est = self.create_publisher(EstimatedState, "/state_estimate", CONTROL_QOS)
+        self._cmd = self.create_publisher(Twist, "/cmd_vel", COMMAND_QOS)
+        self.create_tick_subscription(MpcOutput, "/ccmpc/output", self._on_output, CONTROL_QOS)
+
+    def _on_output(self, msg):
+        self.outputs[msg.tick] = msg
+
+    def send(self, tick: int, nan: bool = False) -> None:
+        low, est = _inputs(tick, nan)
+        self._low.publish(encode_lowstate(low))
+        self._est.publish(cv.estimated_state_to_msg(est))
+
+    def command(self, vx: float, vy: float, wz: float) -> None:
+        msg = Twist()
+        msg.linear.x, msg.linear.y, msg.angular.z = vx, vy, wz
+        self._cmd.publish(msg)
+
+
+def test_outputs_per_tick_forces_and_bad_input(tmp_path):
+    rclpy.init()
+    node = NodeProcess("ccmpc_node", "ccmpc_node", {}, tmp_path / "ccmpc.log")
+    client = MpcClient()
+    executor = SingleThreadedExecutor()
+    executor.add_node(client)
+    try:
+        # Discovery: resend tick 0 until the first output comes back.
+        assert spin_until(client, lambda: (client.send(0) or True) and 0 in client.outputs, 30.0,
+                          executor), node.log()[-3000:]
+        for tick in range(1, 200):
+            client.send(tick)
+            assert spin_until(client, lambda: tick in client.outputs, 10.0, executor), node.log()[-2000:]
+        # Garbage: a NaN estimate must give a fallback output, not a crash.
+        for tick in range(200, 210):
+            client.send(tick, nan=True)
+            assert spin_until(client, lambda: tick in client.outputs, 10.0, executor), node.log()[-2000:]
+        # A command outside the grid is clamped and flagged.
+        client.command(3.0, 0.0, 0.0)
+        for tick in range(210, 260):
+            client.send(tick)
+            assert spin_until(client, lambda: tick in client.outputs, 10.0, executor)
+        assert node.proc.poll() is None, node.log()[-2000:]
+    finally:
+        node.stop()
+        client.destroy_node()
+        rclpy.shutdown()
+
+    good = [client.outputs[t] for t in range(50, 200)]
+    assert all(o.status in (MPC_STATUS_SOLVED, MPC_STATUS_SOLVED_INACCURATE) for o in good)
+    # Standing still (trotting in place at zero command): over a gait cycle the stance
+    # forces carry the weight, m g = 149.2 N; each output's vertical forces are >= 0.
+    fz = np.array([np.array(o.grf).reshape(4, 3)[:, 2] for o in good])
+    assert (fz >= -1e-6).all()
+    assert fz.sum(axis=1).mean() == pytest.approx(TOTAL_MASS * 9.81, rel=0.1)
+    # Swing legs carry no force and no feed-forward torque.
+    for o in good:
+        grf, contact = np.array(o.grf).reshape(4, 3), np.array(o.contact)
+        assert np.all(grf[contact < 0.5] == 0.0)
+        assert np.all(np.array(o.tau_ff).reshape(4, 3)[contact < 0.5] == 0.0)
+    bad = [client.outputs[t] for t in range(200, 210)]
+    assert all(o.status in (MPC_STATUS_FALLBACK_STATIC, MPC_STATUS_FALLBACK_PREVIOUS) for o in bad)
+    assert all(np.all(np.isfinite(o.tau_ff)) for o in bad)
+    assert client.outputs[259].command_clamped and not client.outputs[150].command_clamped
