@@ -31,7 +31,8 @@ def _bringup(tmp_path: Path, *args: str, timeout: float = 600.0) -> dict:
 
 @pytest.fixture(scope="module")
 def trot_summary(tmp_path_factory) -> dict:
-    return _bringup(tmp_path_factory.mktemp("trot"), "--controller", "mpc_pd", "--duration", "10")
+    out = tmp_path_factory.mktemp("trot")
+    return _bringup(out, "--controller", "mpc_pd", "--duration", "10", "--record", str(out / "bag"))
 
 
 def test_mpc_pd_trots_without_falling(trot_summary):
@@ -53,3 +54,31 @@ def test_summary_carries_rmse_and_rates(trot_summary):
     assert s["mpc_fallbacks"] == 0
     # The trot tracks the command (issue 5 asks <= 0.10 m/s over 20 s; see the 20 s test).
     assert s["rmse_vx"] < 0.2
+
+
+def test_the_recorded_bag_is_complete_and_replays(trot_summary, tmp_path):
+    from go2_tools.bag_reader import BagReader
+
+    bag = Path(trot_summary["bag"])
+    with BagReader(bag) as reader:
+        assert reader.complete, reader.problems
+        counts = {name: t.count for name, t in reader.topics.items()}
+        stamps = [m.timestamp for m in reader.messages(["/lowstate"])]
+    for topic in ("/lowstate", "/lowcmd", "/ccmpc/output", "/state_estimate", "/sim/ground_truth",
+                  "/clock", "/controller/status"):
+        assert counts.get(topic, 0) > 0, (topic, counts)
+    # 10 s of sim time at 500 Hz; the recorder may join a little late.
+    assert 4000 <= counts["/lowstate"] <= 5100 and counts["/lowcmd"] >= 4000
+    assert stamps == sorted(stamps)
+
+    ros2 = str(REPO_ROOT / "bin" / "ros2")
+    player = subprocess.Popen([ros2, "bag", "play", str(bag), "--topics", "/lowstate"],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
+    try:
+        echo = subprocess.run([ros2, "topic", "echo", "/lowstate", "--once", "--field", "tick"],
+                              capture_output=True, text=True, timeout=60, check=False)
+    finally:
+        player.terminate()
+        player.wait(timeout=20)
+    assert echo.returncode == 0, echo.stdout + echo.stderr
+    assert int(echo.stdout.split()[0]) >= 0
