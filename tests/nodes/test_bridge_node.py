@@ -41,7 +41,8 @@ def stand_command() -> MotorCommand:
 
 
 class BridgeClient(TickNode):
-    """Answers /lowstate tick k with ``policy(state)`` (None = no answer); records everything."""
+    """Answers /lowstate tick k with ``policy(state)``: a MotorCommand, raw bytes, a list of
+    those, or None (no answer); records everything."""
 
     def __init__(self, policy):
         super().__init__("bridge_test_client")
@@ -57,10 +58,13 @@ class BridgeClient(TickNode):
         if self.states and state.tick == self.states[-1].tick:
             return  # tick 0 is republished until the first answer
         self.states.append(state)
-        cmd = self.policy(state)
-        if cmd is not None:
-            cmd.tick, cmd.stamp = state.tick, state.stamp
-            self._pub.publish(encode_lowcmd(cmd))
+        answer = self.policy(state)
+        for item in answer if isinstance(answer, list) else [answer]:
+            if isinstance(item, bytes):
+                self._pub.publish(item)  # raw bytes, as they are
+            elif item is not None:
+                item.tick, item.stamp = state.tick, state.stamp
+                self._pub.publish(encode_lowcmd(item))
 
     def _on_truth(self, msg):
         truth = cv.odometry_to_ground_truth(msg)
@@ -136,6 +140,8 @@ def _burn_cpu(seconds: float) -> None:
 
 def test_garbage_commands_are_rejected_and_the_last_valid_one_held(tmp_path, ros_context):
     def policy(state):
+        if state.tick % 100 == 30:
+            return [b"\x00\x01\x00\x00not a LowCmd", stand_command()]  # undecodable, then valid
         if state.tick % 50 == 7:
             bad = stand_command()
             bad.q[3] = np.nan if state.tick % 100 == 7 else bad.q[3]
@@ -145,6 +151,7 @@ def test_garbage_commands_are_rejected_and_the_last_valid_one_held(tmp_path, ros
 
     client, _ = _run(tmp_path, policy, {"initial_pose": "standing"},
                      until=lambda c: len(c.states) > 1000 and int(c.diagnostics.get("tick", 0)) > 1000)
+    assert int(client.diagnostics["undecodable_commands"]) >= 9, client.diagnostics
     rejected = int(client.diagnostics["rejected_commands"])
     assert rejected >= 18, client.diagnostics  # ticks 7, 57, 107, ... up to > 1000
     heights = np.array([t.position[2] for t in client.truth[200:1000]])

@@ -20,7 +20,7 @@ import rclpy
 from geometry_msgs.msg import Twist
 
 from go2_common import conversions as cv
-from go2_common.fast_cdr import CdrLayoutError, decode_lowstate
+from go2_common.fast_cdr import decode_lowstate
 from go2_common.kinematics import Go2Model
 from go2_common.ros_support import COMMAND_QOS, CONTROL_QOS, declare_config, run_tick_node
 from go2_common.tick_node import TickNode
@@ -42,11 +42,12 @@ class CcmpcNode(TickNode):
         self._check_command_clamp()
         self._pub = self.create_publisher(MpcOutput, "/ccmpc/output", CONTROL_QOS)
         self.create_tick_subscription(EstimatedState, "/state_estimate", self._on_estimate, CONTROL_QOS)
-        self.create_tick_subscription(LowState, "/lowstate", self._on_lowstate, CONTROL_QOS, raw=True)
+        self.create_decoded_subscription(LowState, "/lowstate", decode_lowstate, self._on_lowstate,
+                                         CONTROL_QOS)
         self.create_subscription(Twist, "/cmd_vel", self._on_cmd_vel, COMMAND_QOS)
         self._q_by_tick: dict[int, np.ndarray] = {}
         self._estimates: dict[int, object] = {}
-        self.stats = {"solved": 0, "fallbacks": 0, "skipped_ticks": 0, "undecodable_lowstates": 0}
+        self.stats = {"solved": 0, "fallbacks": 0, "skipped_ticks": 0, "undecodable": self.undecodable}
         self.get_logger().info(
             f"{self.node_cfg.mode} CCMPC: {'chance-constrained' if self.controller.cfg.chance.chance_constrained else 'nominal'}, "
             f"horizon {self.controller.cfg.mpc.horizon} x {self.controller.cfg.mpc.dt} s, "
@@ -69,13 +70,7 @@ class CcmpcNode(TickNode):
                 f"command {self.command.tolist()} is outside the dataset grid "
                 f"(vx [-0.5, 1], vy [-0.5, 0.5], wz [-1, 1]); using {np.round(clamped, 3).tolist()}")
 
-    def _on_lowstate(self, raw: bytes) -> None:
-        try:
-            state = decode_lowstate(raw)
-        except CdrLayoutError as exc:
-            self.stats["undecodable_lowstates"] += 1
-            self.get_logger().warn(f"undecodable /lowstate ignored: {exc}", throttle_duration_sec=1.0)
-            return
+    def _on_lowstate(self, state) -> None:
         self._q_by_tick[state.tick] = state.q
         self._prune(self._q_by_tick)
         self._solve_ready()

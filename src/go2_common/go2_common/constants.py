@@ -90,6 +90,12 @@ CALF_TORQUE_LIMIT = 45.43
 TORQUE_LIMITS = np.tile([HIP_TORQUE_LIMIT, THIGH_TORQUE_LIMIT, CALF_TORQUE_LIMIT], NUM_LEGS)
 #: Joint velocity limit used to validate commands, rad/s [URDF: 30.1 rad/s].
 JOINT_VELOCITY_LIMIT = 30.1
+#: Viscous damping of every joint (motor + gearbox), N m s/rad [MJCF joint damping 2].
+#: At a 10 rad/s swing this is 20 N m against the motion: comparable to the motors'
+#: torque limits, so controllers that plan joint motions compensate it.
+JOINT_DAMPING = 2.0
+#: Dry (Coulomb) friction of every joint, N m [MJCF joint frictionloss 0.2].
+JOINT_FRICTION_LOSS = 0.2
 
 # --- Default standing pose, rad, motor order ---
 #: Hip 0, thigh 0.8, calf -1.5 for every leg (thigh/calf as the front legs of

@@ -69,6 +69,7 @@ __all__ = [
     "foot_jacobians_base",
     "foot_positions_and_jacobians_base",
     "foot_velocities_base",
+    "calf_angular_velocities_base",
     "leg_inverse_kinematics",
     "inverse_kinematics",
     "joint_velocities_from_foot_velocities",
@@ -262,6 +263,30 @@ def foot_velocities_base(q: np.ndarray, dq: np.ndarray) -> np.ndarray:
     """
     J = foot_jacobians_base(q)
     return np.einsum("...ij,...j->...i", J, _as_legs(dq))
+
+
+def calf_angular_velocities_base(q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+    """Angular velocity of each calf (and the foot sphere welded to it) relative to the base.
+
+    The hip joint turns about the base x axis; the thigh and calf joints about the
+    hip-frame y axis, i.e. the base y axis turned by the hip angle ``q1`` about x,
+    ``(0, cos q1, sin q1)``.  So ``omega_calf = dq1 e_x + (dq2 + dq3) (0, cos q1, sin q1)``
+    (base frame; the world-frame angular velocity of the calf is
+    ``R (omega_base_b + omega_calf)``).  A rolling foot sphere's centre moves at
+    ``omega_calf_world x (r n)`` (``n`` the ground normal, ``r`` its radius).
+
+    Args:
+        q: ``(..., 12)`` joint angles, motor order, rad.
+        dq: ``(..., 12)`` joint velocities, motor order, rad/s.
+
+    Returns:
+        ``(..., 4, 3)`` angular velocities, base frame, rad/s.
+    """
+    q_leg = _as_legs(q)
+    dq_leg = _as_legs(dq)
+    q1 = q_leg[..., 0]
+    pitch_rate = dq_leg[..., 1] + dq_leg[..., 2]
+    return np.stack([dq_leg[..., 0], pitch_rate * np.cos(q1), pitch_rate * np.sin(q1)], axis=-1)
 
 
 # --------------------------------------------------------------------------- IK

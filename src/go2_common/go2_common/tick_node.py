@@ -18,6 +18,7 @@ executor transparently (slower, same behaviour).
 
 from __future__ import annotations
 
+import collections
 import contextlib
 import time
 from typing import Any, Callable
@@ -51,6 +52,8 @@ class TickNode(Node):
         self._waitset = None
         self.lean_wait = _HAVE_WAITSET
         self._last_other_spin = 0.0
+        #: Messages that could not be decoded, per topic (create_decoded_subscription).
+        self.undecodable: collections.Counter = collections.Counter()
 
     def create_tick_subscription(self, msg_type, topic: str, handler: Callable[[Any], None], qos,
                                  raw: bool = False):
@@ -60,6 +63,24 @@ class TickNode(Node):
         self._tick_sub_ids.add(id(sub))
         self._waitset = None  # rebuilt with the new size on the next wait
         return sub
+
+    def create_decoded_subscription(self, msg_type, topic: str, decode: Callable[[bytes], Any],
+                                    handler: Callable[[Any], None], qos):
+        """A raw tick subscription whose bytes ``decode`` (e.g. ``fast_cdr.decode_lowstate``)
+        turns into a record for ``handler``.  A message that does not decode (``ValueError``,
+        which ``fast_cdr.CdrLayoutError`` is) is counted in ``undecodable`` and logged."""
+
+        def on_raw(raw: bytes) -> None:
+            try:
+                record = decode(raw)
+            except ValueError as exc:
+                self.undecodable[topic] += 1
+                self.get_logger().warn(f"undecodable {topic} ignored ({self.undecodable[topic]} so far): "
+                                       f"{exc}", throttle_duration_sec=1.0)
+                return
+            handler(record)
+
+        return self.create_tick_subscription(msg_type, topic, on_raw, qos, raw=True)
 
     @property
     def subscriptions(self):

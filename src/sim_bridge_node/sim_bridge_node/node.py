@@ -29,7 +29,7 @@ from rosgraph_msgs.msg import Clock
 
 from go2_common import constants as C
 from go2_common import conversions as cv
-from go2_common.fast_cdr import CdrLayoutError, decode_lowcmd, encode_lowstate
+from go2_common.fast_cdr import decode_lowcmd, encode_lowstate
 from go2_common.ros_support import CONTROL_QOS, STREAM_QOS, declare_config, run_tick_node
 from go2_common.scenario import parse_scenario
 from go2_common.tick_node import TickNode
@@ -60,7 +60,7 @@ class SimBridgeNode(TickNode):
         self._pub_truth = self.create_publisher(Odometry, "/sim/ground_truth", STREAM_QOS)
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         # /lowcmd is read raw and decoded with the numpy CDR codec (go2_common.fast_cdr).
-        self.create_tick_subscription(LowCmd, "/lowcmd", self._on_lowcmd, CONTROL_QOS, raw=True)
+        self.create_decoded_subscription(LowCmd, "/lowcmd", decode_lowcmd, self._on_lowcmd, CONTROL_QOS)
         self.create_subscription(WrenchStamped, "/sim/push", self._on_push_topic, 10)
         self.create_service(ApplyPush, "/sim/apply_push", self._on_apply_push)
         self.create_service(SetPayload, "/sim/set_payload", self._on_set_payload)
@@ -69,7 +69,7 @@ class SimBridgeNode(TickNode):
         self._commands: dict[int, object] = {}  # tick -> MotorCommand
         self._latest_command_tick = -1
         self.stats = {"lockstep_timeouts": 0, "late_commands": 0, "overruns": 0,
-                      "stale_commands_dropped": 0, "undecodable_commands": 0}
+                      "stale_commands_dropped": 0}
         self._video = None
         if self.cfg.render_path:
             from sim_bridge_node.video import FollowCameraVideo  # noqa: PLC0415 (needs GL)
@@ -81,13 +81,7 @@ class SimBridgeNode(TickNode):
 
     # ------------------------------------------------------------------ inputs
 
-    def _on_lowcmd(self, raw: bytes) -> None:
-        try:
-            cmd = decode_lowcmd(raw)
-        except CdrLayoutError as exc:
-            self.stats["undecodable_commands"] += 1
-            self.get_logger().warn(f"undecodable /lowcmd ignored: {exc}", throttle_duration_sec=1.0)
-            return
+    def _on_lowcmd(self, cmd) -> None:
         if cmd.tick < self.sim.tick:
             # In lockstep an answer to an old tick is useless; in realtime it is late.
             self.stats["stale_commands_dropped"] += 1
@@ -182,7 +176,8 @@ class SimBridgeNode(TickNode):
             "rejected_commands": self.sim.rejected_commands,
             "last_rejection": self.sim.last_rejection,
             "command_timeouts": self.sim.command_timeouts, "divergences": self.sim.divergences,
-            "damping": int(self.sim.damping_active), **self.stats,
+            "damping": int(self.sim.damping_active),
+            "undecodable_commands": self.undecodable["/lowcmd"], **self.stats,
         }
 
     def _publish_diagnostics(self, wall_elapsed: float) -> None:

@@ -25,11 +25,11 @@ class LowCmdResponder(TickNode):
         self.kd = float(self.declare_parameter("kd", 1.0).value)
         self._cmd = MotorCommand.hold(C.DEFAULT_JOINT_POSITIONS, kp=self.kp, kd=self.kd)
         self._pub = self.create_publisher(LowCmd, "/lowcmd", CONTROL_QOS)
-        self.create_tick_subscription(LowState, "/lowstate", self._on_lowstate, CONTROL_QOS, raw=True)
+        self.create_decoded_subscription(LowState, "/lowstate", decode_lowstate, self._on_lowstate,
+                                         CONTROL_QOS)
         self.answered = 0
 
-    def _on_lowstate(self, raw: bytes) -> None:
-        state = decode_lowstate(raw)
+    def _on_lowstate(self, state) -> None:
         self._cmd.tick, self._cmd.stamp = state.tick, state.stamp
         self._pub.publish(encode_lowcmd(self._cmd))
         self.answered += 1

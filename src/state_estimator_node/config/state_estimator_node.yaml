@@ -26,9 +26,11 @@ state_estimator:
       initial_xy: [0.0, 0.0]
       ground_height: 0.0
       foot_radius: 0.022
+      rolling_feet: true
     contact: {force_low_N: 5.0, force_high_N: 30.0, schedule_weight: 0.5, trust_window: 0.2,
       stance_duration_s: 0.2, use_schedule: true, use_foot_force: true, fallback_probability: 1.0}
-    llc: {controller: ours, kp: 28.0, kd: 1.0, clip_to_limits: true}
+    llc: {controller: ours, kp: 28.0, kd: 1.0, mpc_pd_velocity_reference: true,
+      mpc_pd_damping_compensation: 2.0, clip_to_limits: true}
     safety: {damping_kd: 2.0, stand_kp: 50.0, stand_kd: 3.0, stand_up_duration_s: 1.8,
       auto_stand_up: true, passive_duration_s: 0.2, auto_locomotion: true, hold_duration_s: 0.5,
       max_mpc_age_ticks: 10, max_policy_age_ticks: 25, mpc_required_for_baseline: true,

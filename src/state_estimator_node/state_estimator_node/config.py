@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Literal
 
 from go2_common.config import load_config
-from go2_common.constants import CONTROL_DT, FOOT_RADIUS, LLC_KD, LLC_KP
+from go2_common.constants import CONTROL_DT, FOOT_RADIUS, JOINT_DAMPING, LLC_KD, LLC_KP
 
 ControllerVariant = Literal["ours", "baseline", "baseline_dr", "mpc_pd"]
 #: The controller variants, in a fixed order (for parameter descriptions, loops).
@@ -86,6 +86,10 @@ class KalmanConfig:
     ground_height: float = 0.0
     #: Foot sphere radius, m: a stance foot centre is measured at ground_height + radius [GO2].
     foot_radius: float = FOOT_RADIUS
+    #: Model the feet as spheres rolling on the ground: a stance foot's centre moves at
+    #: ``omega_calf_world x (foot_radius z)`` (not zero), in the velocity measurement and
+    #: the foot prediction.  False: point feet (the [CHEETAH] model).
+    rolling_feet: bool = True
 
     def __post_init__(self) -> None:
         _positive("kalman.dt", self.dt)
@@ -158,6 +162,17 @@ class LLCConfig:
     kp: float = LLC_KP
     #: Velocity gain sent to every motor, N m s/rad [GO2 LLC_KD, paper Kd = 1].
     kd: float = LLC_KD
+    #: ``mpc_pd`` only: send ``dq = `` the MPC's ``dq_ref`` (the joint PD tracks the MPC's
+    #: joint trajectory, as in the classic MPC controller) instead of ``dq = 0`` (the
+    #: paper's LLC of the policy variants, where ``Kd`` damps every planned motion).
+    mpc_pd_velocity_reference: bool = True
+    #: ``mpc_pd`` with ``mpc_pd_velocity_reference`` only: add ``D dq_ref`` to ``tau``, the
+    #: torque the joints' viscous damping ``D`` takes along the MPC's planned joint
+    #: motion, N m s/rad [GO2 JOINT_DAMPING, the model's joint damping; 0 disables].
+    #: Uncompensated, it brakes every swing (20 N m at 10 rad/s against the Kp = 28
+    #: PD: the swing foot lags its reference by ~D / Kp = 70 ms, lands late and hard)
+    #: and every stance sweep.
+    mpc_pd_damping_compensation: float = JOINT_DAMPING
     #: Clip q to the joint limits and tau to the torque limits (``go2_common.constants``)
     #: so that the bridge never rejects a command; in-range values pass unchanged.
     clip_to_limits: bool = True
@@ -167,6 +182,7 @@ class LLCConfig:
             raise ValueError(f"llc.controller must be one of {CONTROLLER_VARIANTS}, got {self.controller!r}")
         _non_negative("llc.kp", self.kp)
         _non_negative("llc.kd", self.kd)
+        _non_negative("llc.mpc_pd_damping_compensation", self.mpc_pd_damping_compensation)
 
 
 @dataclasses.dataclass

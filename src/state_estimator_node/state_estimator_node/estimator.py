@@ -6,7 +6,13 @@ Per LowState tick:
    from the quaternion (w, x, y, z), roll/pitch/yaw, gyroscope (body frame) and
    ``R @ gyro`` (world frame);
 2. foot positions and velocities relative to the base (base frame) from the
-   joint positions/velocities (``go2_common.leg_kinematics``);
+   joint positions/velocities (``go2_common.leg_kinematics``), and, with
+   ``kalman.rolling_feet``, the world velocity of each foot-sphere centre
+   if it rolls on the ground, ``u = omega_foot x (r z_world)`` (``omega_foot``
+   = the calf's world angular velocity, ``r`` = foot radius): a stance foot's
+   centre is not fixed when the calf turns -- it rolls forward by ``r`` times
+   the calf's pitch change (~1 cm per 0.2 s stance of the Go2 trot, a 0.05 m/s
+   under-estimate of the forward velocity if ignored);
 3. contact probability per foot (``contact.contact_probability``) from the MPC
    schedule (if given) and the foot forces;
 4. one predict + update of the 18-state filter (``kalman.PositionVelocityKF``).
@@ -27,7 +33,7 @@ import dataclasses
 import numpy as np
 
 from go2_common.constants import NUM_LEGS
-from go2_common.leg_kinematics import foot_positions_base, foot_velocities_base
+from go2_common.leg_kinematics import calf_angular_velocities_base, foot_positions_base, foot_velocities_base
 from go2_common.rotations import rotation_and_unit_quaternion, rotation_matrix_to_rpy, skew
 from go2_common.types import EstimatedStateData, LowStateData
 
@@ -103,6 +109,7 @@ class StateEstimator:
                 scheduled_contact, phase_time_left, self.contact_config.stance_duration_s
             )
         contact = contact_probability(scheduled_contact, lowstate.foot_force, stance_phase, self.contact_config)
+        w_feet = calf_angular_velocities_base(lowstate.q, lowstate.dq) if self.kalman_config.rolling_feet else None
         return self.update_from_kinematics(
             lowstate.tick,
             lowstate.stamp,
@@ -112,6 +119,7 @@ class StateEstimator:
             p_rel,
             v_rel,
             contact,
+            w_feet,
         )
 
     def update_from_kinematics(
@@ -124,6 +132,7 @@ class StateEstimator:
         foot_positions_base_: np.ndarray,
         foot_velocities_base_: np.ndarray,
         contact: np.ndarray,
+        foot_angular_velocities_base_: np.ndarray | None = None,
     ) -> EstimatorOutput:
         """One tick from IMU data and foot kinematics relative to the base (base frame).
 
@@ -135,6 +144,13 @@ class StateEstimator:
             foot_positions_base_: (4, 3) foot centres relative to the base, base frame, m.
             foot_velocities_base_: (4, 3) their velocities relative to the base, base frame, m/s.
             contact: (4,) contact probability.
+            foot_angular_velocities_base_: (4, 3) angular velocity of each foot (its calf)
+                relative to the base, base frame, rad/s, or None: point feet (the foot
+                centre of a stance foot is fixed).  Given, each foot centre is taken to
+                roll on the (flat) ground: world velocity ``u = omega_f x (r z)`` with
+                ``omega_f = R (gyro + omega_rel)``, ``r = kalman.foot_radius``; ``u`` is
+                added to the velocity measurement and moves the foot in the prediction
+                (weighted by its contact probability).
         """
         cfg = self.kalman_config
         rot, quat = rotation_and_unit_quaternion(quaternion)
@@ -153,9 +169,19 @@ class StateEstimator:
         else:
             dt = min(max(tick - self._last_tick, 0) * cfg.dt, cfg.max_dt)
             accel_world = rot @ np.asarray(accelerometer, dtype=float).reshape(3) + GRAVITY_WORLD
-            # Base velocity seen through each foot: -R (v_rel + omega x p_rel).
+            # Base velocity seen through each foot: -R (v_rel + omega x p_rel) (+ u, rolling).
             v_meas = -(v_rel + p_rel @ skew(omega).T) @ rot.T
-            updated = self.filter.step(dt, accel_world, p_rel_world, v_meas, contact, clip=False)
+            u_foot = None
+            if foot_angular_velocities_base_ is not None:
+                w_foot = (np.asarray(foot_angular_velocities_base_, dtype=float).reshape(NUM_LEGS, 3) + omega) @ rot.T
+                # omega_f x (0, 0, r) = r (omega_fy, -omega_fx, 0)
+                roll = np.zeros((NUM_LEGS, 3))
+                roll[:, 0] = cfg.foot_radius * w_foot[:, 1]
+                roll[:, 1] = -cfg.foot_radius * w_foot[:, 0]
+                v_meas += roll
+                u_foot = roll * contact[:, None]
+            updated = self.filter.step(dt, accel_world, p_rel_world, v_meas, contact, clip=False,
+                                       foot_velocity_world=u_foot)
         self._last_tick = int(tick)
         est = self._output(tick, stamp, rot, quat, omega, contact, contact_list, p_rel_world)
         # A skipped update (non-finite covariance) or a non-finite state: re-initialise next tick.

@@ -8,20 +8,24 @@ Process (``dt`` = time since the previous tick)::
 
     p_base += v_base dt
     v_base += a_world dt,        a_world = R a_imu + g   (g = (0, 0, -9.81))
-    p_foot  = p_foot             (feet do not move in the model; swing feet get
-                                  large process noise so they follow the kinematics)
+    p_foot += u_foot dt          (u_foot: the known world velocity of a stance foot's
+                                  centre, e.g. a rolling sphere's ``omega x r n``;
+                                  0 if not given; swing feet get large process
+                                  noise so they follow the kinematics)
 
-i.e. ``x' = F x + B a_world`` with ``F = I + dt [0 I 0; 0 0 0; 0 0 0]`` and
-``B = dt [0; I; 0]``.  Measurements (28), per foot ``i``::
+i.e. ``x' = F x + B a_world + dt [0; 0; u_foot]`` with ``F = I + dt [0 I 0; 0 0 0;
+0 0 0]`` and ``B = dt [0; I; 0]``.  Measurements (28), per foot ``i``::
 
     rows 3i..3i+2        p_foot_i - p_base = R p_rel_i                        (12)
-    rows 12+3i..12+3i+2  v_base = -R (v_rel_i + omega x p_rel_i)              (12)
+    rows 12+3i..12+3i+2  v_base = -R (v_rel_i + omega x p_rel_i) + u_foot_i   (12)
     row  24+i            p_foot_i,z = ground_height + foot_radius             (4)
 
 with ``p_rel_i`` / ``v_rel_i`` the foot position / velocity relative to the base
 from the leg kinematics (base frame), ``omega`` the gyroscope (body frame) and
-``R`` world <- base.  The velocity rows hold because a stance foot has zero world
-velocity; the height rows because a stance foot rests on the ground.  A foot
+``R`` world <- base.  The velocity rows hold because a stance foot centre moves
+at ``u_foot`` in the world (zero for a point foot; the caller adds ``u_foot`` to
+its velocity measurement); the height rows because a stance foot rests on the
+ground.  A foot
 with contact probability ``p`` gets its process noise, velocity noise and
 height noise multiplied by ``1 + (1 - p) * swing_noise_factor`` and, if
 ``blend_swing_measurements``, its velocity/height measurement blended towards the
@@ -238,6 +242,7 @@ class PositionVelocityKF:
         v_base_meas: np.ndarray,
         contact: np.ndarray,
         clip: bool = True,
+        foot_velocity_world: np.ndarray | None = None,
     ) -> bool:
         """One predict + update.
 
@@ -251,6 +256,9 @@ class PositionVelocityKF:
                 ``-R (v_rel + omega x p_rel)``, world, m/s.
             contact: (4,) contact probability per foot, 0..1.
             clip: clip ``contact`` to [0, 1] (False: the caller guarantees it).
+            foot_velocity_world: (4, 3) known world velocity of each foot centre
+                (``u_foot``: the feet's prediction moves them by ``u_foot dt``), m/s;
+                None = 0 (feet fixed).
 
         Returns:
             True if the update was applied (False: skipped, prediction kept).
@@ -258,14 +266,15 @@ class PositionVelocityKF:
         contact = np.asarray(contact, dtype=float).reshape(NUM_LEGS)
         if clip:
             contact = np.minimum(np.maximum(contact, 0.0), 1.0)
+        u_foot = None if foot_velocity_world is None else np.asarray(foot_velocity_world, dtype=float).reshape(12)
         if self.config.backend == "filterpy":
             self._noise_filterpy(dt, contact)
-            return self._step_filterpy(dt, accel_world, p_rel_world, v_base_meas, contact)
+            return self._step_filterpy(dt, accel_world, p_rel_world, v_base_meas, contact, u_foot)
         self._process_noise_fast(dt, contact)
         return self._step_fast(dt, np.asarray(accel_world, dtype=float), np.asarray(p_rel_world, dtype=float),
-                               np.asarray(v_base_meas, dtype=float), contact)
+                               np.asarray(v_base_meas, dtype=float), contact, u_foot)
 
-    def _step_filterpy(self, dt, accel_world, p_rel_world, v_base_meas, contact) -> bool:
+    def _step_filterpy(self, dt, accel_world, p_rel_world, v_base_meas, contact, u_foot=None) -> bool:
         kf = self.kf
         if dt != self._dt_in_F:
             kf.F = transition_matrix(dt)
@@ -274,6 +283,8 @@ class PositionVelocityKF:
         kf.Q = np.diag(self.q_diag)
         kf.R = np.diag(self.r_diag)
         kf.predict(u=np.asarray(accel_world, dtype=float).reshape(3, 1))
+        if u_foot is not None:
+            kf.x[FEET, 0] += dt * u_foot
         z = self._measurement(np.asarray(p_rel_world, float), np.asarray(v_base_meas, float), contact)
         x_prior, p_prior = kf.x.copy(), kf.P.copy()
         try:
@@ -287,12 +298,14 @@ class PositionVelocityKF:
         self._bind()
         return ok
 
-    def _step_fast(self, dt, accel_world, p_rel_world, v_base_meas, contact) -> bool:
+    def _step_fast(self, dt, accel_world, p_rel_world, v_base_meas, contact, u_foot=None) -> bool:
         cfg = self.config
         x, P = self._x, self._P
-        # --- predict: x = F x + B a;  P = F P F^T + Q
+        # --- predict: x = F x + B a (+ u_foot dt);  P = F P F^T + Q
         x[POS] += dt * x[VEL]
         x[VEL] += dt * accel_world
+        if u_foot is not None:
+            x[FEET] += dt * u_foot
         if dt != self._dt_fast:
             self._F_fast = transition_matrix(dt)
             self._Ft_fast = np.ascontiguousarray(self._F_fast.T)

@@ -17,6 +17,15 @@ variant        a (target joint positions)    tau_ff
 ``mpc_pd``     MPC ``q_ref`` (no policy)     MPC ``tau_ff``
 =============  ============================  ==================
 
+``mpc_pd`` is the classic MPC controller, whose joint PD tracks the MPC's joint
+trajectory: with ``mpc_pd_velocity_reference`` (default) it sends ``dq = dq_ref``
+(the MPC's reference joint velocities), so the torque is ``Kp (q_ref - q) + Kd
+(dq_ref - dq) + tau_ff``.  With ``dq = 0`` the ``Kd`` term would instead brake
+every planned joint motion: a swing joint at 10 rad/s gets -10 N m, which
+with ``Kp = 28`` makes the swing foot lag its reference by ``Kd / Kp`` = 36 ms
+(late touchdowns), and the stance legs' sweep is braked too.  The policy
+variants keep ``dq = 0`` (the paper's LLC; the policy was trained with it).
+
 With ``clip_to_limits`` the target is clipped to the joint limits and the torque
 to the motor torque limits (``go2_common.constants``), so the bridge never
 rejects the command; in-range values pass bit-for-bit.
@@ -26,7 +35,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from go2_common.constants import JOINT_LOWER_LIMITS, JOINT_UPPER_LIMITS, NUM_JOINTS, TORQUE_LIMITS
+from go2_common.constants import (
+    JOINT_LOWER_LIMITS,
+    JOINT_UPPER_LIMITS,
+    JOINT_VELOCITY_LIMIT,
+    NUM_JOINTS,
+    TORQUE_LIMITS,
+)
 from go2_common.types import MOTOR_MODE_SERVO, MotorCommand
 
 from state_estimator_node.config import LLCConfig
@@ -74,6 +89,7 @@ class LowLevelController:
         q_ref: np.ndarray | None,
         tick: int = 0,
         stamp: float = 0.0,
+        dq_ref: np.ndarray | None = None,
     ) -> MotorCommand:
         """The command for this tick.
 
@@ -82,17 +98,28 @@ class LowLevelController:
             tau_ff: (12,) MPC feed-forward torques, N m (unused by the baselines).
             q_ref: (12,) MPC reference joint positions, rad (used by ``mpc_pd`` only).
             tick, stamp: the LowState tick / time the command answers.
+            dq_ref: (12,) MPC reference joint velocities, rad/s (``mpc_pd`` with
+                ``mpc_pd_velocity_reference`` only; None: dq = 0).
 
         Raises:
             ValueError: an input the variant needs is None (the safety state machine
                 only calls this when they are present and fresh).
         """
         variant = self.variant
+        dq = None
         if variant == "mpc_pd":
             if q_ref is None or tau_ff is None:
                 raise ValueError("mpc_pd needs the MPC q_ref and tau_ff")
             q = np.array(q_ref, dtype=float)
             tau = np.array(tau_ff, dtype=float)
+            if self.config.mpc_pd_velocity_reference and dq_ref is not None:
+                dq = np.array(dq_ref, dtype=float)
+                if dq.shape != (NUM_JOINTS,) or not np.isfinite(dq).all():
+                    dq = np.zeros(NUM_JOINTS)
+                else:
+                    np.clip(dq, -JOINT_VELOCITY_LIMIT, JOINT_VELOCITY_LIMIT, out=dq)
+                    if self.config.mpc_pd_damping_compensation:
+                        tau += self.config.mpc_pd_damping_compensation * dq
         else:
             if action is None:
                 raise ValueError(f"{variant} needs a policy action")
@@ -117,7 +144,7 @@ class LowLevelController:
             tick=int(tick),
             stamp=float(stamp),
             q=q,
-            dq=np.zeros(NUM_JOINTS),
+            dq=np.zeros(NUM_JOINTS) if dq is None else dq,
             kp=self._kp.copy(),
             kd=self._kd.copy(),
             tau=tau,

@@ -25,7 +25,7 @@ from nav_msgs.msg import Odometry
 from std_msgs.msg import String
 
 from go2_common import conversions as cv
-from go2_common.fast_cdr import CdrLayoutError, decode_lowstate, encode_lowcmd
+from go2_common.fast_cdr import decode_lowstate, encode_lowcmd
 from go2_common.ros_support import CONTROL_QOS, LATCHED_QOS, STREAM_QOS, declare_config, run_tick_node
 from go2_common.tick_node import TickNode
 from go2_msgs.msg import EstimatedState, LowCmd, LowState, MpcOutput, PolicyAction
@@ -43,7 +43,8 @@ class StateEstimatorNode(TickNode):
         self._pub_est = self.create_publisher(EstimatedState, "/state_estimate", CONTROL_QOS)
         self._pub_odom = self.create_publisher(Odometry, "/odom", STREAM_QOS)
         self._pub_status = self.create_publisher(String, "/controller/status", LATCHED_QOS)
-        self.create_tick_subscription(LowState, "/lowstate", self._on_lowstate, CONTROL_QOS, raw=True)
+        self.create_decoded_subscription(LowState, "/lowstate", decode_lowstate, self._on_lowstate,
+                                         CONTROL_QOS)
         self.create_tick_subscription(MpcOutput, "/ccmpc/output", self._on_mpc, CONTROL_QOS)
         self.create_tick_subscription(PolicyAction, "/policy/action", self._on_policy, CONTROL_QOS)
         self._pending = None  # LowStateData waiting for its inputs (lockstep)
@@ -53,20 +54,14 @@ class StateEstimatorNode(TickNode):
         self._last_tick = -1
         self._answered: bytes | None = None  # the /lowcmd of the last tick (re-sent if asked again)
         self.stats = {"ticks": 0, "input_timeouts": 0, "late_mpc": 0, "late_policy": 0,
-                      "undecodable_lowstates": 0}
+                      "undecodable": self.undecodable}
         self._publish_status(f"{self.core.state}: node started ({self.core.safety.variant}, "
                              f"{self.timing.mode})")
         self.get_logger().info(f"controller {self.core.safety.variant}, {self.timing.mode} mode")
 
     # ------------------------------------------------------------------ inputs
 
-    def _on_lowstate(self, raw: bytes) -> None:
-        try:
-            state = decode_lowstate(raw)
-        except CdrLayoutError as exc:
-            self.stats["undecodable_lowstates"] += 1
-            self.get_logger().warn(f"undecodable /lowstate ignored: {exc}", throttle_duration_sec=1.0)
-            return
+    def _on_lowstate(self, state) -> None:
         if state.tick <= self._last_tick:
             if state.tick < self._last_tick - 1000:  # the simulation restarted from tick 0
                 self.get_logger().warn("LowState ticks restarted; resetting the estimator")

@@ -148,6 +148,7 @@ _MPC_FIELDS = (
     ("q_ref", NUM_JOINTS, False),
     ("contact", NUM_LEGS, True),
     ("phase_time_left", NUM_LEGS, True),
+    ("dq_ref", NUM_JOINTS, True),
 )
 _POLICY_FIELDS = (("action", NUM_JOINTS, False),)
 
@@ -201,6 +202,7 @@ class _Mpc:
     q_ref: np.ndarray
     contact: np.ndarray | None
     phase_time_left: np.ndarray | None
+    dq_ref: np.ndarray | None = None
 
 
 @dataclasses.dataclass
@@ -319,7 +321,7 @@ class SafetyStateMachine:
             if status == MPC_STATUS_NOT_READY:
                 raise _Invalid("not_ready", f"MPC output of tick {tick} is marked not ready")
             _check_order(tick, None if self.mpc is None else self.mpc.tick)
-            tau_ff, q_ref, contact, ptl = _vectors(msg, _MPC_FIELDS)
+            tau_ff, q_ref, contact, ptl, dq_ref = _vectors(msg, _MPC_FIELDS)
         except _Invalid as exc:
             return self._reject_invalid("mpc_output", msg, exc)
         self.mpc = _Mpc(
@@ -329,6 +331,7 @@ class SafetyStateMachine:
             q_ref.copy(),
             None if contact is None else contact.copy(),
             None if ptl is None else ptl.copy(),
+            None if dq_ref is None else dq_ref.copy(),
         )
         return True
 
@@ -565,6 +568,7 @@ class SafetyStateMachine:
                 None if mpc is None else mpc.q_ref,
                 tick=tick,
                 stamp=stamp,
+                dq_ref=None if mpc is None else mpc.dq_ref,
             )
         if state is SafetyState.STAND_UP:
             return self._stand_command(t, self.stand_up_target(t))

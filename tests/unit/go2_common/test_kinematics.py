@@ -361,6 +361,35 @@ def test_pinocchio_matches_mujoco_foot_positions(go2, mj_model):
         np.testing.assert_allclose(pos + lk.foot_positions_base(q) @ R.T, mj_feet, atol=1e-6)
 
 
+def test_calf_angular_velocities_match_mujoco(mj_model):
+    """omega_calf relative to the base (base frame) = MuJoCo's calf body angular velocity
+    with the base at rest; and the rolling-foot formula omega x (r z) by hand."""
+    data = mujoco.MjData(mj_model)
+    rng = np.random.default_rng(21)
+    calf_ids = [mj_model.body(f"{leg}_calf").id for leg in C.LEG_NAMES]
+    for _ in range(50):
+        q = random_joint_configs(rng, 1)[0]
+        dq = rng.normal(0.0, 3.0, 12)
+        data.qpos[:] = mujoco_qpos(mj_model, np.zeros(3), np.array([1.0, 0, 0, 0]), q)
+        data.qvel[:] = 0.0
+        for i, name in enumerate(C.JOINT_NAMES):
+            data.qvel[mj_model.joint(name).dofadr[0]] = dq[i]
+        mujoco.mj_forward(mj_model, data)
+        expected = np.zeros((4, 3))
+        for leg, body in enumerate(calf_ids):
+            res = np.zeros(6)
+            mujoco.mj_objectVelocity(mj_model, data, mujoco.mjtObj.mjOBJ_BODY, body, res, 0)
+            expected[leg] = res[:3]  # world-aligned = base-aligned (base at identity)
+        np.testing.assert_allclose(lk.calf_angular_velocities_base(q, dq), expected, atol=1e-9)
+    # By hand: hip at 0, thigh + calf pitching at 2 rad/s -> omega = (0, 2, 0); hip at
+    # pi/2 turns the pitch axis onto base z.
+    q = np.tile([0.0, 0.8, -1.5], 4)
+    dq = np.tile([0.5, 3.0, -1.0], 4)
+    np.testing.assert_allclose(lk.calf_angular_velocities_base(q, dq), np.tile([0.5, 2.0, 0.0], (4, 1)), atol=1e-15)
+    q[0] = math.pi / 2
+    np.testing.assert_allclose(lk.calf_angular_velocities_base(q, dq)[0], [0.5, 0.0, 2.0], atol=1e-15)
+
+
 def test_quaternion_convention_at_boundary(go2):
     # 90 deg yaw, w-x-y-z: the FR foot (x=+0.1934, y=-0.142) maps to (+0.142, +0.1934).
     yaw90 = np.array([math.cos(math.pi / 4), 0.0, 0.0, math.sin(math.pi / 4)])

@@ -54,6 +54,12 @@ def test_joint_ranges_and_torque_limits_equal_constants(model):
     np.testing.assert_allclose(model.actuator_ctrlrange[ix.actuator_ids, 0], -C.TORQUE_LIMITS, atol=1e-12)
 
 
+def test_joint_damping_and_friction_equal_constants(model):
+    ix = build_indices(model)
+    np.testing.assert_allclose(model.dof_damping[ix.joint_qvel_adr], C.JOINT_DAMPING, atol=1e-12)
+    np.testing.assert_allclose(model.dof_frictionloss[ix.joint_qvel_adr], C.JOINT_FRICTION_LOSS, atol=1e-12)
+
+
 def test_collision_geometry_is_primitive_with_foot_spheres(model):
     assert model.nmesh == 0
     ix = build_indices(model)

@@ -12,7 +12,7 @@ from go2_common.types import EstimatedStateData, LowStateData
 
 from state_estimator_node.config import ContactConfig, KalmanConfig
 from state_estimator_node.contact import contact_probability
-from state_estimator_node.estimator import StateEstimator
+from state_estimator_node.estimator import StateEstimator, foot_kinematics_base
 
 GRAVITY = np.array([0.0, 0.0, -9.81])
 STANCE = 0.2  # s, each diagonal pair: trot with 0.4 s cycle, 0.5 duty
@@ -247,3 +247,90 @@ def test_divergence_reinitialises():
     out = est.update(low)
     assert not est.diverged and est.divergence_count == 1
     assert np.isfinite(out.covariance_diagonal).all()
+
+
+class RollingTrot(Trot):
+    """``Trot`` with sphere feet that roll: a stance calf turns at the world angular velocity
+    ``OMEGA_FOOT``, so its foot centre moves at ``OMEGA_FOOT x (r z)`` (no slip at the contact
+    point); ``sample`` adds each calf's angular velocity relative to the base (base frame)."""
+
+    OMEGA_FOOT = np.array([0.3, 2.5, 0.0])  # rad/s; 2.5 rad/s pitch ~ the Go2 trot at 0.5 m/s
+
+    def __init__(self, **kw):
+        super().__init__(**kw)
+        # omega x (0, 0, r) = r (omega_y, -omega_x, 0) = (0.055, -0.0066, 0) m/s
+        self.u = np.cross(self.OMEGA_FOOT, [0.0, 0.0, FOOT_RADIUS])
+
+    def foot(self, leg, t):
+        shift = 0.0 if PAIR_A[leg] else STANCE
+        tau = t - shift
+        k = int(np.floor(tau / (2 * STANCE)))
+        local = tau - k * 2 * STANCE
+        if local < STANCE:
+            return self._touchdown(leg, k) + local * self.u, True, local / STANCE
+        s = (local - STANCE) / STANCE
+        a, b = self._touchdown(leg, k) + STANCE * self.u, self._touchdown(leg, k + 1)
+        pos = (1 - s) * a + s * b
+        pos[2] += 0.06 * np.sin(np.pi * s)
+        return pos, False, s
+
+    def sample(self, t, h=1e-5):
+        out = super().sample(t, h)
+        R, omega_b = out["R"], out["omega_body"]
+        out["omega_rel"] = np.zeros((4, 3))
+        for leg in np.flatnonzero(out["stance"]):
+            out["v_rel"][leg] = R.T @ (self.u - self.v) - np.cross(omega_b, out["p_rel"][leg])
+            out["omega_rel"][leg] = R.T @ self.OMEGA_FOOT - omega_b
+        return out
+
+
+@pytest.mark.parametrize("rolling", [True, False])
+def test_rolling_feet_are_modelled(rolling):
+    """A rolling stance foot's centre moves forward at r omega_y = 5.5 cm/s: with the rolling
+    model the velocity and position are exact; as point feet the velocity is under-estimated
+    by about that much and x drifts."""
+    traj = RollingTrot(v=(0.5, 0.0, 0.0), yaw_rate=0.0)
+    est = StateEstimator()
+    v_err, p_err = [], []
+    for k in range(int(round(2.0 / CONTROL_DT))):
+        t = k * CONTROL_DT
+        s = traj.sample(t)
+        contact = contact_probability(s["stance"], 60.0 * s["stance"], s["phase"], est.contact_config)
+        out = est.update_from_kinematics(k, t, s["quat"], s["omega_body"], s["accel"], s["p_rel"], s["v_rel"],
+                                         contact, s["omega_rel"] if rolling else None)
+        v_err.append(out.linear_velocity_world - traj.v)
+        p_err.append(out.position - s["p"])
+    v_err, p_err = np.array(v_err[-500:]), np.array(p_err)
+    if rolling:
+        assert np.abs(v_err).max() < 1e-3
+        assert np.abs(p_err).max() < 1e-3
+    else:
+        assert v_err[:, 0].mean() < -0.03  # ~ -0.055 m/s where the stance feet are trusted
+        assert p_err[-1, 0] < -0.03  # and the position falls behind
+
+
+def test_update_passes_the_calf_angular_velocities():
+    """``update`` (from a LowState) feeds the calves' angular velocities from q, dq to the
+    rolling model; with ``rolling_feet`` off it treats the feet as points."""
+    from go2_common.leg_kinematics import calf_angular_velocities_base
+
+    q = DEFAULT_JOINT_POSITIONS.copy()
+    dq = np.tile([0.2, 1.5, 0.5], 4)
+    lows = [LowStateData(k, k * CONTROL_DT, q, dq if k else np.zeros(12), [1, 0, 0, 0], [0, 0, 0.1],
+                         [0, 0, 9.81], [60.0] * 4) for k in range(2)]
+    p_rel, v_rel = foot_kinematics_base(q, dq)
+    for rolling in (True, False):
+        a = StateEstimator(KalmanConfig(rolling_feet=rolling))
+        b = StateEstimator(KalmanConfig(rolling_feet=rolling))
+        for low in lows:
+            out_a = a.update(low)
+            contact = out_a.contact_probability
+            w = calf_angular_velocities_base(low.q, low.dq) if rolling else None
+            out_b = b.update_from_kinematics(low.tick, low.stamp, low.quaternion, low.gyroscope,
+                                             low.accelerometer, *foot_kinematics_base(low.q, low.dq),
+                                             contact, w)
+        np.testing.assert_array_equal(out_a.linear_velocity_world, out_b.linear_velocity_world)
+        if rolling:
+            rolled = out_a.linear_velocity_world
+        else:
+            assert not np.allclose(rolled, out_a.linear_velocity_world, atol=1e-4)

@@ -11,8 +11,9 @@ from state_estimator_node.kalman import PositionVelocityKF, measurement_matrix
 G = np.array([0.0, 0.0, -9.81])
 
 
-def reference_step(x, P, dt, a_world, p_rel_world, v_meas, contact, cfg: KalmanConfig):
-    """One predict + update written out from the model definition (dense matrices, textbook KF)."""
+def reference_step(x, P, dt, a_world, p_rel_world, v_meas, contact, cfg: KalmanConfig, u_foot=None):
+    """One predict + update written out from the model definition (dense matrices, textbook KF);
+    ``u_foot`` (4, 3): known foot velocities, a second input ``dt [0; 0; I] u_foot``."""
     F = np.eye(18)
     F[0:3, 3:6] = dt * np.eye(3)
     B = np.zeros((18, 3))
@@ -43,6 +44,10 @@ def reference_step(x, P, dt, a_world, p_rel_world, v_meas, contact, cfg: KalmanC
         )
     )
     x_m = F @ x + B @ a_world
+    if u_foot is not None:
+        B_foot = np.zeros((18, 12))
+        B_foot[6:18, :] = dt * np.eye(12)
+        x_m = x_m + B_foot @ np.asarray(u_foot).reshape(12)
     P_m = F @ P @ F.T + Q
     h0 = cfg.ground_height + cfg.foot_radius
     if cfg.blend_swing_measurements:
@@ -84,6 +89,43 @@ def test_one_step_matches_textbook_formulas(backend, blend):
     x_ref, P_ref, _, _ = reference_step(x0, P0, dt, a_world, p_rel, v_meas, contact, cfg)
     np.testing.assert_allclose(kf.x, x_ref, rtol=0, atol=1e-12)
     np.testing.assert_allclose(kf.P, P_ref, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("backend", ["fast", "filterpy"])
+def test_one_step_with_foot_velocity_input_matches_textbook_formulas(backend):
+    rng = np.random.default_rng(5)
+    cfg = KalmanConfig(backend=backend)
+    kf = PositionVelocityKF(cfg)
+    x0, P0 = _random_case(rng)
+    kf.reset(x0[0:3], x0[3:6], x0[6:].reshape(4, 3))
+    kf.kf.P[:] = P0
+    dt = 0.002
+    a_world = np.array([0.3, -0.1, 0.2])
+    p_rel = rng.normal(0.0, 0.2, (4, 3))
+    v_meas = rng.normal(0.4, 0.1, (4, 3))
+    u_foot = rng.normal(0.0, 0.05, (4, 3))
+    contact = np.array([1.0, 0.0, 0.3, 0.9])
+    assert kf.step(dt, a_world, p_rel, v_meas, contact, foot_velocity_world=u_foot)
+    x_ref, P_ref, _, _ = reference_step(x0, P0, dt, a_world, p_rel, v_meas, contact, cfg, u_foot)
+    np.testing.assert_allclose(kf.x, x_ref, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(kf.P, P_ref, rtol=0, atol=1e-12)
+
+
+def test_foot_velocity_input_moves_the_feet_by_hand():
+    """Feet predicted at p_foot + u dt; a measurement that agrees with it changes nothing."""
+    kf = PositionVelocityKF(KalmanConfig())
+    feet = np.array([[0.19, -0.14, 0.022], [0.19, 0.14, 0.022], [-0.19, -0.14, 0.022], [-0.19, 0.14, 0.022]])
+    kf.reset([0.0, 0.0, 0.3], [0.5, 0.0, 0.0], feet)
+    dt = 0.002
+    u = np.array([[0.05, 0.0, 0.0], [0.05, 0.01, 0.0], [0.0, 0.0, 0.0], [0.04, -0.02, 0.0]])
+    feet_pred = feet + dt * u  # e.g. FR: x 0.19 + 0.002 * 0.05 = 0.1901
+    assert feet_pred[0, 0] == pytest.approx(0.1901, abs=1e-15)
+    p_pred = np.array([0.001, 0.0, 0.3])
+    kf.step(dt, np.zeros(3), feet_pred - p_pred, np.tile([0.5, 0.0, 0.0], (4, 1)), np.ones(4),
+            foot_velocity_world=u)
+    np.testing.assert_allclose(kf.x[0:3], p_pred, atol=1e-15)
+    np.testing.assert_allclose(kf.x[3:6], [0.5, 0.0, 0.0], atol=1e-15)
+    np.testing.assert_allclose(kf.x[6:].reshape(4, 3), feet_pred, atol=1e-15)
 
 
 def test_several_steps_backends_agree_with_reference_and_varying_dt():
