@@ -163,6 +163,7 @@ def main(argv: list[str]) -> int:
         print(f"bringup: {exc}", file=sys.stderr)
         return 2
 
+    cpu_start = time.process_time()
     rclpy.init()
     monitor = RunMonitor(tuple(args.cmd_vel), scenario)
     executor = SingleThreadedExecutor()
@@ -199,6 +200,7 @@ def main(argv: list[str]) -> int:
                         command=tuple(args.cmd_vel), sim_duration_s=monitor.last_sim_time,
                         wall_s=wall, bridge_stats=monitor.bridge_stats, bag=bag)
     summary["cpu_s"] = {name: round(value, 2) for name, value in cpu.items()}
+    summary["cpu_s"]["bringup_monitor"] = round(time.process_time() - cpu_start, 2)
     monitor.destroy_node()
     rclpy.shutdown()
     print("\n" + describe(summary))

@@ -54,6 +54,7 @@ class StateEstimatorNode(TickNode):
         self._last_tick = -1
         self._answered: bytes | None = None  # the /lowcmd of the last tick (re-sent if asked again)
         self.stats = {"ticks": 0, "input_timeouts": 0, "late_mpc": 0, "late_policy": 0,
+                      "skipped_lowstates": 0,
                       "undecodable": self.undecodable}
         self._publish_status(f"{self.core.state}: node started ({self.core.safety.variant}, "
                              f"{self.timing.mode})")
@@ -72,6 +73,13 @@ class StateEstimatorNode(TickNode):
                 return
             else:
                 return
+        if self.timing.mode == "realtime":
+            # Realtime: answer only the newest LowState once the queue is drained (in run());
+            # an older one still waiting is a tick this node could not keep up with.
+            if self._pending is not None:
+                self.stats["skipped_lowstates"] += 1
+            self._pending, self._pending_since = state, time.monotonic()
+            return
         self._pending, self._pending_since = state, time.monotonic()
         self._try_process()
 
@@ -136,6 +144,8 @@ class StateEstimatorNode(TickNode):
     def run(self, executor) -> None:
         while rclpy.ok():
             self.spin_ticks(0.05, executor)
+            if self.timing.mode == "realtime":
+                self._try_process()
             self.spin_others(executor)
             if self._pending is not None and \
                     time.monotonic() - self._pending_since > self.timing.input_timeout_s:
