@@ -1,0 +1,77 @@
+#!/usr/bin/env python3
+"""Train one motion-tracking policy with PPO (rsl-rl-lib) in the MuJoCo training environment.
+
+Usage (from anywhere; sets the environment up on first use)::
+
+    python3 scripts/train_policy.py --method {ours,baseline,baseline_dr}
+        [--iterations N] [--envs N] [--resume] [--seed N] [--out DIR]
+        [--dataset data/reference_dataset.npz] [--save-interval N] [--no-install]
+
+Shows a progress bar (mean episode reward, reward per step, env steps/s); writes
+TensorBoard scalars, ``progress.csv``, checkpoints ``model_<it>.pt`` and, when all
+iterations are done, the exported ``policy.pt`` and ``MODEL_CARD.md`` into the
+output folder (default ``runs/train/<method>/``), then copies those two to
+``src/policy_node/policies/<method>/`` for the node (unless ``--no-install``).
+``--resume`` continues an interrupted run from its newest checkpoint up to
+``--iterations`` in total.  See ``src/policy_node/policy_node/train.py``.
+
+Defaults (512 envs x 24 steps x 800 iterations, about 9.8 M env steps) fit about
+40 minutes on this 2-core machine when nothing else loads it (measured: about 4k
+env steps/s with the PPO update included; the paper's 5000 iterations x 4096 envs
+on a GPU are ~50x more samples).  Run the three methods one after the other.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import os
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "scripts"))
+import project_env  # noqa: E402  (standard library only)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--method", required=True, choices=("ours", "baseline", "baseline_dr"))
+    ap.add_argument("--iterations", type=int, default=800, help="PPO iterations in total (default 800)")
+    ap.add_argument("--envs", type=int, default=512, help="parallel environments (default 512)")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--resume", action="store_true", help="continue from the newest checkpoint in --out")
+    ap.add_argument("--out", default="", help="output folder (default runs/train/<method>)")
+    ap.add_argument("--dataset", default=str(ROOT / "data" / "reference_dataset.npz"),
+                    help='reference dataset (.npz), or "synthetic" (smoke tests only)')
+    ap.add_argument("--save-interval", type=int, default=50, help="checkpoint every N iterations")
+    ap.add_argument("--steps-per-env", type=int, default=24, help="rollout length per iteration")
+    ap.add_argument("--threads", type=int, default=2, help="rollout and torch threads")
+    ap.add_argument("--no-install", action="store_true",
+                    help="do not copy the exported policy to src/policy_node/policies/<method>/")
+    args = ap.parse_args()
+
+    # PyTorch's OpenMP threads spin-wait between parallel regions by default; on this shared
+    # 2-core machine that starves the MuJoCo rollout threads and slows the PPO update ~4x
+    # under load (measured).  Passive waiting must be set before torch is imported.
+    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+    project_env.ensure_environment()
+    for pkg in ("go2_common", "ccmpc_node", "policy_node"):
+        sys.path.insert(0, str(ROOT / "src" / pkg))
+    from policy_node.env import EnvConfig  # noqa: PLC0415
+    from policy_node.train import PPOConfig, TrainConfig, train  # noqa: PLC0415
+
+    ppo = PPOConfig(save_interval=args.save_interval, num_steps_per_env=args.steps_per_env)
+    env = EnvConfig(method=args.method, num_envs=args.envs, seed=args.seed, nthread=args.threads)
+    cfg = TrainConfig(method=args.method, iterations=args.iterations, num_envs=args.envs, seed=args.seed,
+                      out_dir=args.out, dataset=args.dataset, torch_threads=args.threads, ppo=ppo, env=env)
+    result = train(cfg, resume=args.resume, install=not args.no_install)
+    summary = {k: (str(v) if isinstance(v, Path) else v) for k, v in dataclasses.asdict(result).items()
+               if k != "rows"}
+    print(json.dumps(summary))
+    return 0 if result.completed else 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

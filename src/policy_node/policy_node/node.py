@@ -1,0 +1,222 @@
+"""ROS 2 node ``policy``: the RL policy at 50 Hz on sim time.
+
+Topics:
+  subscribes /lowstate (go2_msgs/LowState, raw CDR), /ccmpc/output (go2_msgs/MpcOutput),
+             /cmd_vel (geometry_msgs/Twist, latched QoS; the ``cmd_vel`` parameter is the
+             command until one arrives)
+  publishes  /policy/action (go2_msgs/PolicyAction): tick k, target joint positions a,
+             inference time
+
+Every ``policy_period_ticks`` (10) LowState ticks, at ticks k with k % 10 == 0,
+the node builds the observation (``policy_node.observation``, the builder of
+training) from the LowState of tick k, the command and the MPC output of tick
+``k - mpc_latency_ticks`` (q_ref, contact, phase_time_left), runs the TorchScript
+actor (one torch thread) and publishes the action tagged k; the LLC uses it from
+tick k + 1 (``state_estimator_node`` TimingConfig ``policy_latency_ticks``).
+
+``lockstep`` (the bridge owns time and waits for the LLC, which waits for this
+node): the node publishes exactly one action per policy tick.  It waits, up to
+``input_timeout_s`` of wall time, for the MPC output of tick k - 1; then it goes on
+with the newest older output (counted as ``late_mpc``).  At k = 0 there is no MPC
+output yet, and an output that is NOT_READY or holds NaN is not usable either: the
+reference is then the default pose with zero contacts and zero phase time left
+(the LLC is still standing up).  A LowState it cannot use (NaN, malformed) gives
+the last good action (the default pose before the first): never NaN, and the
+lockstep chain does not stall.  A republished LowState tick (the bridge repeats
+tick 0 until the stack answers) is answered again with the same action.
+
+``realtime``: the node uses the newest MPC output if it is valid and at most
+``max_mpc_age_ticks`` older than the due one; otherwise, or with an unusable
+LowState, it publishes nothing for that tick (it waits until its inputs are present
+and valid) and counts it.
+
+The inference time (observation + network + action mapping) is in every message
+and its median / p99 / max are logged every ``timing_log_period_s``.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import rclpy
+import torch
+from geometry_msgs.msg import Twist
+
+from go2_common import conversions as cv
+from go2_common.fast_cdr import CdrLayoutError, decode_lowstate
+from go2_common.ros_support import CONTROL_QOS, LATCHED_QOS, declare_config, run_tick_node
+from go2_common.tick_node import TickNode
+from go2_common.types import MpcOutputData, PolicyActionData
+from go2_msgs.msg import LowState, MpcOutput, PolicyAction
+from policy_node.inference import PolicyInference, lowstate_problem, mpc_reference_problem
+from policy_node.node_config import PolicyNodeConfig
+from policy_node.observation import OBS_DIM
+from policy_node.policy_io import PolicyLoadError, load_policy, resolve_policy_path
+
+#: MPC outputs kept (by tick) for matching.
+_MAX_MPC_BUFFER = 50
+
+
+class PolicyNode(TickNode):
+    def __init__(self, **node_kwargs) -> None:
+        super().__init__("policy", **node_kwargs)
+        self.cfg: PolicyNodeConfig = declare_config(self, PolicyNodeConfig())
+        torch.set_num_threads(1)
+        try:
+            path = resolve_policy_path(self.cfg.policy, self.cfg.policy_path)
+            policy = load_policy(path)
+        except PolicyLoadError as exc:
+            self.get_logger().fatal(str(exc))
+            raise SystemExit(2) from exc
+        self.core = PolicyInference(policy)
+        for _ in range(3):  # TorchScript optimises on the first calls: not on a control tick
+            policy(np.zeros(OBS_DIM, dtype=np.float32))
+        self.command = np.array(self.cfg.cmd_vel, dtype=float)
+        self._pub = self.create_publisher(PolicyAction, "/policy/action", CONTROL_QOS)
+        self.create_tick_subscription(LowState, "/lowstate", self._on_lowstate, CONTROL_QOS, raw=True)
+        self.create_tick_subscription(MpcOutput, "/ccmpc/output", self._on_mpc, CONTROL_QOS)
+        self.create_subscription(Twist, "/cmd_vel", self._on_cmd_vel, LATCHED_QOS)
+        self._mpc: dict[int, MpcOutputData] = {}
+        self._pending = None
+        self._pending_since = 0.0
+        self._last_tick = -1
+        self._last_msg: PolicyAction | None = None
+        self._last_timing_log = time.monotonic()
+        self.stats = {"published": 0, "fallbacks": 0, "late_mpc": 0, "default_reference": 0,
+                      "skipped": 0, "undecodable_lowstates": 0}
+        meta = policy.meta
+        self.get_logger().info(
+            f"{self.cfg.mode} policy {meta.get('method', '?')} from {path} "
+            f"({meta.get('iterations', '?')} iterations, {meta.get('env_steps', '?')} env steps); "
+            f"command {self.command.tolist()}")
+
+    # ------------------------------------------------------------------ inputs
+
+    def _on_cmd_vel(self, msg: Twist) -> None:
+        command = np.array([msg.linear.x, msg.linear.y, msg.angular.z])
+        if not np.all(np.isfinite(command)):
+            self.get_logger().warn(f"ignored /cmd_vel with NaN/inf: {command.tolist()}")
+            return
+        self.command = command
+
+    def _on_mpc(self, msg: MpcOutput) -> None:
+        data = cv.mpc_output_from_msg(msg)
+        self._mpc[data.tick] = data
+        while len(self._mpc) > _MAX_MPC_BUFFER:
+            self._mpc.pop(min(self._mpc))
+        self._try_process()
+
+    def _on_lowstate(self, raw: bytes) -> None:
+        try:
+            state = decode_lowstate(raw)
+        except CdrLayoutError as exc:
+            self.stats["undecodable_lowstates"] += 1
+            self.get_logger().warn(f"undecodable /lowstate ignored: {exc}", throttle_duration_sec=1.0)
+            return
+        if state.tick < self._last_tick - 1000:  # the simulation restarted from tick 0
+            self.get_logger().warn("LowState ticks restarted; resetting the policy state")
+            self.core.reset()
+            self._mpc.clear()
+            self._pending = None
+            self._last_tick = -1
+            self._last_msg = None
+        if state.tick == self._last_tick and self._last_msg is not None:
+            # A republished tick (the bridge repeats tick 0 until the stack answers): answer
+            # again, in case a late subscriber missed the first answer.
+            self._pub.publish(self._last_msg)
+            return
+        if state.tick <= self._last_tick or state.tick % self.cfg.policy_period_ticks != 0:
+            return
+        self._pending, self._pending_since = state, time.monotonic()
+        self._try_process()
+
+    # ------------------------------------------------------------------ policy tick
+
+    def _newest_mpc(self, due: int) -> MpcOutputData | None:
+        ticks = [t for t in self._mpc if t <= due]
+        return self._mpc[max(ticks)] if ticks else None
+
+    def _try_process(self, force: bool = False) -> None:
+        state = self._pending
+        if state is None:
+            return
+        due = state.tick - self.cfg.mpc_latency_ticks
+        if self.cfg.mode == "lockstep":
+            if due < 0:
+                mpc = None  # tick 0: nothing to wait for (default reference)
+            elif due in self._mpc:
+                mpc = self._mpc[due]
+            elif not force:
+                return  # wait for it (run() enforces the timeout)
+            else:
+                mpc = self._newest_mpc(due)
+                self.stats["late_mpc"] += 1
+            self._pending = None
+            self._process(state, mpc)
+            return
+        # realtime: the newest valid inputs, or nothing this tick.
+        self._pending = None
+        mpc = self._mpc.get(due) or self._newest_mpc(due)
+        why = lowstate_problem(state)
+        if not why:
+            why = mpc_reference_problem(mpc)
+            if not why and due - mpc.tick > self.cfg.max_mpc_age_ticks:
+                why = f"newest MPC output (tick {mpc.tick}) is {due - mpc.tick} ticks old"
+        if why:
+            self.stats["skipped"] += 1
+            self.get_logger().warn(f"tick {state.tick}: not publishing, waiting for valid inputs ({why})",
+                                   throttle_duration_sec=2.0)
+            return
+        self._process(state, mpc)
+
+    def _process(self, state, mpc: MpcOutputData | None) -> None:
+        result = self.core.step(state, mpc, self.command)
+        if not result.ok:
+            self.stats["fallbacks"] += 1
+            self.get_logger().warn(f"tick {state.tick}: {result.reason}; publishing the last good action",
+                                   throttle_duration_sec=1.0)
+        if not result.used_mpc_reference:
+            self.stats["default_reference"] += 1
+        target = result.target
+        if not np.all(np.isfinite(target)):  # cannot happen (core guarantees it): belt and braces
+            target = self.core.fallback_target()
+        msg = cv.policy_action_to_msg(PolicyActionData(
+            tick=state.tick, stamp=state.stamp, action=target, inference_time_ms=result.inference_time_ms))
+        self._pub.publish(msg)
+        self._last_msg = msg
+        self._last_tick = state.tick
+        self.stats["published"] += 1
+
+    def _log_timing(self) -> None:
+        period = self.cfg.timing_log_period_s
+        now = time.monotonic()
+        if period <= 0 or now - self._last_timing_log < period:
+            return
+        self._last_timing_log = now
+        t = self.core.timing_summary()
+        if t:
+            self.get_logger().info(
+                f"inference {t['median_ms']:.3f} ms median, {t['p99_ms']:.3f} p99, {t['max_ms']:.3f} max; "
+                f"{self.stats}")
+
+    def run(self, executor) -> None:
+        while rclpy.ok():
+            self.spin_ticks(0.05, executor)
+            self.spin_others(executor)
+            if self._pending is not None and \
+                    time.monotonic() - self._pending_since > self.cfg.input_timeout_s:
+                due = self._pending.tick - self.cfg.mpc_latency_ticks
+                self.get_logger().warn(
+                    f"tick {self._pending.tick}: MPC output {due} not there after "
+                    f"{self.cfg.input_timeout_s} s; going on with the newest one", throttle_duration_sec=1.0)
+                self._try_process(force=True)
+            self._log_timing()
+
+
+def main(args=None) -> None:
+    run_tick_node(PolicyNode, args)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,160 @@
+"""Training environment: shapes, determinism, termination, feed-forward torque, the LLC law, DR."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+import torch
+
+from go2_common import constants as C
+from policy_node.action import action_to_joint_targets
+from policy_node.env import EnvConfig, NoiseConfig, RandomizationConfig, build_training_model
+from policy_node.observation import OBS_SLICES
+
+
+def test_reset_and_step_shapes(make_env):
+    env = make_env(num_envs=5)
+    obs = env.get_observations()
+    assert obs["policy"].shape == (5, 65) and obs["policy"].dtype == torch.float32
+    assert env.num_actions == 12 and env.max_episode_length == 1000  # 20 s / 0.02 s
+    o, r, d, extras = env.step(torch.zeros(5, 12))
+    assert o["policy"].shape == (5, 65) and r.shape == (5,) and d.shape == (5,)
+    assert extras["time_outs"].shape == (5,) and extras["time_outs"].dtype == torch.bool
+    assert torch.isfinite(o["policy"]).all() and torch.isfinite(r).all()
+    assert set(k for k in extras["log"] if k.startswith("Reward/")) >= {"Reward/lin_vel_tracking",
+                                                                      "Reward/total_per_step"}
+    assert (env.episode_length_buf == 1).all()
+    env.episode_length_buf = torch.full((5,), 7)
+    assert (env.episode_length_buf == 7).all()
+
+
+def test_observation_carries_reference_and_previous_action(make_env, reference):
+    env = make_env(num_envs=3, noise=NoiseConfig(enabled=False))
+    a = torch.full((3, 12), 0.2)
+    o, *_ = env.step(a)
+    obs = o["policy"].numpy()
+    np.testing.assert_allclose(obs[:, OBS_SLICES["previous_action"]], 0.2, atol=1e-6)
+    ref = reference.lookup(env.command_index, env.phase_step)
+    np.testing.assert_allclose(obs[:, OBS_SLICES["ref_joint_pos"]], ref.q_ref - C.DEFAULT_JOINT_POSITIONS,
+                               atol=1e-6)
+    np.testing.assert_allclose(obs[:, OBS_SLICES["ref_contact"]], ref.contact)
+    np.testing.assert_allclose(obs[:, OBS_SLICES["phase_time_left"]], 5.0 * ref.phase_time_left, atol=1e-6)
+    np.testing.assert_allclose(obs[:, OBS_SLICES["command"]],
+                               reference.commands[env.command_index] * [2.0, 2.0, 0.25], atol=1e-6)
+
+
+@pytest.mark.parametrize("nthread", [0, 2])
+def test_determinism_with_a_seed(make_env, nthread):
+    actions = [torch.from_numpy(np.random.default_rng(k).normal(0.0, 0.5, (6, 12))).float() for k in range(8)]
+    runs = []
+    for _ in range(2):
+        env = make_env(num_envs=6, seed=11, nthread=nthread)
+        outs = [env.step(a) for a in actions]
+        runs.append((env.physics_state.copy(), [o[0]["policy"].numpy().copy() for o in outs],
+                     [o[1].numpy().copy() for o in outs]))
+    np.testing.assert_array_equal(runs[0][0], runs[1][0])
+    for x, y in zip(runs[0][1] + runs[0][2], runs[1][1] + runs[1][2]):
+        np.testing.assert_array_equal(x, y)
+    other = make_env(num_envs=6, seed=12, nthread=nthread)
+    assert not np.array_equal(other.get_observations()["policy"].numpy(), runs[0][1][0])
+
+
+def test_termination_on_fall(make_env):
+    env = make_env(num_envs=3)
+    s = env.physics_state
+    adr = env._bq  # base qpos start in the state vector
+    s[0, adr:adr + 3] = [0.0, 0.0, 0.12]       # lying low
+    s[1, adr + 3:adr + 7] = [0.0, 1.0, 0.0, 0.0]  # upside down (roll pi), at standing height
+    _, _, done, extras = env.step(torch.zeros(3, 12))
+    assert done.tolist() == [1, 1, 0]
+    assert not extras["time_outs"].any()
+    assert extras["log"]["Episode/fall_rate"] == pytest.approx(2 / 3)
+    # The fallen envs were reset: standing again, episode restarted.
+    assert env.base_height()[:2].min() > 0.3 and env.episode_length_buf[:2].tolist() == [0, 0]
+
+
+def test_time_out(make_env):
+    env = make_env(num_envs=2, episode_length_s=0.1)
+    for k in range(4):
+        _, _, done, extras = env.step(torch.zeros(2, 12))
+        assert not done.any()
+    _, _, done, extras = env.step(torch.zeros(2, 12))
+    assert done.all() and extras["time_outs"].all()
+
+
+@pytest.mark.parametrize("method", ["ours", "baseline", "baseline_dr"])
+def test_feedforward_torque_only_for_ours(make_env, reference, method):
+    env = make_env(method=method, num_envs=4)
+    cmd, phase = env.command_index.copy(), env.phase_step.copy()
+    state = env.physics_state.copy()
+    raw = np.random.default_rng(0).normal(0.0, 0.3, (4, 12))
+    env.step(torch.from_numpy(raw).float())
+    expected = np.clip(reference.lookup(cmd, phase).tau_ff, -C.TORQUE_LIMITS, C.TORQUE_LIMITS)
+    assert np.abs(expected).max() > 1.0  # the synthetic trot carries real torques
+    if method == "ours":
+        np.testing.assert_allclose(env.applied_tau_ff, expected)
+    else:
+        np.testing.assert_array_equal(env.applied_tau_ff, 0.0)
+    # The control of the step realises a + tau_ff / Kp, so that the actuator gives the LLC law.
+    targets = action_to_joint_targets(raw.astype(np.float32).astype(np.float64))
+    np.testing.assert_allclose(env.joint_targets, targets)
+    np.testing.assert_allclose(env._control[:, 0], targets + env.applied_tau_ff / 28.0)
+    # Re-run env 0's first physics step by hand: MuJoCo's actuator force is the LLC torque.
+    m = env.model_of(0)
+    d = mujoco.MjData(m)
+    mujoco.mj_setState(m, d, state[0], mujoco.mjtState.mjSTATE_FULLPHYSICS)
+    d.ctrl[:] = env._control[0, 0]
+    mujoco.mj_forward(m, d)
+    q, dq = state[0, env._jq], state[0, env._jv]
+    llc = np.clip(28.0 * (targets[0] - q) - 1.0 * dq + env.applied_tau_ff[0], -C.TORQUE_LIMITS, C.TORQUE_LIMITS)
+    np.testing.assert_allclose(d.actuator_force, llc, atol=1e-9)
+
+
+def test_training_model_llc_law_and_torque_clamp():
+    m = build_training_model(0.005)
+    assert m.nsensor == 0 and m.nu == 12 and m.opt.timestep == 0.005
+    np.testing.assert_allclose(m.actuator_gainprm[:, 0], 28.0)
+    np.testing.assert_allclose(m.actuator_biasprm[:, :3], np.tile([0.0, -28.0, -1.0], (12, 1)))
+    np.testing.assert_allclose(m.actuator_forcerange[:, 1], C.TORQUE_LIMITS)
+    d = mujoco.MjData(m)
+    mujoco.mj_resetDataKeyframe(m, d, 0)
+    d.qvel[6:] = np.linspace(-3, 3, 12)
+    d.ctrl[:] = C.DEFAULT_JOINT_POSITIONS + np.linspace(-0.5, 3.0, 12)  # last ones saturate
+    mujoco.mj_forward(m, d)
+    expect = np.clip(28.0 * (d.ctrl - d.qpos[7:]) - d.qvel[6:], -C.TORQUE_LIMITS, C.TORQUE_LIMITS)
+    np.testing.assert_allclose(d.actuator_force, expect, atol=1e-9)
+    assert np.any(np.abs(expect) == C.TORQUE_LIMITS)
+
+
+def test_domain_randomisation_per_method(make_env):
+    ours = make_env(method="ours", num_envs=16, num_models=16)
+    dr = make_env(method="baseline_dr", num_envs=16, num_models=16)
+    for env in (ours, dr):
+        mu = np.array([env.friction_of(i) for i in range(16)])
+        assert mu.min() >= 0.5 and mu.max() <= 1.25 and np.ptp(mu) > 0.1
+        assert env.model_of(3).geom_friction[env.idx.ground_geom_id, 0] == pytest.approx(env.friction_of(3))
+    assert ours.cfg.randomization.max_push_vel == 1.0 and dr.cfg.randomization.max_push_vel == 1.5
+    assert all(ours.added_mass_of(i) == 0.0 for i in range(16))
+    added = np.array([dr.added_mass_of(i) for i in range(16)])
+    assert added.min() >= -1.0 and added.max() <= 3.0 and np.ptp(added) > 0.5
+    base = dr.idx.base_body_id
+    assert dr.model_of(5).body_mass[base] == pytest.approx(ours.model.body_mass[base] + dr.added_mass_of(5))
+    assert dr.cfg.feedforward is False and ours.cfg.feedforward is True
+
+
+def test_pushes_set_the_base_velocity(make_env):
+    env = make_env(num_envs=8, randomization=RandomizationConfig(push_interval_s=0.04))
+    env.step(torch.zeros(8, 12))
+    _, _, done, _ = env.step(torch.zeros(8, 12))  # step 2: push
+    v = env.physics_state[:, env._bv:env._bv + 2]
+    alive = ~done.numpy().astype(bool)
+    assert np.all(np.abs(v[alive]) <= 1.0) and np.abs(v[alive]).max() > 0.3
+
+
+def test_config_checks():
+    with pytest.raises(ValueError):
+        EnvConfig(physics_dt=0.005, substeps=5)
+    with pytest.raises(ValueError):
+        EnvConfig(method="other")
+    assert EnvConfig(physics_dt=0.002, substeps=10).policy_dt == pytest.approx(0.02)

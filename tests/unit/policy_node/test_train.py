@@ -1,0 +1,83 @@
+"""Training smoke test: 2 PPO iterations on 8 envs, checkpoint, resume, TorchScript export."""
+
+from __future__ import annotations
+
+import csv
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from policy_node.env import EnvConfig
+from policy_node.policy_io import PolicyLoadError, export_policy, load_policy, make_actor, policy_meta
+from policy_node.train import PPOConfig, TrainConfig, latest_checkpoint, make_runner, rsl_rl_train_cfg, train
+
+
+def _cfg(tmp_path, iterations):
+    ppo = PPOConfig(num_steps_per_env=4, save_interval=1, num_mini_batches=2)
+    return TrainConfig(method="ours", iterations=iterations, num_envs=8, seed=3, out_dir=str(tmp_path / "run"),
+                       dataset="synthetic", ppo=ppo, env=EnvConfig(method="ours", num_envs=8, seed=3, nthread=0))
+
+
+def test_legged_gym_hyperparameters():
+    cfg = rsl_rl_train_cfg(PPOConfig())
+    alg = cfg["algorithm"]
+    assert cfg["num_steps_per_env"] == 24 and cfg["actor"]["hidden_dims"] == [512, 256, 128]
+    assert cfg["actor"]["activation"] == "elu" and cfg["critic"]["hidden_dims"] == [512, 256, 128]
+    assert (alg["learning_rate"], alg["schedule"], alg["gamma"], alg["lam"], alg["num_learning_epochs"],
+            alg["num_mini_batches"], alg["clip_param"], alg["entropy_coef"], alg["desired_kl"]) == \
+        (1e-3, "adaptive", 0.99, 0.95, 5, 4, 0.2, 0.01, 0.01)
+
+
+def test_smoke_train_resume_export(tmp_path):
+    first = train(_cfg(tmp_path, 2), progress=False, install=False)
+    out = first.out_dir
+    assert first.completed and first.iterations == 2 and first.env_steps == 2 * 8 * 4
+    assert latest_checkpoint(out)[1] == 1 and (out / "model_0.pt").is_file()
+    assert list(out.glob("events.out.tfevents.*")), "no TensorBoard log"
+    assert (out / "MODEL_CARD.md").is_file() and "dataset sha256 | `synthetic`" in (out / "MODEL_CARD.md").read_text()
+
+    resumed = train(_cfg(tmp_path, 3), resume=True, progress=False, install=False)
+    assert resumed.completed and resumed.iterations == 3 and resumed.env_steps == 3 * 8 * 4
+    with open(out / "progress.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert [int(r["iteration"]) for r in rows] == [0, 1, 2]
+    assert [int(r["env_steps"]) for r in rows] == [32, 64, 96]
+    assert all(math.isfinite(float(r["mean_step_reward"])) for r in rows)
+    assert latest_checkpoint(out)[1] == 2
+
+    # The exported TorchScript policy gives the in-memory actor's deterministic output.
+    policy = load_policy(resumed.policy_path)
+    assert policy.meta["method"] == "ours" and policy.meta["iterations"] == 3
+    assert policy.meta["dataset_sha256"] == "synthetic"
+    from policy_node.env import Go2TrackingEnv
+    from policy_node.train import load_reference
+
+    env = Go2TrackingEnv(_cfg(tmp_path, 3).env, load_reference("synthetic"))
+    runner = make_runner(env, _cfg(tmp_path, 3).ppo, None)
+    runner.load(str(out / "model_2.pt"))
+    actor = runner.alg.get_policy().eval()
+    obs = torch.randn(16, 65)
+    from tensordict import TensorDict
+
+    with torch.inference_mode():
+        expected = actor(TensorDict({"policy": obs}, batch_size=[16])).numpy()
+    np.testing.assert_allclose(policy(obs.numpy()), expected, rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(policy(obs.numpy()[0]), expected[0], rtol=1e-5, atol=1e-6)
+    env.close()
+
+
+def test_export_of_a_fresh_actor_and_metadata_checks(tmp_path):
+    actor = make_actor(hidden_dims=(32, 16), seed=0)
+    meta = policy_meta("baseline", EnvConfig().observation, EnvConfig().action, ((-0.5, 1.0), (-0.5, 0.5), (-1, 1)))
+    path = export_policy(actor, tmp_path / "p" / "policy.pt", meta)
+    pol = load_policy(path)
+    assert pol.meta["method"] == "baseline" and pol.observation.phase_time_scale == 5.0
+    assert pol(np.zeros((3, 65), np.float32)).shape == (3, 12)
+    with pytest.raises(PolicyLoadError):
+        load_policy(tmp_path / "missing.pt")
+    bad = dict(meta, obs_dim=48)
+    export_policy(actor, tmp_path / "bad.pt", bad)
+    with pytest.raises(PolicyLoadError, match="48"):
+        load_policy(tmp_path / "bad.pt")
