@@ -2,7 +2,7 @@
 
 Topics:
   subscribes /lowstate (go2_msgs/LowState, raw CDR), /ccmpc/output (go2_msgs/MpcOutput),
-             /cmd_vel (geometry_msgs/Twist, latched QoS; the ``cmd_vel`` parameter is the
+             /cmd_vel (geometry_msgs/Twist, reliable volatile QoS (matches latched and plain publishers); the ``cmd_vel`` parameter is the
              command until one arrives)
   publishes  /policy/action (go2_msgs/PolicyAction): tick k, target joint positions a,
              inference time
@@ -44,8 +44,8 @@ import torch
 from geometry_msgs.msg import Twist
 
 from go2_common import conversions as cv
-from go2_common.fast_cdr import CdrLayoutError, decode_lowstate
-from go2_common.ros_support import CONTROL_QOS, LATCHED_QOS, declare_config, run_tick_node
+from go2_common.fast_cdr import decode_lowstate
+from go2_common.ros_support import COMMAND_QOS, CONTROL_QOS, declare_config, run_tick_node
 from go2_common.tick_node import TickNode
 from go2_common.types import MpcOutputData, PolicyActionData
 from go2_msgs.msg import LowState, MpcOutput, PolicyAction
@@ -74,9 +74,10 @@ class PolicyNode(TickNode):
             policy(np.zeros(OBS_DIM, dtype=np.float32))
         self.command = np.array(self.cfg.cmd_vel, dtype=float)
         self._pub = self.create_publisher(PolicyAction, "/policy/action", CONTROL_QOS)
-        self.create_tick_subscription(LowState, "/lowstate", self._on_lowstate, CONTROL_QOS, raw=True)
+        self.create_decoded_subscription(LowState, "/lowstate", decode_lowstate, self._on_lowstate,
+                                         CONTROL_QOS)
         self.create_tick_subscription(MpcOutput, "/ccmpc/output", self._on_mpc, CONTROL_QOS)
-        self.create_subscription(Twist, "/cmd_vel", self._on_cmd_vel, LATCHED_QOS)
+        self.create_subscription(Twist, "/cmd_vel", self._on_cmd_vel, COMMAND_QOS)
         self._mpc: dict[int, MpcOutputData] = {}
         self._pending = None
         self._pending_since = 0.0
@@ -84,7 +85,7 @@ class PolicyNode(TickNode):
         self._last_msg: PolicyAction | None = None
         self._last_timing_log = time.monotonic()
         self.stats = {"published": 0, "fallbacks": 0, "late_mpc": 0, "default_reference": 0,
-                      "skipped": 0, "undecodable_lowstates": 0}
+                      "skipped": 0, "undecodable": self.undecodable}
         meta = policy.meta
         self.get_logger().info(
             f"{self.cfg.mode} policy {meta.get('method', '?')} from {path} "
@@ -107,13 +108,7 @@ class PolicyNode(TickNode):
             self._mpc.pop(min(self._mpc))
         self._try_process()
 
-    def _on_lowstate(self, raw: bytes) -> None:
-        try:
-            state = decode_lowstate(raw)
-        except CdrLayoutError as exc:
-            self.stats["undecodable_lowstates"] += 1
-            self.get_logger().warn(f"undecodable /lowstate ignored: {exc}", throttle_duration_sec=1.0)
-            return
+    def _on_lowstate(self, state) -> None:
         if state.tick < self._last_tick - 1000:  # the simulation restarted from tick 0
             self.get_logger().warn("LowState ticks restarted; resetting the policy state")
             self.core.reset()
