@@ -46,6 +46,8 @@ The IK is purely geometric: it does not clip to joint limits (use
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from go2_common.constants import (
@@ -282,11 +284,24 @@ def calf_angular_velocities_base(q: np.ndarray, dq: np.ndarray) -> np.ndarray:
     Returns:
         ``(..., 4, 3)`` angular velocities, base frame, rad/s.
     """
+    if isinstance(q, np.ndarray) and isinstance(dq, np.ndarray) and q.shape == dq.shape == (NUM_JOINTS,):
+        # Fast path for one configuration (the estimator's per-tick call): a handful of
+        # scalars, where numpy's per-call overhead dominates.
+        ql, dql = q.tolist(), dq.tolist()
+        rows = []
+        for i in range(0, NUM_JOINTS, 3):
+            rate = dql[i + 1] + dql[i + 2]
+            rows.append((dql[i], rate * math.cos(ql[i]), rate * math.sin(ql[i])))
+        return np.array(rows)
     q_leg = _as_legs(q)
     dq_leg = _as_legs(dq)
     q1 = q_leg[..., 0]
     pitch_rate = dq_leg[..., 1] + dq_leg[..., 2]
-    return np.stack([dq_leg[..., 0], pitch_rate * np.cos(q1), pitch_rate * np.sin(q1)], axis=-1)
+    out = np.empty(np.broadcast_shapes(q_leg.shape, dq_leg.shape))
+    out[..., 0] = dq_leg[..., 0]
+    out[..., 1] = pitch_rate * np.cos(q1)
+    out[..., 2] = pitch_rate * np.sin(q1)
+    return out
 
 
 # --------------------------------------------------------------------------- IK

@@ -150,7 +150,8 @@ class StateEstimator:
                 roll on the (flat) ground: world velocity ``u = omega_f x (r z)`` with
                 ``omega_f = R (gyro + omega_rel)``, ``r = kalman.foot_radius``; ``u`` is
                 added to the velocity measurement and moves the foot in the prediction
-                (weighted by its contact probability).
+                (exact for a stance foot; a swing foot's state follows its kinematics
+                anyway, through its inflated process noise).
         """
         cfg = self.kalman_config
         rot, quat = rotation_and_unit_quaternion(quaternion)
@@ -173,13 +174,15 @@ class StateEstimator:
             v_meas = -(v_rel + p_rel @ skew(omega).T) @ rot.T
             u_foot = None
             if foot_angular_velocities_base_ is not None:
-                w_foot = (np.asarray(foot_angular_velocities_base_, dtype=float).reshape(NUM_LEGS, 3) + omega) @ rot.T
+                # World x, y of omega_f = R (omega + omega_rel), per foot: (4, 2).
+                w_xy = (np.asarray(foot_angular_velocities_base_, dtype=float).reshape(NUM_LEGS, 3) + omega) @ rot[:2].T
                 # omega_f x (0, 0, r) = r (omega_fy, -omega_fx, 0)
                 roll = np.zeros((NUM_LEGS, 3))
-                roll[:, 0] = cfg.foot_radius * w_foot[:, 1]
-                roll[:, 1] = -cfg.foot_radius * w_foot[:, 0]
+                roll[:, 0] = w_xy[:, 1]
+                roll[:, 1] = w_xy[:, 0]
+                roll[:, 0:2] *= (cfg.foot_radius, -cfg.foot_radius)
                 v_meas += roll
-                u_foot = roll * contact[:, None]
+                u_foot = roll
             updated = self.filter.step(dt, accel_world, p_rel_world, v_meas, contact, clip=False,
                                        foot_velocity_world=u_foot)
         self._last_tick = int(tick)

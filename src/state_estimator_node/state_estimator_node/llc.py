@@ -14,17 +14,22 @@ variant        a (target joint positions)    tau_ff
 ``ours``       policy action                 MPC ``tau_ff``
 ``baseline``   policy action                 0
 ``baseline_dr`` policy action                0
-``mpc_pd``     MPC ``q_ref`` (no policy)     MPC ``tau_ff``
+``mpc_pd``     MPC ``q_ref`` (no policy)     MPC ``tau_ff`` + ``D dq_ref``
 =============  ============================  ==================
 
 ``mpc_pd`` is the classic MPC controller, whose joint PD tracks the MPC's joint
-trajectory: with ``mpc_pd_velocity_reference`` (default) it sends ``dq = dq_ref``
-(the MPC's reference joint velocities), so the torque is ``Kp (q_ref - q) + Kd
-(dq_ref - dq) + tau_ff``.  With ``dq = 0`` the ``Kd`` term would instead brake
-every planned joint motion: a swing joint at 10 rad/s gets -10 N m, which
-with ``Kp = 28`` makes the swing foot lag its reference by ``Kd / Kp`` = 36 ms
-(late touchdowns), and the stance legs' sweep is braked too.  The policy
-variants keep ``dq = 0`` (the paper's LLC; the policy was trained with it).
+trajectory.  With ``mpc_pd_velocity_reference`` (default) it sends ``dq = dq_ref``
+(the MPC's reference joint velocities) and adds ``D dq_ref`` to ``tau``
+(``mpc_pd_damping_compensation`` ``D``: the joints' viscous damping, 2 N m s/rad
+in the model), so the motor torque is ``Kp (q_ref - q) + Kd (dq_ref - dq) +
+tau_ff + D dq_ref`` and, net of the joint damping ``-D dq``, the legs follow the
+planned motion with ``tau_ff`` acting as planned.  With ``dq = 0`` and no
+compensation, ``Kd + D = 3 N m s/rad`` brake every planned joint motion: a swing
+joint at 10 rad/s gets -30 N m against ``Kp = 28`` N m/rad, so the swing foot lags
+its reference by ~(Kd + D) / Kp ~ 0.1 s of a 0.2 s swing (it lands 6 cm short,
+late and hard), and each stance leg's sweep is braked by ~10 N.  The policy
+variants keep ``dq = 0`` and no compensation (the paper's LLC; the policy is
+trained with it).
 
 With ``clip_to_limits`` the target is clipped to the joint limits and the torque
 to the motor torque limits (``go2_common.constants``), so the bridge never

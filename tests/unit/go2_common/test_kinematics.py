@@ -381,6 +381,9 @@ def test_calf_angular_velocities_match_mujoco(mj_model):
             mujoco.mj_objectVelocity(mj_model, data, mujoco.mjtObj.mjOBJ_BODY, body, res, 0)
             expected[leg] = res[:3]  # world-aligned = base-aligned (base at identity)
         np.testing.assert_allclose(lk.calf_angular_velocities_base(q, dq), expected, atol=1e-9)
+        # The batched path (and its single-configuration fast path) agree.
+        batched = lk.calf_angular_velocities_base(np.stack([q, q]), np.stack([dq, dq]))
+        np.testing.assert_allclose(batched, np.stack([expected, expected]), atol=1e-9)
     # By hand: hip at 0, thigh + calf pitching at 2 rad/s -> omega = (0, 2, 0); hip at
     # pi/2 turns the pitch axis onto base z.
     q = np.tile([0.0, 0.8, -1.5], 4)

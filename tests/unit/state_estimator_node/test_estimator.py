@@ -300,13 +300,14 @@ def test_rolling_feet_are_modelled(rolling):
                                          contact, s["omega_rel"] if rolling else None)
         v_err.append(out.linear_velocity_world - traj.v)
         p_err.append(out.position - s["p"])
-    v_err, p_err = np.array(v_err[-500:]), np.array(p_err)
+    # Last second (the filter starts at rest, 0.5 m/s off: a fixed position offset remains).
+    v_err, drift = np.array(v_err[-500:]), p_err[-1] - p_err[-500]
     if rolling:
         assert np.abs(v_err).max() < 1e-3
-        assert np.abs(p_err).max() < 1e-3
+        assert np.abs(drift).max() < 1e-3
     else:
         assert v_err[:, 0].mean() < -0.03  # ~ -0.055 m/s where the stance feet are trusted
-        assert p_err[-1, 0] < -0.03  # and the position falls behind
+        assert drift[0] < -0.02  # and x falls behind (~4 cm/s)
 
 
 def test_update_passes_the_calf_angular_velocities():

@@ -55,6 +55,50 @@ def test_mpc_pd_uses_q_ref_and_needs_no_policy():
     np.testing.assert_array_equal(cmd.tau, TAU_FF)
 
 
+DQ_REF = np.linspace(-4.0, 7.0, 12)
+
+
+def test_mpc_pd_tracks_the_mpc_joint_velocities_and_compensates_joint_damping():
+    llc = LowLevelController(LLCConfig(controller="mpc_pd"))
+    cmd = llc.compute(None, TAU_FF, Q_REF, tick=42, stamp=0.084, dq_ref=DQ_REF)
+    np.testing.assert_array_equal(cmd.q, Q_REF)
+    np.testing.assert_array_equal(cmd.dq, DQ_REF)
+    np.testing.assert_array_equal(cmd.kp, np.full(12, 28.0))
+    np.testing.assert_array_equal(cmd.kd, np.full(12, 1.0))
+    # tau = tau_ff + D dq_ref with the model's joint damping D = 2 N m s/rad: joint 0
+    # -5 + 2 * (-4) = -13 N m; joint 11: 6 + 2 * 7 = 20 N m (within the limits).
+    assert cmd.tau[0] == pytest.approx(-13.0) and cmd.tau[11] == pytest.approx(20.0)
+    np.testing.assert_allclose(cmd.tau, TAU_FF + 2.0 * DQ_REF, atol=1e-12)
+    # The motor then outputs Kp (q_ref - q) + Kd (dq_ref - dq) + tau: at q = q_ref and
+    # dq = dq_ref exactly tau_ff + D dq_ref, which the joint damping -D dq turns into tau_ff.
+    # Switches: no compensation; the paper's dq = 0 (then no compensation either).
+    cmd = LowLevelController(LLCConfig(controller="mpc_pd", mpc_pd_damping_compensation=0.0)).compute(
+        None, TAU_FF, Q_REF, dq_ref=DQ_REF)
+    np.testing.assert_array_equal(cmd.dq, DQ_REF)
+    np.testing.assert_array_equal(cmd.tau, TAU_FF)
+    cmd = LowLevelController(LLCConfig(controller="mpc_pd", mpc_pd_velocity_reference=False)).compute(
+        None, TAU_FF, Q_REF, dq_ref=DQ_REF)
+    np.testing.assert_array_equal(cmd.dq, np.zeros(12))
+    np.testing.assert_array_equal(cmd.tau, TAU_FF)
+    # A bad dq_ref (never accepted by the safety layer) falls back to dq = 0, tau = tau_ff.
+    bad = DQ_REF.copy()
+    bad[3] = np.nan
+    for dq_ref in (bad, np.ones(5), None):
+        cmd = llc.compute(None, TAU_FF, Q_REF, dq_ref=dq_ref)
+        np.testing.assert_array_equal(cmd.dq, np.zeros(12))
+        np.testing.assert_array_equal(cmd.tau, TAU_FF)
+    with pytest.raises(ValueError):
+        LLCConfig(mpc_pd_damping_compensation=-1.0)
+
+
+@pytest.mark.parametrize("variant", ["ours", "baseline", "baseline_dr"])
+def test_policy_variants_ignore_dq_ref(variant):
+    llc = LowLevelController(LLCConfig(controller=variant))
+    cmd = llc.compute(ACTION, TAU_FF, Q_REF, tick=42, stamp=0.084, dq_ref=DQ_REF)
+    _common(cmd)  # dq = 0
+    np.testing.assert_array_equal(cmd.tau, TAU_FF if variant == "ours" else np.zeros(12))
+
+
 def test_outputs_are_copies():
     action = ACTION.copy()
     cmd = LowLevelController().compute(action, TAU_FF, Q_REF)

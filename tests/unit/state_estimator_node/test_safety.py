@@ -228,6 +228,22 @@ def test_mpc_pd_reaches_locomotion_without_policy():
     d.run_until(SafetyState.LOCOMOTION, with_mpc=True)
 
 
+def test_mpc_pd_command_carries_the_mpc_dq_ref():
+    d = Driver(controller="mpc_pd")
+    d.to_locomotion()
+    dq_ref = np.linspace(-1.0, 1.0, 12)
+    d.k += 1
+    assert d.sm.on_lowstate(low(d.k, q=DEFAULT_JOINT_POSITIONS))
+    assert d.sm.on_mpc_output(mpc(d.k, dq_ref=dq_ref))
+    cmd = d.sm.tick(d.k * CONTROL_DT)
+    np.testing.assert_array_equal(cmd.dq, dq_ref)
+    np.testing.assert_allclose(cmd.tau, TAU_FF + 2.0 * dq_ref, atol=1e-12)
+    # A non-finite dq_ref makes the whole MPC output invalid (rejected, counted).
+    bad = dq_ref.copy()
+    bad[0] = np.inf
+    assert not d.sm.on_mpc_output(mpc(d.k + 1, dq_ref=bad))
+
+
 def test_baseline_without_mpc_requirement():
     d = Driver(controller="baseline", mpc_required_for_baseline=False)
     d.run_until(SafetyState.HOLD)
