@@ -47,6 +47,7 @@ class CcmpcNode(TickNode):
         self.create_subscription(Twist, "/cmd_vel", self._on_cmd_vel, COMMAND_QOS)
         self._q_by_tick: dict[int, np.ndarray] = {}
         self._estimates: dict[int, object] = {}
+        self._last_solved = -1
         self.stats = {"solved": 0, "fallbacks": 0, "skipped_ticks": 0, "undecodable": self.undecodable}
         self.get_logger().info(
             f"{self.node_cfg.mode} CCMPC: {'chance-constrained' if self.controller.cfg.chance.chance_constrained else 'nominal'}, "
@@ -70,13 +71,28 @@ class CcmpcNode(TickNode):
                 f"command {self.command.tolist()} is outside the dataset grid "
                 f"(vx [-0.5, 1], vy [-0.5, 0.5], wz [-1, 1]); using {np.round(clamped, 3).tolist()}")
 
+    def _fresh(self, tick: int) -> bool:
+        """False for a tick already solved (the bridge republishes tick 0 at start-up; solving
+        it twice would change the controller's internal state and the run)."""
+        if tick < self._last_solved - 1000:  # the simulation restarted from tick 0
+            self.get_logger().warn("ticks restarted; resetting the MPC")
+            self.controller.reset()
+            self._last_solved = -1
+            self._q_by_tick.clear()
+            self._estimates.clear()
+        return tick > self._last_solved
+
     def _on_lowstate(self, state) -> None:
+        if not self._fresh(state.tick):
+            return
         self._q_by_tick[state.tick] = state.q
         self._prune(self._q_by_tick)
         self._solve_ready()
 
     def _on_estimate(self, msg: EstimatedState) -> None:
         est = cv.estimated_state_from_msg(msg)
+        if not self._fresh(est.tick):
+            return
         self._estimates[est.tick] = est
         self._prune(self._estimates)
         self._solve_ready()
@@ -103,6 +119,7 @@ class CcmpcNode(TickNode):
             for old in [t for t in self._q_by_tick if t < tick]:
                 self._q_by_tick.pop(old)
             out = self.controller.step(BaseState.from_estimate(est), q, self.command, est.stamp)
+            self._last_solved = tick
             record = out.to_record(tick, est.stamp)
             record.solve_time_ms = 1e3 * out.cycle_time_s  # end-to-end: state in -> tau_ff out
             self._pub.publish(cv.mpc_output_to_msg(record))

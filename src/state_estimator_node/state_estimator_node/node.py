@@ -53,6 +53,8 @@ class StateEstimatorNode(TickNode):
         self._policy_tick = -1
         self._last_tick = -1
         self._answered: bytes | None = None  # the /lowcmd of the last tick (re-sent if asked again)
+        self._early_estimate = None  # EstimatedState of the first tick, resent while it waits
+        self._estimated_tick: int | None = None  # tick whose estimate was computed before its command
         self.stats = {"ticks": 0, "input_timeouts": 0, "late_mpc": 0, "late_policy": 0,
                       "skipped_lowstates": 0,
                       "undecodable": self.undecodable}
@@ -68,11 +70,18 @@ class StateEstimatorNode(TickNode):
                 self.get_logger().warn("LowState ticks restarted; resetting the estimator")
                 self.core.reset()
                 self._last_tick = -1
+                self._early_estimate = None
             elif state.tick == self._last_tick and self._answered is not None:
                 self._pub_cmd.publish(self._answered)  # a republished tick: answer again
                 return
             else:
                 return
+        if self._pending is not None and state.tick == self._pending.tick:
+            # The bridge republishes tick 0 until it is answered: resend what the MPC
+            # needs to answer it, in case the MPC was not listening the first time.
+            if self._early_estimate is not None:
+                self._pub_est.publish(self._early_estimate)
+            return
         if self.timing.mode == "realtime":
             # Realtime: answer only the newest LowState once the queue is drained (in run());
             # an older one still waiting is a tick this node could not keep up with.
@@ -81,7 +90,19 @@ class StateEstimatorNode(TickNode):
             self._pending, self._pending_since = state, time.monotonic()
             return
         self._pending, self._pending_since = state, time.monotonic()
+        if self._last_tick < 0:
+            self._estimate_first_tick(state)
         self._try_process()
+
+    def _estimate_first_tick(self, state) -> None:
+        """The first tick: no MPC output exists yet, so the LLC waits for the MPC's answer to
+        THIS tick (see ``_due``); the MPC needs this tick's estimate for that, so it goes out
+        before the command.  (From then on the estimate of tick k uses MPC output k - 1.)"""
+        estimate = self.core.on_lowstate(state)
+        self._estimated_tick = state.tick
+        if estimate is not None:
+            self._early_estimate = cv.estimated_state_to_msg(estimate)
+            self._pub_est.publish(self._early_estimate)
 
     def _on_mpc(self, msg: MpcOutput) -> None:
         data = cv.mpc_output_from_msg(msg)
@@ -98,12 +119,16 @@ class StateEstimatorNode(TickNode):
     # ------------------------------------------------------------------ tick
 
     def _due(self, tick: int) -> tuple[int, int]:
-        """(MPC tick, policy tick) the LLC needs at ``tick``; -1 where nothing is due yet."""
+        """(MPC tick, policy tick) the LLC needs at ``tick``; -1 where nothing is due.
+
+        Tick k needs the MPC output of k - latency and the action of the last policy tick
+        <= k - latency; the first tick (0), for which nothing earlier exists, needs the
+        answers to tick 0 itself, so the stack starts only once every node is listening.
+        """
         t = self.timing
-        mpc_due = tick - t.mpc_latency_ticks
-        pol = tick - t.policy_latency_ticks
-        policy_due = (pol // t.policy_period_ticks) * t.policy_period_ticks if (
-            self._uses_policy and pol >= 0) else -1
+        mpc_due = max(tick - t.mpc_latency_ticks, 0)
+        pol = max(tick - t.policy_latency_ticks, 0)
+        policy_due = (pol // t.policy_period_ticks) * t.policy_period_ticks if self._uses_policy else -1
         return mpc_due, policy_due
 
     def _try_process(self, force: bool = False) -> None:
@@ -116,21 +141,27 @@ class StateEstimatorNode(TickNode):
         if self.timing.mode == "lockstep" and (missing_mpc or missing_policy) and not force:
             return  # wait for them (the main loop enforces the timeout)
         if self.timing.mode == "realtime":
-            self.stats["late_mpc"] += int(missing_mpc and mpc_due >= 0)
-            self.stats["late_policy"] += int(missing_policy)
+            self.stats["late_mpc"] += int(missing_mpc and mpc_due > 0)
+            self.stats["late_policy"] += int(missing_policy and policy_due > 0)
         self._pending = None
         self._process(state)
 
     def _process(self, state) -> None:
-        out = self.core.control_tick(state)
-        self._answered = encode_lowcmd(out.command)
+        if self._estimated_tick == state.tick:  # the first tick: estimated (and sent) already
+            out_cmd, estimate = self.core.step(state.stamp), None
+            out_cmd.tick = state.tick
+        else:
+            out = self.core.control_tick(state)
+            out_cmd, estimate = out.command, out.estimate
+        self._early_estimate, self._estimated_tick = None, None
+        self._answered = encode_lowcmd(out_cmd)
         self._pub_cmd.publish(self._answered)  # first: the bridge waits for it
         self._last_tick = state.tick
         self.stats["ticks"] += 1
-        if out.estimate is not None:
-            self._pub_est.publish(cv.estimated_state_to_msg(out.estimate))
+        if estimate is not None:
+            self._pub_est.publish(cv.estimated_state_to_msg(estimate))
             if state.tick % self.timing.odom_every_ticks == 0:
-                self._pub_odom.publish(cv.estimated_state_to_odometry(out.estimate))
+                self._pub_odom.publish(cv.estimated_state_to_odometry(estimate))
         for tr in self.core.safety.pop_transitions():
             text = f"{tr.to_state}: {tr.reason}"
             self.get_logger().info(f"t={tr.time:.3f} s {tr.from_state} -> {text}")
