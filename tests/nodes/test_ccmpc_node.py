@@ -14,11 +14,12 @@ rclpy = pytest.importorskip("rclpy", reason="needs the ROS environment (run via 
 
 from geometry_msgs.msg import Twist  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.serialization import deserialize_message  # noqa: E402
 
 from go2_common import constants as C  # noqa: E402
 from go2_common import conversions as cv  # noqa: E402
 from go2_common import leg_kinematics as lk  # noqa: E402
-from go2_common.fast_cdr import encode_lowstate  # noqa: E402
+from go2_common.fast_cdr import encode_lowstate, read_mpc_output_status  # noqa: E402
 from go2_common.ros_support import COMMAND_QOS, CONTROL_QOS  # noqa: E402
 from go2_common.tick_node import TickNode  # noqa: E402
 from go2_common.types import (MPC_STATUS_FALLBACK_PREVIOUS, MPC_STATUS_FALLBACK_STATIC,  # noqa: E402
@@ -61,10 +62,16 @@ class MpcClient(TickNode):
         self._low = self.create_publisher(LowState, "/lowstate", CONTROL_QOS)
         self._est = self.create_publisher(EstimatedState, "/state_estimate", CONTROL_QOS)
         self._cmd = self.create_publisher(Twist, "/cmd_vel", COMMAND_QOS)
-        self.create_tick_subscription(MpcOutput, "/ccmpc/output", self._on_output, CONTROL_QOS)
+        self.create_tick_subscription(MpcOutput, "/ccmpc/output", self._on_output, CONTROL_QOS,
+                                      raw=True)
+        self.status_reads = []
 
-    def _on_output(self, msg):
+    def _on_output(self, raw):
+        msg = deserialize_message(raw, MpcOutput)
         self.outputs[msg.tick] = msg
+        self.status_reads.append((read_mpc_output_status(raw),
+                                  (msg.tick, msg.solve_time_ms, msg.iterations, msg.status,
+                                   msg.command_clamped)))
 
     def send(self, tick: int, nan: bool = False) -> None:
         low, est = _inputs(tick, nan)
@@ -105,6 +112,9 @@ def test_outputs_per_tick_forces_and_bad_input(tmp_path):
         client.destroy_node()
         rclpy.shutdown()
 
+    # The monitor's partial read of the raw message agrees with the full decoding.
+    for fast, full in client.status_reads:
+        assert fast == full, (fast, full)
     good = [client.outputs[t] for t in range(50, 200)]
     assert all(o.status in (MPC_STATUS_SOLVED, MPC_STATUS_SOLVED_INACCURATE) for o in good)
     # Standing still (trotting in place at zero command): over a gait cycle the stance

@@ -1,8 +1,11 @@
 """The bringup's own node: publishes /cmd_vel and records what the summary needs.
 
-It reads ground truth only for evaluation (the controllers never do).  All
-500 Hz topics are tick subscriptions (``go2_common.tick_node``) so the monitor
-keeps up without stealing much CPU from the stack.
+It reads ground truth only for evaluation (the controllers never do).  The
+monitor must not compete with the stack for the two cores, so every 500 Hz
+topic is a raw tick subscription (``go2_common.tick_node``): /lowcmd and
+/policy/action are only counted, the MPC's solve time and status are read from
+the end of the raw message, and ground truth and estimates are fully decoded
+only every ``SAMPLE_EVERY_TICKS`` ticks (100 Hz; RMSEs over 100 Hz samples).
 """
 
 from __future__ import annotations
@@ -13,9 +16,12 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
+from rclpy.serialization import deserialize_message
 from std_msgs.msg import String
 
 from go2_common import conversions as cv
+from go2_common.constants import CONTROL_DT
+from go2_common.fast_cdr import read_mpc_output_status, read_stamp
 from go2_common.ros_support import CONTROL_QOS, LATCHED_QOS, STREAM_QOS
 from go2_common.rotations import quaternion_to_rotation_matrix
 from go2_common.scenario import Scenario
@@ -26,6 +32,14 @@ from go2_bringup.summary import RunRecord
 
 #: /controller/status carries "STATE: reason"; this state means the gait controller runs.
 LOCOMOTION_STATE = "LOCOMOTION"
+#: Ground truth and estimates are decoded every this many ticks (2 ms each).
+SAMPLE_EVERY_TICKS = 5
+
+
+def _sampled(raw: bytes) -> float | None:
+    """The stamp of a message on a sampled tick, else None (not worth decoding)."""
+    stamp = read_stamp(raw)
+    return stamp if round(stamp / CONTROL_DT) % SAMPLE_EVERY_TICKS == 0 else None
 
 
 def ground_height(scenario: Scenario, x: float) -> float:
@@ -44,12 +58,14 @@ class RunMonitor(TickNode):
         self.last_sim_time = 0.0
         self._cmd_pub = self.create_publisher(Twist, "/cmd_vel", LATCHED_QOS)
         self.publish_command(command)
-        self.create_tick_subscription(Odometry, "/sim/ground_truth", self._on_truth, STREAM_QOS)
-        self.create_tick_subscription(MpcOutput, "/ccmpc/output", self._on_mpc, CONTROL_QOS)
+        self.create_tick_subscription(Odometry, "/sim/ground_truth", self._on_truth, STREAM_QOS,
+                                      raw=True)
+        self.create_tick_subscription(MpcOutput, "/ccmpc/output", self._on_mpc, CONTROL_QOS, raw=True)
         self.create_tick_subscription(LowCmd, "/lowcmd", self._on_lowcmd, CONTROL_QOS, raw=True)
         self.create_tick_subscription(PolicyAction, "/policy/action", self._on_policy, CONTROL_QOS,
                                       raw=True)
-        self.create_tick_subscription(EstimatedState, "/state_estimate", self._on_estimate, CONTROL_QOS)
+        self.create_tick_subscription(EstimatedState, "/state_estimate", self._on_estimate, CONTROL_QOS,
+                                      raw=True)
         self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 10)
         self.create_subscription(String, "/controller/status", self._on_status, LATCHED_QOS)
 
@@ -60,8 +76,10 @@ class RunMonitor(TickNode):
 
     # ------------------------------------------------------------------ callbacks
 
-    def _on_truth(self, msg: Odometry) -> None:
-        truth = cv.odometry_to_ground_truth(msg)
+    def _on_truth(self, raw: bytes) -> None:
+        if _sampled(raw) is None:
+            return
+        truth = cv.odometry_to_ground_truth(deserialize_message(raw, Odometry))
         rec = self.record
         if rec.truth_t and truth.stamp <= rec.truth_t[-1]:
             return  # the bridge republishes tick 0 until the controller answers
@@ -74,11 +92,12 @@ class RunMonitor(TickNode):
         rec.truth_v_world[round(truth.stamp, 6)] = truth.linear_velocity_world
         self.last_sim_time = truth.stamp
 
-    def _on_mpc(self, msg: MpcOutput) -> None:
+    def _on_mpc(self, raw: bytes) -> None:
+        _, solve_ms, _, status, _ = read_mpc_output_status(raw)
         rec = self.record
         rec.mpc_count += 1
-        rec.mpc_solve_ms.append(msg.solve_time_ms)
-        if msg.status in (MPC_STATUS_FALLBACK_PREVIOUS, MPC_STATUS_FALLBACK_STATIC):
+        rec.mpc_solve_ms.append(solve_ms)
+        if status in (MPC_STATUS_FALLBACK_PREVIOUS, MPC_STATUS_FALLBACK_STATIC):
             rec.mpc_fallbacks += 1
 
     def _on_lowcmd(self, _raw) -> None:
@@ -87,7 +106,10 @@ class RunMonitor(TickNode):
     def _on_policy(self, _raw) -> None:
         self.record.policy_count += 1
 
-    def _on_estimate(self, msg: EstimatedState) -> None:
+    def _on_estimate(self, raw: bytes) -> None:
+        if _sampled(raw) is None:
+            return
+        msg = deserialize_message(raw, EstimatedState)
         v = msg.linear_velocity_world
         stamp = round(cv.time_to_seconds(msg.header.stamp), 6)
         self.record.estimate_v_world[stamp] = np.array([v.x, v.y, v.z])

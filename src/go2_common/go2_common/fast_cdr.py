@@ -52,7 +52,7 @@ def _align(offset: int, size: int) -> int:
 
 def _read_header(buf: bytes) -> tuple[float, int]:
     """(stamp seconds, payload offset after the header and the 8-byte aligned tick)."""
-    if len(buf) < 16 or buf[:4] != _ENCAPSULATION_LE:
+    if len(buf) < 16 or buf[:2] != _ENCAPSULATION_LE[:2] or buf[2] != 0:
         raise CdrLayoutError("not little-endian CDR")
     sec, nanosec, length = struct.unpack_from("<iII", buf, 4)
     if length > 256:
@@ -75,8 +75,9 @@ def decode_lowcmd(buf: bytes) -> MotorCommand:
     """Serialized go2_msgs/LowCmd -> MotorCommand (float64 arrays, not validated)."""
     stamp, tick_offset = _read_header(buf)
     motors_offset = tick_offset + 8
-    if len(buf) != 4 + motors_offset + C.NUM_JOINTS * MOTOR_CMD_DTYPE.itemsize:
-        raise CdrLayoutError(f"LowCmd of {len(buf)} bytes")
+    expected = 4 + motors_offset + C.NUM_JOINTS * MOTOR_CMD_DTYPE.itemsize
+    if not expected <= len(buf) < expected + 4:  # the middleware may pad to 4 bytes
+        raise CdrLayoutError(f"LowCmd of {len(buf)} bytes (expected {expected})")
     (tick,) = struct.unpack_from("<Q", buf, 4 + tick_offset)
     motors = np.frombuffer(buf, MOTOR_CMD_DTYPE, C.NUM_JOINTS, 4 + motors_offset)
     return MotorCommand(q=motors["q"].astype(float), dq=motors["dq"].astype(float),
@@ -103,8 +104,9 @@ def decode_lowstate(buf: bytes) -> LowStateData:
     stamp, tick_offset = _read_header(buf)
     motors_offset = tick_offset + 8
     floats_offset = motors_offset + C.NUM_JOINTS * MOTOR_STATE_DTYPE.itemsize
-    if len(buf) != 4 + floats_offset + 4 * _IMU_AND_FEET_FLOATS:
-        raise CdrLayoutError(f"LowState of {len(buf)} bytes")
+    expected = 4 + floats_offset + 4 * _IMU_AND_FEET_FLOATS
+    if not expected <= len(buf) < expected + 4:  # the middleware may pad to 4 bytes
+        raise CdrLayoutError(f"LowState of {len(buf)} bytes (expected {expected})")
     (tick,) = struct.unpack_from("<Q", buf, 4 + tick_offset)
     motors = np.frombuffer(buf, MOTOR_STATE_DTYPE, C.NUM_JOINTS, 4 + motors_offset)
     floats = np.frombuffer(buf, "<f4", _IMU_AND_FEET_FLOATS, 4 + floats_offset).astype(float)
@@ -134,3 +136,35 @@ def encode_lowstate(data: LowStateData, frame_id: str = "base") -> bytes:
         floats[13:17] = data.foot_force
     return b"".join((_ENCAPSULATION_LE, _header_bytes(data.stamp, frame_id.encode()),
                      struct.pack("<Q", int(data.tick)), motors.tobytes(), floats.tobytes()))
+
+
+# ----------------------------------------------------------------------------- partial reads
+
+#: Bytes of go2_msgs/MpcOutput after its header: tick 8, grf/tau_ff/q_ref/dq_ref 4 x 96,
+#: contact and phase_time_left 2 x 32, foot_position_ref 96, Pose 56, Twist 48,
+#: solve_time_ms 8, iterations 4, status 1, command_clamped 1.
+_MPC_OUTPUT_BODY_BYTES = 8 + 4 * 96 + 2 * 32 + 96 + 56 + 48 + 8 + 4 + 1 + 1
+
+
+def read_stamp(buf: bytes) -> float:
+    """``header.stamp`` (s) of any serialized message that starts with a std_msgs/Header."""
+    return _read_header(buf)[0]
+
+
+def read_mpc_output_status(buf: bytes) -> tuple[int, float, int, int, bool]:
+    """(tick, solve_time_ms, iterations, status, command_clamped) of a serialized
+    go2_msgs/MpcOutput, without decoding the rest.
+
+    After the header everything in MpcOutput has a fixed size (``_MPC_OUTPUT_BODY_BYTES``,
+    tick to command_clamped); it ends with ``float64 solve_time_ms, uint32 iterations,
+    uint8 status, bool command_clamped``, the last 14 of those bytes.  The middleware
+    may pad a sample to a multiple of 4 bytes, so the end is computed, not taken from
+    the buffer length.
+    """
+    _, tick_offset = _read_header(buf)
+    end = 4 + tick_offset + _MPC_OUTPUT_BODY_BYTES
+    if not end <= len(buf) < end + 4:
+        raise CdrLayoutError(f"MpcOutput of {len(buf)} bytes (expected {end})")
+    (tick,) = struct.unpack_from("<Q", buf, 4 + tick_offset)
+    solve_ms, iterations, status, clamped = struct.unpack_from("<dIBB", buf, end - 14)
+    return int(tick), solve_ms, int(iterations), int(status), bool(clamped)

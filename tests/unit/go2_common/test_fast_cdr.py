@@ -74,9 +74,38 @@ def test_lowcmd_encode_and_decode_agree_with_rclpy(frame_id):
 
 def test_malformed_bytes_raise_layout_error():
     raw = encode_lowcmd(MotorCommand())
-    for bad in (b"", raw[:-1], raw + b"\x00", b"\x01\x00\x00\x00" + raw[4:],
+    assert decode_lowcmd(raw + b"\x00\x00").tick == 0  # middleware padding to 4 bytes is fine
+    for bad in (b"", raw[:-1], raw + b"\x00" * 4, b"\x01\x00\x00\x00" + raw[4:],
                 serialize_message(cv.lowstate_to_msg(_lowstate()))):
         with pytest.raises(CdrLayoutError):
             decode_lowcmd(bad)
     with pytest.raises(CdrLayoutError):
         decode_lowstate(raw)
+
+
+@pytest.mark.parametrize("frame_id", FRAME_IDS)
+def test_partial_reads_of_stamp_and_mpc_status(frame_id):
+    from go2_common.fast_cdr import read_mpc_output_status, read_stamp
+    from go2_common.types import MpcOutputData
+
+    data = MpcOutputData(tick=777, stamp=1.554, tau_ff=RNG.normal(size=12), q_ref=RNG.normal(size=12),
+                         solve_time_ms=0.6125, iterations=17, status=3, command_clamped=True)
+    msg = cv.mpc_output_to_msg(data)
+    msg.header.frame_id = frame_id
+    raw = serialize_message(msg)
+    assert read_stamp(raw) == pytest.approx(1.554, abs=1e-9)
+    assert read_mpc_output_status(raw) == (777, 0.6125, 17, 3, True)
+
+
+def test_mpc_status_read_through_middleware_end_padding():
+    """rmw_fastrtps pads a sample to a multiple of 4 bytes (698 -> 700 seen live)."""
+    from go2_common.fast_cdr import read_mpc_output_status
+    from go2_common.types import MpcOutputData
+
+    raw = serialize_message(cv.mpc_output_to_msg(MpcOutputData(
+        tick=5, stamp=0.01, tau_ff=np.zeros(12), q_ref=np.zeros(12), solve_time_ms=1.25,
+        iterations=9, status=1)))
+    for padding in (b"", b"\x00", b"\x00\x00", b"\x00\x00\x00"):
+        assert read_mpc_output_status(raw + padding) == (5, 1.25, 9, 1, False)
+    with pytest.raises(CdrLayoutError):
+        read_mpc_output_status(raw + b"\x00" * 4)
