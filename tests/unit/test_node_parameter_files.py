@@ -43,7 +43,7 @@ def test_estimator_parameters():
     params = load_ros_parameters(SRC / "state_estimator_node/config/state_estimator_node.yaml",
                                  "state_estimator")
     timing, core = _split(params, TimingConfig, StateEstimatorConfig)
-    assert timing.mpc_latency_ticks == 1 and core.llc.kp == 28.0 and core.llc.kd == 1.0
+    assert timing.mpc_latency_ticks == 2 and core.llc.kp == 28.0 and core.llc.kd == 1.0
 
 
 def test_ccmpc_parameters():

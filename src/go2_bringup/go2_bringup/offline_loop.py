@@ -3,8 +3,9 @@
 Same parts and the same timing as the lockstep ROS pipeline (DESIGN.md,
 Timing): per tick k the bridge's simulator produces LowState k; the estimator
 + LLC (``ControlCore``) answers with the LowCmd of tick k using the MPC output
-of tick k - 1; the CCMPC (``CcmpcController``) solves for tick k from the
-estimate and LowState of k.  The ROS run and this loop therefore compute the
+of tick k - L (``TimingConfig.mpc_latency_ticks``); the CCMPC
+(``CcmpcController``) solves for tick k from the estimate and LowState of k.
+(Only tick 0 differs: there the ROS LLC waits for the MPC's answer to tick 0.)  The ROS run and this loop therefore compute the
 same trajectory up to float32 rounding of the messages (LowState/LowCmd carry
 float32, as on the robot; this loop rounds them the same way).
 
@@ -27,7 +28,7 @@ from ccmpc_node.config import CcmpcConfig
 from ccmpc_node.controller import BaseState, CcmpcController
 from sim_bridge_node.config import BridgeConfig, simulator_config
 from sim_bridge_node.simulator import Go2Simulator
-from state_estimator_node.config import StateEstimatorConfig
+from state_estimator_node.config import StateEstimatorConfig, TimingConfig
 from state_estimator_node.core import ControlCore
 
 
@@ -81,13 +82,15 @@ def run_offline(duration_s: float, command=(0.5, 0.0, 0.0), scenario: str | Scen
 
     n = int(round(duration_s / C.CONTROL_DT))
     out = {k: [] for k in ("t", "p", "vb", "wb", "ve", "pe", "vw", "tau")}
-    states, fallbacks, pending_mpc = [], 0, None
+    latency = TimingConfig().mpc_latency_ticks
+    states, fallbacks, pending_mpc, mpc_outputs = [], 0, None, {}
     for k in range(n):
         for event in events.pop(k, ()):
             event()
         state = _float32(sim.read_state())
-        if pending_mpc is not None:
-            core.on_mpc_output(pending_mpc)  # MPC output of tick k - 1
+        if k - latency in mpc_outputs:
+            pending_mpc = mpc_outputs.pop(k - latency)
+            core.on_mpc_output(pending_mpc)  # MPC output of tick k - L
         result = core.control_tick(state)
         sim.set_motor_command(result.command)
         pos, quat, lin, ang = sim.ground_truth()
@@ -105,7 +108,7 @@ def run_offline(duration_s: float, command=(0.5, 0.0, 0.0), scenario: str | Scen
         if est is not None:
             mpc_out = mpc.step(BaseState.from_estimate(est), state.q, command, state.stamp)
             fallbacks += int(mpc_out.status.is_fallback)
-            pending_mpc = mpc_out.to_record(state.tick, state.stamp)
+            mpc_outputs[state.tick] = mpc_out.to_record(state.tick, state.stamp)
         sim.step_tick()
     start = next((out["t"][i] for i, s in enumerate(states) if s == "LOCOMOTION"), None)
     return LoopResult(t=np.array(out["t"]), base_position=np.array(out["p"]),

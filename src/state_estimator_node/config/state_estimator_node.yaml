@@ -3,7 +3,7 @@
 state_estimator:
   ros__parameters:
     mode: lockstep
-    mpc_latency_ticks: 1
+    mpc_latency_ticks: 2
     policy_latency_ticks: 1
     policy_period_ticks: 10
     input_timeout_s: 2.0

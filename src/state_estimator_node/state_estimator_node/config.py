@@ -271,8 +271,11 @@ class TimingConfig:
     """How the node lines up its inputs in time (see state_estimator_node/node.py)."""
 
     mode: Literal["lockstep", "realtime"] = "lockstep"
-    #: The LLC at tick k uses the MPC output of tick k - this (the MPC solves in parallel).
-    mpc_latency_ticks: int = 1
+    #: The LLC at tick k uses the MPC output of tick k - this: the MPC solves in parallel
+    #: with the bridge and the LLC.  2 ticks (4 ms) let the MPC's ~1 ms cycle overlap the
+    #: rest of the pipeline (real-time factor 0.53 -> 0.68 measured, tracking unchanged);
+    #: on a real robot the MPC thread's output is similarly a few ms old.
+    mpc_latency_ticks: int = 2
     #: ... and the policy action of the last policy tick <= k - this.
     policy_latency_ticks: int = 1
     #: Policy period in ticks (50 Hz at 500 Hz ticks).

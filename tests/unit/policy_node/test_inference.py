@@ -115,4 +115,4 @@ def test_node_parameter_file():
 
     yaml_path = Path(__file__).resolve().parents[3] / "src/policy_node/config/policy_node.yaml"
     cfg = config_from_dict(PolicyNodeConfig, load_ros_parameters(yaml_path, "policy"))
-    assert cfg.mode == "lockstep" and cfg.policy_period_ticks == 10 and cfg.mpc_latency_ticks == 1
+    assert cfg.mode == "lockstep" and cfg.policy_period_ticks == 10 and cfg.mpc_latency_ticks == 1  # the policy reads MPC k - 1
