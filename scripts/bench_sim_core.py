@@ -23,6 +23,12 @@ import sys
 import time
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import project_env  # noqa: E402  (standard library only)
+
+# Run inside the project environment (venv + workspace); sets it up on first use.
+project_env.ensure_environment()
+
 _ROOT = Path(__file__).resolve().parents[1]
 for _p in (_ROOT / "src" / "go2_common", _ROOT / "src" / "sim_bridge_node"):
     if str(_p) not in sys.path:

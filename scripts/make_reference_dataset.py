@@ -22,6 +22,12 @@ import sys
 import time
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import project_env  # noqa: E402  (standard library only)
+
+# Run inside the project environment (venv + workspace); sets it up on first use.
+project_env.ensure_environment()
+
 ROOT = Path(__file__).resolve().parent.parent
 for pkg in ("go2_common", "ccmpc_node"):
     path = str(ROOT / "src" / pkg)

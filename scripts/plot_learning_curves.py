@@ -17,6 +17,12 @@ import math
 import sys
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import project_env  # noqa: E402  (standard library only)
+
+# Run inside the project environment (venv + workspace); sets it up on first use.
+project_env.ensure_environment()
+
 ROOT = Path(__file__).resolve().parent.parent
 METHODS = (("ours", "Ours"), ("baseline", "Baseline"), ("baseline_dr", "Baseline-DR"))
 
