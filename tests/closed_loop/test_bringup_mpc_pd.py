@@ -52,8 +52,10 @@ def test_summary_carries_rmse_and_rates(trot_summary):
     assert s["mpc_rate_hz"] == pytest.approx(500.0, rel=0.02)
     assert s["llc_rate_hz"] == pytest.approx(500.0, rel=0.02)
     assert s["mpc_fallbacks"] == 0
-    # The trot tracks the command (issue 5 asks <= 0.10 m/s over 20 s; see the 20 s test).
-    assert s["rmse_vx"] < 0.2
+    # Issue 5 asks forward-velocity RMSE <= 0.10 m/s (measured 0.025-0.026 m/s over 10 and
+    # 20 s) and issue 4 estimator velocity RMSE <= 0.05 m/s (measured 0.016 m/s).
+    assert s["rmse_vx"] <= 0.10
+    assert s["estimator_vel_rmse"] <= 0.05
 
 
 def test_the_recorded_bag_is_complete_and_replays(trot_summary, tmp_path):
