@@ -109,9 +109,11 @@ def test_lockstep_waits_for_the_command_of_each_tick(tmp_path, ros_context):
 
 
 def test_stand_hold_through_ros_and_lockstep_determinism(tmp_path, ros_context):
-    params = {"initial_pose": "standing", "duration_s": 3.0, "seed": 4}
-    first, _ = _run(tmp_path, lambda s: stand_command(), params,
-                    until=lambda c: len(c.truth) >= 1500, name="first")
+    # The bridge stops after 3.2 s (1600 ticks); ground truth is a stream (the test may
+    # join a little late or drop a sample under load), so compare the ticks both runs saw.
+    params = {"initial_pose": "standing", "duration_s": 3.2, "seed": 4}
+    done = lambda c: len(c.states) >= 1600 and len(c.truth) >= 1400  # noqa: E731
+    first, _ = _run(tmp_path, lambda s: stand_command(), params, until=done, name="first")
     heights = np.array([t.position[2] for t in first.truth[500:1500]])
     assert np.ptp(heights) < 0.01, "base height varies by more than 1 cm while standing"
     assert [s.tick for s in first.states[:1500]] == list(range(1500)), "a tick was skipped"
@@ -120,14 +122,13 @@ def test_stand_hold_through_ros_and_lockstep_determinism(tmp_path, ros_context):
     busy = multiprocessing.Process(target=_burn_cpu, args=(20.0,), daemon=True)
     busy.start()
     try:
-        second, _ = _run(tmp_path, lambda s: stand_command(), params,
-                         until=lambda c: len(c.truth) >= 1500, name="second")
+        second, _ = _run(tmp_path, lambda s: stand_command(), params, until=done, name="second")
     finally:
         busy.terminate()
-    # Compare from tick 1 on (the test may subscribe after tick 0's first publication).
     a = {round(t.stamp / C.CONTROL_DT): np.concatenate([t.position, t.quaternion]) for t in first.truth}
     b = {round(t.stamp / C.CONTROL_DT): np.concatenate([t.position, t.quaternion]) for t in second.truth}
-    ticks = range(1, 1400)
+    ticks = sorted(set(a) & set(b))
+    assert len(ticks) >= 1300 and ticks[-1] >= 1500
     np.testing.assert_array_equal(np.array([a[k] for k in ticks]), np.array([b[k] for k in ticks]))
 
 
