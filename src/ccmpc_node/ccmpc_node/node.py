@@ -57,9 +57,9 @@ class CcmpcNode(TickNode):
     # ------------------------------------------------------------------ inputs
 
     def _on_cmd_vel(self, msg: Twist) -> None:
-        command = np.array([msg.linear.x, msg.linear.y, msg.angular.z])
-        if not np.all(np.isfinite(command)):
-            self.get_logger().warn(f"ignored /cmd_vel with NaN/inf: {command.tolist()}")
+        command = cv.twist_to_command(msg)
+        if command is None:
+            self.get_logger().warn(f"ignored /cmd_vel with NaN/inf: {msg}")
             return
         self.command = command
         self._check_command_clamp()

@@ -67,6 +67,12 @@ def vector3_msg_to_array(v: Vector3) -> np.ndarray:
     return np.array([v.x, v.y, v.z])
 
 
+def twist_to_command(msg: Twist) -> np.ndarray | None:
+    """/cmd_vel -> (vx, vy, wz) body-frame command, or None if it holds NaN/inf."""
+    command = np.array([msg.linear.x, msg.linear.y, msg.angular.z], dtype=float)
+    return command if np.all(np.isfinite(command)) else None
+
+
 # ----------------------------------------------------------------------------- LowState
 
 

@@ -92,3 +92,13 @@ def test_ground_truth_odometry_twist_is_in_the_body_frame():
                                atol=1e-12)
     back = cv.odometry_to_ground_truth(odom, tick=1)
     _assert_records_close(gt, back, atol=1e-12)
+
+
+def test_twist_to_command_rejects_non_finite():
+    from geometry_msgs.msg import Twist
+
+    msg = Twist()
+    msg.linear.x, msg.linear.y, msg.angular.z = 0.5, -0.1, 0.3
+    np.testing.assert_array_equal(cv.twist_to_command(msg), [0.5, -0.1, 0.3])
+    msg.angular.z = float("nan")
+    assert cv.twist_to_command(msg) is None
