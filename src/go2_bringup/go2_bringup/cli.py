@@ -80,7 +80,6 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _node_specs(args, controller: str) -> list[NodeSpec]:
-    root = _repo_root()
     scenario_spec = "+".join(args.scenario) or "flat"
     common = {"mode": args.mode}
     specs = [
