@@ -59,6 +59,15 @@ def quaternion_msg_to_wxyz(q: Quaternion) -> np.ndarray:
     return np.array([q.w, q.x, q.y, q.z])
 
 
+def pose_to_msg(position, quaternion_wxyz) -> Pose:
+    """Position (3,) m and quaternion w, x, y, z -> geometry_msgs/Pose."""
+    msg = Pose()
+    msg.position.x, msg.position.y, msg.position.z = (float(position[0]), float(position[1]),
+                                                      float(position[2]))
+    msg.orientation = quaternion_wxyz_to_msg(quaternion_wxyz)
+    return msg
+
+
 def vector3_to_msg(v) -> Vector3:
     return Vector3(x=float(v[0]), y=float(v[1]), z=float(v[2]))
 
@@ -170,10 +179,7 @@ def mpc_output_to_msg(data: MpcOutputData, msg: MpcOutput | None = None) -> MpcO
         zeros12 if data.foot_position_ref is None else data.foot_position_ref, float).reshape(12)
     position = np.zeros(3) if data.base_position_ref is None else data.base_position_ref
     rpy = np.zeros(3) if data.base_rpy_ref is None else data.base_rpy_ref
-    msg.base_pose_ref = Pose()
-    msg.base_pose_ref.position.x, msg.base_pose_ref.position.y, msg.base_pose_ref.position.z = (
-        float(position[0]), float(position[1]), float(position[2]))
-    msg.base_pose_ref.orientation = quaternion_wxyz_to_msg(rpy_to_quaternion(rpy))
+    msg.base_pose_ref = pose_to_msg(position, rpy_to_quaternion(rpy))
     lin = np.zeros(3) if data.base_linear_velocity_ref is None else data.base_linear_velocity_ref
     ang = np.zeros(3) if data.base_angular_velocity_ref is None else data.base_angular_velocity_ref
     msg.base_twist_ref = Twist(linear=vector3_to_msg(lin), angular=vector3_to_msg(ang))
@@ -233,10 +239,7 @@ def estimated_state_to_msg(data: EstimatedStateData,
     msg = msg if msg is not None else EstimatedState()
     _set_header(msg, data.stamp, ODOM_FRAME)
     msg.tick = int(data.tick)
-    pos = data.position
-    msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = (
-        float(pos[0]), float(pos[1]), float(pos[2]))
-    msg.pose.orientation = quaternion_wxyz_to_msg(data.quaternion)
+    msg.pose = pose_to_msg(data.position, data.quaternion)
     msg.rpy = np.asarray(data.rpy, float)
     msg.linear_velocity_world = vector3_to_msg(data.linear_velocity_world)
     msg.linear_velocity_body = vector3_to_msg(data.linear_velocity_body)
@@ -271,10 +274,7 @@ def estimated_state_to_odometry(data: EstimatedStateData) -> Odometry:
     msg = Odometry()
     _set_header(msg, data.stamp, ODOM_FRAME)
     msg.child_frame_id = BASE_FRAME
-    pos = data.position
-    msg.pose.pose.position.x, msg.pose.pose.position.y, msg.pose.pose.position.z = (
-        float(pos[0]), float(pos[1]), float(pos[2]))
-    msg.pose.pose.orientation = quaternion_wxyz_to_msg(data.quaternion)
+    msg.pose.pose = pose_to_msg(data.position, data.quaternion)
     cov = np.zeros((6, 6))
     cov[:3, :3] = np.diag(np.asarray(data.covariance_diagonal)[:3])
     msg.pose.covariance = cov.reshape(36)
@@ -292,10 +292,7 @@ def ground_truth_to_odometry(data: GroundTruthData) -> Odometry:
     msg = Odometry()
     _set_header(msg, data.stamp, ODOM_FRAME)
     msg.child_frame_id = BASE_FRAME
-    pos = data.position
-    msg.pose.pose.position.x, msg.pose.pose.position.y, msg.pose.pose.position.z = (
-        float(pos[0]), float(pos[1]), float(pos[2]))
-    msg.pose.pose.orientation = quaternion_wxyz_to_msg(data.quaternion)
+    msg.pose.pose = pose_to_msg(data.position, data.quaternion)
     rot = quaternion_to_rotation_matrix(data.quaternion)
     msg.twist.twist.linear = vector3_to_msg(rot.T @ np.asarray(data.linear_velocity_world))
     msg.twist.twist.angular = vector3_to_msg(data.angular_velocity_body)
