@@ -27,7 +27,7 @@ from go2_common.types import LowStateData
 from ccmpc_node.config import CcmpcConfig
 from ccmpc_node.controller import BaseState, CcmpcController
 from sim_bridge_node.config import BridgeConfig, simulator_config
-from sim_bridge_node.simulator import Go2Simulator
+from sim_bridge_node.simulator import Go2Simulator, scenario_events
 from state_estimator_node.config import StateEstimatorConfig, TimingConfig
 from state_estimator_node.core import ControlCore
 
@@ -66,13 +66,7 @@ def run_offline(duration_s: float, command=(0.5, 0.0, 0.0), scenario: str | Scen
     sim = Go2Simulator(simulator_config(bridge_cfg))
     sim.reset(seed, initial="lying")
     scen = parse_scenario(spec) if spec is not None else scenario
-    events = {}
-    for push in scen.pushes:
-        events.setdefault(int(round(push.start_s / C.CONTROL_DT)), []).append(
-            lambda p=push: sim.apply_push(p.force_world, (0, 0, 0), p.duration_s))
-    for payload in scen.payloads:
-        events.setdefault(int(round(payload.start_s / C.CONTROL_DT)), []).append(
-            lambda p=payload: sim.set_payload(p.mass_kg, p.offset_base))
+    events = scenario_events(sim, scen)
 
     est_cfg = estimator or StateEstimatorConfig()
     est_cfg.llc.controller = "mpc_pd"

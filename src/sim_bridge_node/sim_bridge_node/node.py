@@ -38,7 +38,7 @@ from go2_msgs.msg import LowCmd, LowState
 from go2_msgs.srv import ApplyPush, SetFriction, SetPayload
 from nav_msgs.msg import Odometry
 from sim_bridge_node.config import BridgeConfig, simulator_config
-from sim_bridge_node.simulator import Go2Simulator
+from sim_bridge_node.simulator import Go2Simulator, scenario_events
 
 #: Keep at most this many future/unused commands (a misbehaving publisher cannot grow memory).
 _MAX_PENDING_COMMANDS = 64
@@ -53,7 +53,7 @@ class SimBridgeNode(TickNode):
         self.scenario = parse_scenario(self.cfg.scenario)
         self.sim = Go2Simulator(simulator_config(self.cfg))
         self.sim.reset(self.cfg.seed, initial=self.cfg.initial_pose)
-        self._events = self._schedule_events()
+        self._events = scenario_events(self.sim, self.scenario)
 
         self._pub_state = self.create_publisher(LowState, "/lowstate", CONTROL_QOS)
         self._pub_clock = self.create_publisher(Clock, "/clock", CONTROL_QOS)
@@ -137,21 +137,6 @@ class SimBridgeNode(TickNode):
         except ValueError as exc:
             response.success, response.message = False, str(exc)
         return response
-
-    # ------------------------------------------------------------------ scenario
-
-    def _schedule_events(self) -> dict[int, list]:
-        """Scenario pushes and payloads keyed by the tick at which they start."""
-        events: dict[int, list] = {}
-        for push in self.scenario.pushes:
-            tick = int(round(push.start_s / C.CONTROL_DT))
-            events.setdefault(tick, []).append(
-                lambda p=push: self.sim.apply_push(p.force_world, (0.0, 0.0, 0.0), p.duration_s))
-        for payload in self.scenario.payloads:
-            tick = int(round(payload.start_s / C.CONTROL_DT))
-            events.setdefault(tick, []).append(
-                lambda p=payload: self.sim.set_payload(p.mass_kg, p.offset_base))
-        return events
 
     # ------------------------------------------------------------------ outputs
 

@@ -427,3 +427,16 @@ class Go2Simulator:
         scene_mod.set_ground_friction(self.model, mu)
         mujoco.mj_forward(self.model, self.data)  # contacts of the current state get mu now
         self._state_cache = None
+
+
+def scenario_events(sim: "Go2Simulator", scenario) -> dict[int, list]:
+    """The pushes and payloads of a ``go2_common.scenario.Scenario`` as actions on ``sim``,
+    keyed by the control tick at which they start (run them before stepping that tick)."""
+    events: dict[int, list] = {}
+    for push in scenario.pushes:
+        events.setdefault(int(round(push.start_s / C.CONTROL_DT)), []).append(
+            lambda p=push: sim.apply_push(p.force_world, (0.0, 0.0, 0.0), p.duration_s))
+    for payload in scenario.payloads:
+        events.setdefault(int(round(payload.start_s / C.CONTROL_DT)), []).append(
+            lambda p=payload: sim.set_payload(p.mass_kg, p.offset_base))
+    return events
