@@ -67,7 +67,7 @@ class TerrainConfig:
     #: Side of one terrain cell (a block of constant height), m.
     uneven_cell_size_m: float = 0.2
     #: Side of the square height field centred on the spawn point, m.
-    uneven_extent_m: float = 8.0
+    uneven_extent_m: float = 16.0
     #: Side of the flat square (z = 0) around the spawn point, m.
     uneven_flat_patch_m: float = 1.0
     #: Slope angle, degrees; the plane rises towards +x.

@@ -1,0 +1,1 @@
+"""The paper's experiments: protocols, trial runner, bag analysis, tables/plots, REPORT.md."""

@@ -1,0 +1,234 @@
+"""The paper's experiment protocols as trial specifications (ROS-free).
+
+Each protocol turns ``(controllers, trials, seed)`` into *chains*: a chain is a
+list of *stages* run in order, a stage a list of trials that may run in
+parallel.  A chain stops at the first stage that fails (escalating protocols:
+terrain difficulty, payload mass); the trials of stages never reached are not
+run and the report says the level was not reached.  Chains are independent, so
+``--jobs`` runs trials of different chains side by side.
+
+Protocols (the paper's "Simulation Experiments" and "Hardware Experiments",
+here all in simulation, through the full ROS stack in lockstep):
+
+* ``tracking``        0.5 m/s on flat ground for 20 s; velocity RMSE.
+* ``push``            continuous horizontal force on the base CoM along (1, 0),
+                      (-1, 0) and (0, 1) (world frame; the robot heads along +x),
+                      10 N from the start of locomotion plus ``PUSH_STEP_N`` every
+                      ``PUSH_INTERVAL_S``, until the robot falls (or
+                      ``PUSH_MAX_N``); one run per trial, command 0.5 m/s.
+* ``terrain``         uneven ground of increasing height range and slopes of
+                      increasing angle, 10 s of locomotion at 0.5 m/s per level;
+                      a chain per (controller, terrain kind, trial).
+* ``payload``         payload on the base from 2.5 kg in 2.5 kg steps at 0.3 m/s,
+                      10 s of locomotion per level; a chain per controller whose
+                      stages are the masses, each stage ``trials`` runs.
+* ``biased_payload``  the same with the payload 7 cm along the base y axis.
+
+Times: the estimator node's safety machine stands the robot up before it walks
+(passive 0.2 s + stand-up 1.8 s + hold 0.5 s, ``state_estimator_node.yaml``), so
+locomotion starts at ``LOCOMOTION_START_S`` of sim time; disturbances start then
+and every "10 s" of the paper is 10 s of locomotion after it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import re
+
+#: Sim time at which the controller enters LOCOMOTION (stand-up finished), s.
+LOCOMOTION_START_S = 2.5
+#: Locomotion time each terrain / payload level must survive, s (the paper's 10 s).
+LEVEL_DURATION_S = 10.0
+TRACKING_DURATION_S = 20.0
+TRACKING_COMMAND = (0.5, 0.0, 0.0)
+PAYLOAD_COMMAND = (0.3, 0.0, 0.0)
+
+PUSH_DIRECTIONS = ((1.0, 0.0), (-1.0, 0.0), (0.0, 1.0))
+PUSH_START_N = 10.0
+PUSH_STEP_N = 5.0
+PUSH_INTERVAL_S = 5.0
+#: The highest force tried; a run that holds it ends there (the paper's best is 105 N).
+PUSH_MAX_N = 130.0
+
+UNEVEN_HEIGHTS_M = (0.03, 0.04, 0.05, 0.06, 0.07, 0.08, 0.09, 0.10, 0.12)
+SLOPES_DEG = (3.0, 5.0, 7.0, 9.0, 11.0, 13.0, 15.0, 17.0, 19.0)
+#: A terrain level counts as traversed when the robot did not fall and advanced at
+#: least this fraction of the commanded distance over the measured window (from 1 s
+#: after the start of locomotion; a robot stuck in place has not traversed anything).
+TERRAIN_MIN_PROGRESS = 0.5
+
+PAYLOADS_KG = (2.5, 5.0, 7.5, 10.0, 12.5, 15.0, 17.5, 20.0)
+BIASED_PAYLOAD_OFFSET_Y_M = 0.07
+
+EXPERIMENTS = ("tracking", "push", "terrain", "payload", "biased_payload")
+
+
+@dataclasses.dataclass(frozen=True)
+class TrialSpec:
+    """One run of ``bringup.py``: what it runs and how it is filed."""
+
+    experiment: str
+    controller: str
+    condition: str  #: e.g. ``flat``, ``push(1,0)``, ``uneven``, ``slope``, ``payload``
+    level: float | None  #: the difficulty value: height (m), slope (deg), mass (kg); None if none
+    trial: int  #: index among the repeats of this condition and level
+    seed: int  #: sensor noise and uneven-terrain seed of the bridge
+    cmd_vel: tuple[float, float, float]
+    duration_s: float  #: sim time, s
+    scenario: tuple[str, ...]  #: ``--scenario`` items
+
+    @property
+    def trial_id(self) -> str:
+        """A path-safe unique name: ``<experiment>/<controller>/<condition>[_<level>]/trial<NN>``."""
+        cond = self.condition if self.level is None else f"{self.condition}_{self.level:g}"
+        cond = re.sub(r"[^A-Za-z0-9_.-]+", "_", cond).strip("_")
+        return f"{self.experiment}/{self.controller}/{cond}/trial{self.trial:02d}"
+
+    def bringup_args(self) -> list[str]:
+        args = ["--controller", self.controller, "--duration", f"{self.duration_s:g}",
+                "--seed", str(self.seed), "--cmd-vel", *(f"{v:g}" for v in self.cmd_vel)]
+        for item in self.scenario:
+            args += ["--scenario", item]
+        return args
+
+
+Stage = list[TrialSpec]
+Chain = list[Stage]
+
+
+def _trial_seed(seed: int, trial: int) -> int:
+    return seed * 1000 + trial
+
+
+@dataclasses.dataclass(frozen=True)
+class ProtocolSettings:
+    """Durations and levels of the protocols; the defaults are the paper's.
+    ``reduced()`` is the short version CI runs to check the pipeline end to end."""
+
+    tracking_duration_s: float = TRACKING_DURATION_S
+    level_duration_s: float = LEVEL_DURATION_S
+    push_max_n: float = PUSH_MAX_N
+    uneven_heights_m: tuple[float, ...] = UNEVEN_HEIGHTS_M
+    slopes_deg: tuple[float, ...] = SLOPES_DEG
+    payloads_kg: tuple[float, ...] = PAYLOADS_KG
+    push_directions: tuple[tuple[float, float], ...] = PUSH_DIRECTIONS
+
+    @classmethod
+    def reduced(cls) -> "ProtocolSettings":
+        return cls(tracking_duration_s=5.0, level_duration_s=3.0, push_max_n=PUSH_START_N,
+                   uneven_heights_m=UNEVEN_HEIGHTS_M[:1], slopes_deg=SLOPES_DEG[:1],
+                   payloads_kg=PAYLOADS_KG[:1], push_directions=PUSH_DIRECTIONS[:1])
+
+
+PAPER = ProtocolSettings()
+
+
+def push_schedule(max_n: float = PUSH_MAX_N) -> list[tuple[float, float]]:
+    """``[(start_s, force_n), ...]``: the force levels of the push protocol in sim time."""
+    levels, force, start = [], PUSH_START_N, LOCOMOTION_START_S
+    while force <= max_n + 1e-9:
+        levels.append((start, force))
+        force += PUSH_STEP_N
+        start += PUSH_INTERVAL_S
+    return levels
+
+
+def push_scenario(direction: tuple[float, float], max_n: float = PUSH_MAX_N) -> tuple[str, ...]:
+    """Continuous pushes, each replacing the previous one (the bridge holds one push)."""
+    dx, dy = direction
+    return tuple(f"push:fx={dx * f:g},fy={dy * f:g},t={t:g}" for t, f in push_schedule(max_n))
+
+
+def max_force_held(spec: TrialSpec, fall_time_s: float | None) -> float:
+    """Largest push force of ``spec`` held for its whole interval before the fall, N (0: none).
+
+    The levels are read back from the spec's scenario: level k lasts from its start
+    to the start of level k + 1 (the last one to ``spec.duration_s``); it counts when
+    that interval ended before the fall, or the robot did not fall."""
+    from go2_common.scenario import parse_scenario  # noqa: PLC0415
+
+    pushes = sorted(parse_scenario(list(spec.scenario)).pushes, key=lambda p: p.start_s)
+    ends = [p.start_s for p in pushes[1:]] + [spec.duration_s]
+    limit = math.inf if fall_time_s is None else fall_time_s
+    held = [math.hypot(*p.force_world[:2]) for p, end in zip(pushes, ends) if end <= limit + 1e-6]
+    return max(held, default=0.0)
+
+
+def direction_label(direction: tuple[float, float]) -> str:
+    return f"push({direction[0]:g},{direction[1]:g})"
+
+
+def tracking(controllers, trials: int, seed: int, cfg: ProtocolSettings = PAPER) -> list[Chain]:
+    return [[[TrialSpec("tracking", c, "flat", None, k, _trial_seed(seed, k), TRACKING_COMMAND,
+                        cfg.tracking_duration_s, ("flat",))]]
+            for c in controllers for k in range(trials)]
+
+
+def push(controllers, trials: int, seed: int, cfg: ProtocolSettings = PAPER) -> list[Chain]:
+    duration = push_schedule(cfg.push_max_n)[-1][0] + PUSH_INTERVAL_S
+    return [[[TrialSpec("push", c, direction_label(d), None, k, _trial_seed(seed, k),
+                        TRACKING_COMMAND, duration, push_scenario(d, cfg.push_max_n))]]
+            for d in cfg.push_directions for c in controllers for k in range(trials)]
+
+
+def terrain(controllers, trials: int, seed: int, cfg: ProtocolSettings = PAPER) -> list[Chain]:
+    duration = LOCOMOTION_START_S + cfg.level_duration_s
+    chains = []
+    for c in controllers:
+        for k in range(trials):
+            s = _trial_seed(seed, k)
+            chains.append([[TrialSpec("terrain", c, "uneven", h, k, s, TRACKING_COMMAND, duration,
+                                      (f"uneven:h={h:g},seed={s}",))] for h in cfg.uneven_heights_m])
+            chains.append([[TrialSpec("terrain", c, "slope", d, k, s, TRACKING_COMMAND, duration,
+                                      (f"slope:deg={d:g}",))] for d in cfg.slopes_deg])
+    return chains
+
+
+def _payload(experiment: str, offset_y: float, controllers, trials: int, seed: int,
+             cfg: ProtocolSettings) -> list[Chain]:
+    duration = LOCOMOTION_START_S + cfg.level_duration_s
+    return [[[TrialSpec(experiment, c, "payload", kg, k, _trial_seed(seed, k), PAYLOAD_COMMAND,
+                        duration, (f"payload:kg={kg:g},y={offset_y:g},t={LOCOMOTION_START_S:g}",))
+              for k in range(trials)] for kg in cfg.payloads_kg]
+            for c in controllers]
+
+
+def payload(controllers, trials: int, seed: int, cfg: ProtocolSettings = PAPER) -> list[Chain]:
+    return _payload("payload", 0.0, controllers, trials, seed, cfg)
+
+
+def biased_payload(controllers, trials: int, seed: int, cfg: ProtocolSettings = PAPER) -> list[Chain]:
+    return _payload("biased_payload", BIASED_PAYLOAD_OFFSET_Y_M, controllers, trials, seed, cfg)
+
+
+PROTOCOLS = {"tracking": tracking, "push": push, "terrain": terrain, "payload": payload,
+             "biased_payload": biased_payload}
+
+
+def chains_for(experiment: str, controllers, trials: int, seed: int,
+               settings: ProtocolSettings = PAPER) -> list[Chain]:
+    if experiment not in PROTOCOLS:
+        raise ValueError(f"unknown experiment {experiment!r}; choose from {', '.join(EXPERIMENTS)}")
+    if trials < 1:
+        raise ValueError("trials must be >= 1")
+    return PROTOCOLS[experiment](tuple(controllers), trials, seed, settings)
+
+
+def trial_succeeded(spec: TrialSpec, result: dict) -> bool:
+    """Whether a finished trial passed its level (decides if its chain goes on).
+
+    ``result`` holds the trial metrics (``go2_bringup.experiments.analysis``)."""
+    if result.get("status") != "ok" or result.get("fell", True):
+        return False
+    if spec.experiment == "terrain":
+        # distance_x_m is measured from 1 s after the start of locomotion (analysis).
+        walked_s = spec.duration_s - LOCOMOTION_START_S - 1.0
+        wanted = TERRAIN_MIN_PROGRESS * spec.cmd_vel[0] * walked_s
+        return (result.get("distance_x_m") or 0.0) >= wanted
+    return True
+
+
+def stage_passed(spec_results: list[tuple[TrialSpec, dict]]) -> bool:
+    """A stage passes when at least one of its trials succeeded (payload: success rate > 0)."""
+    return any(trial_succeeded(spec, result) for spec, result in spec_results)

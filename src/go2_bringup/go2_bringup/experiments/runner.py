@@ -1,0 +1,208 @@
+"""Run experiment trials through ``scripts/bringup.py``, in parallel, resumable.
+
+Layout under ``--out`` (default ``results/``), per trial id
+``<experiment>/<controller>/<condition>/trialNN``:
+
+* ``trials/<id>.json``  the spec, ``status`` (``ok``: the run finished and its
+  metrics are in the record -- the robot may have fallen, that is a result;
+  ``error``: the run itself failed, with the exit code and the log tail) and
+  the metrics of ``analysis.trial_metrics``;
+* ``series/<id>.npz``   the arrays the plots need, read from the bag once;
+* ``bags/<id>/``        the trial's rosbag2 (mcap), every topic;
+* ``logs/<id>.log``     the bringup output.
+
+A rerun skips trials whose record has ``status: ok`` and reruns ``error`` ones.
+Each parallel job gets its own ``ROS_DOMAIN_ID`` (``DOMAIN_ID_BASE`` + job slot)
+so that runs side by side never see each other's topics.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import dataclasses
+import json
+import os
+import queue
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Callable
+
+from go2_bringup.experiments import analysis
+from go2_bringup.experiments import protocols as P
+
+#: Domain id of job slot 0; slots count up from here (ids 0-232 are valid for Fast DDS).
+DOMAIN_ID_BASE = 60
+#: Wall-time limit of one trial: this much per simulated second, plus start-up.
+TIMEOUT_PER_SIM_S = 8.0
+TIMEOUT_STARTUP_S = 180.0
+
+
+@dataclasses.dataclass
+class TrialPaths:
+    record: Path
+    series: Path
+    bag: Path
+    log: Path
+
+    @classmethod
+    def of(cls, out: Path, spec: P.TrialSpec) -> "TrialPaths":
+        tid = spec.trial_id
+        return cls(record=out / "trials" / f"{tid}.json", series=out / "series" / f"{tid}.npz",
+                   bag=out / "bags" / tid, log=out / "logs" / f"{tid}.log")
+
+
+def load_record(path: Path) -> dict | None:
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+
+
+def _write_json(path: Path, data: dict) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(data, indent=2) + "\n")
+    tmp.replace(path)  # atomic: a record is either complete or absent
+
+
+def run_trial(spec: P.TrialSpec, out: Path, slot: int, *, bringup: Path, record_bag: bool = True) -> dict:
+    """Run one trial (blocking) and write its record; returns the record."""
+    paths = TrialPaths.of(out, spec)
+    for p in (paths.record, paths.series, paths.log):
+        p.parent.mkdir(parents=True, exist_ok=True)
+    if paths.bag.exists():
+        shutil.rmtree(paths.bag)  # a partial bag of an earlier, interrupted attempt
+    paths.bag.parent.mkdir(parents=True, exist_ok=True)
+    summary_path = paths.record.with_suffix(".summary.json")
+    summary_path.unlink(missing_ok=True)
+    cmd = [sys.executable, str(bringup), *spec.bringup_args(), "--summary", str(summary_path)]
+    if record_bag:
+        cmd += ["--record", str(paths.bag)]
+    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN_ID_BASE + slot), PYTHONUNBUFFERED="1")
+    timeout = TIMEOUT_STARTUP_S + TIMEOUT_PER_SIM_S * spec.duration_s
+    record = {"trial_id": spec.trial_id, "spec": dataclasses.asdict(spec), "command": cmd[1:]}
+    started = time.monotonic()
+    with open(paths.log, "w") as log:
+        try:
+            proc = subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT, env=env,
+                                  timeout=timeout, check=False)
+            code = proc.returncode
+        except subprocess.TimeoutExpired:
+            code = None
+    record["wall_total_s"] = round(time.monotonic() - started, 1)
+    summary = load_record(summary_path)
+    if code != 0 or summary is None:
+        tail = paths.log.read_text(errors="replace")[-3000:] if paths.log.exists() else ""
+        why = "timed out" if code is None else f"exit code {code}"
+        record.update(status="error", error=f"bringup {why}" + ("" if summary else ", no summary"),
+                      log_tail=tail)
+        _write_json(paths.record, record)
+        return record
+    series = None
+    if record_bag:
+        try:
+            series = analysis.load_trial_series(paths.bag)
+            series.save(paths.series)
+        except Exception as exc:  # noqa: BLE001 - a broken bag is reported, the run still counts
+            record["bag_error"] = f"{type(exc).__name__}: {exc}"
+    record.update(status="ok", bag=str(paths.bag) if record_bag else None,
+                  **analysis.trial_metrics(spec, summary, series))
+    record["summary"] = {k: summary.get(k) for k in ("mpc_cycle_ms_p50", "mpc_cycle_ms_p99",
+                                                     "mpc_rate_hz", "policy_rate_hz", "llc_rate_hz",
+                                                     "cpu_s", "bridge")}
+    _write_json(paths.record, record)
+    summary_path.unlink(missing_ok=True)
+    return record
+
+
+@dataclasses.dataclass
+class ChainState:
+    chain: P.Chain
+    stage: int = 0
+    results: dict = dataclasses.field(default_factory=dict)  # trial_id -> record
+    stopped: bool = False
+
+    def current(self) -> P.Stage:
+        return self.chain[self.stage]
+
+    def trials_left_after_current(self) -> int:
+        return sum(len(s) for s in self.chain[self.stage + 1:])
+
+
+def run_chains(chains: list[P.Chain], out: Path, *, jobs: int = 1,
+               trial_fn: Callable[[P.TrialSpec, Path, int], dict],
+               on_done: Callable[[P.TrialSpec, dict, bool], None] | None = None,
+               on_skip_levels: Callable[[int], None] | None = None) -> list[dict]:
+    """Run every chain's stages in order with up to ``jobs`` trials at once.
+
+    ``trial_fn(spec, out, slot)`` runs one trial and returns its record; records
+    already on disk with ``status: ok`` are reused (``on_done(spec, rec, True)``).
+    A chain stops after a stage that did not pass (``protocols.stage_passed``);
+    ``on_skip_levels(n)`` is told how many trials that left unrun."""
+    states = [ChainState(c) for c in chains if c]
+    records: list[dict] = []
+    slots: queue.Queue[int] = queue.Queue()
+    for s in range(max(1, jobs)):
+        slots.put(s)
+
+    def with_slot(spec: P.TrialSpec) -> dict:
+        slot = slots.get()
+        try:
+            return trial_fn(spec, out, slot)
+        finally:
+            slots.put(slot)
+
+    with cf.ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
+        running: dict[cf.Future, tuple[ChainState, P.TrialSpec]] = {}
+
+        def submit_stage(state: ChainState) -> None:
+            while not state.stopped:
+                todo = []
+                for spec in state.current():
+                    existing = load_record(TrialPaths.of(out, spec).record)
+                    if existing and existing.get("status") == "ok":
+                        state.results[spec.trial_id] = existing
+                        records.append(existing)
+                        if on_done:
+                            on_done(spec, existing, True)
+                    else:
+                        todo.append(spec)
+                if todo:
+                    for spec in todo:
+                        running[pool.submit(with_slot, spec)] = (state, spec)
+                    return
+                _advance(state)  # the whole stage was on disk already
+
+        def _advance(state: ChainState) -> None:
+            stage = state.current()
+            passed = P.stage_passed([(s, state.results[s.trial_id]) for s in stage])
+            if passed and state.stage + 1 < len(state.chain):
+                state.stage += 1
+            else:
+                if on_skip_levels:
+                    on_skip_levels(state.trials_left_after_current())
+                state.stopped = True
+
+        for state in states:
+            submit_stage(state)
+        while running:
+            done, _ = cf.wait(list(running), return_when=cf.FIRST_COMPLETED)
+            for fut in done:
+                state, spec = running.pop(fut)
+                try:
+                    rec = fut.result()
+                except Exception as exc:  # noqa: BLE001 - recorded, the others go on
+                    rec = {"trial_id": spec.trial_id, "spec": dataclasses.asdict(spec),
+                           "status": "error", "error": f"{type(exc).__name__}: {exc}"}
+                    _write_json(TrialPaths.of(out, spec).record, rec)
+                state.results[spec.trial_id] = rec
+                records.append(rec)
+                if on_done:
+                    on_done(spec, rec, False)
+                if all(s.trial_id in state.results for s in state.current()):
+                    _advance(state)
+                    submit_stage(state)
+    return records

@@ -1,0 +1,101 @@
+"""Trial metrics and report aggregation (go2_bringup.experiments) on hand-made series."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from go2_bringup.experiments import analysis as A
+from go2_bringup.experiments import protocols as P
+from go2_bringup.experiments import report as R
+
+
+def test_projected_gravity_of_a_roll_is_minus_sin_and_cos():
+    a = math.radians(30.0)
+    quats = np.array([[1.0, 0.0, 0.0, 0.0], [math.cos(a / 2), math.sin(a / 2), 0.0, 0.0]])
+    g = A.projected_gravity(quats)
+    np.testing.assert_allclose(g[0], [0.0, 0.0, -1.0], atol=1e-12)
+    # R_x(a)^T (0, 0, -1) = (0, -sin a, -cos a)
+    np.testing.assert_allclose(g[1], [0.0, -math.sin(a), -math.cos(a)], atol=1e-12)
+
+
+def _series(n: int = 11) -> A.TrialSeries:
+    t = np.linspace(0.0, 1.0, n)
+    pos = np.zeros((n, 3))
+    pos[:, 0] = 0.5 * t  # walks 0.5 m/s along x
+    quat = np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
+    tau = np.zeros((n, 12))
+    tau[:, list(A.CALF_JOINTS)] = [-2.0, 4.0, -6.0, 8.0]  # |.| mean per calf; overall mean 5
+    z = np.zeros((n, 12))
+    return A.TrialSeries(truth_t=t, position=pos, quaternion=quat, v_body=np.zeros((n, 3)),
+                         w_body=np.zeros((n, 3)), mpc_t=t, tau_ff=tau, q_ref=z, mpc_contact=np.ones((n, 4)),
+                         low_t=t, q=z, foot_force=np.zeros((n, 4)), action_t=t, action=z)
+
+
+def test_series_metrics_over_the_window():
+    m = A.series_metrics(_series(), 0.2, 0.8)
+    # samples t = 0.2 ... 0.7 (0.8 excluded): x from 0.10 to 0.35
+    assert m["distance_x_m"] == pytest.approx(0.25)
+    assert m["calf_tau_ff_nm"] == pytest.approx([2.0, 4.0, 6.0, 8.0])
+    assert m["calf_tau_ff_mean_nm"] == pytest.approx(5.0)
+    assert m["gravity_xy_mean"] == pytest.approx([0.0, 0.0])
+    assert m["tilt_deg_mean"] == pytest.approx(0.0)
+
+
+def test_series_round_trips_through_npz(tmp_path):
+    s = _series()
+    s.save(tmp_path / "s.npz")
+    back = A.TrialSeries.load(tmp_path / "s.npz")
+    np.testing.assert_allclose(back.position, s.position, atol=1e-7)
+    np.testing.assert_array_equal(back.truth_t, s.truth_t)
+
+
+def test_trial_metrics_of_a_push_run():
+    spec = P.chains_for("push", ["ours"], 1, 0, P.ProtocolSettings(push_max_n=20.0))[0][0][0]
+    summary = {"fell": True, "fall_time_s": 14.0, "locomotion_start_s": 2.5, "rmse_vx": 0.3,
+               "rmse_vy": 0.4, "rmse_wz": 0.1, "duration_s": 15.0}
+    rec = A.trial_metrics(spec, summary, None)
+    assert rec["max_force_n"] == 15.0
+    assert rec["planar_rmse"] == pytest.approx(0.5)  # hypot(0.3, 0.4)
+
+
+def _rec(exp, controller, condition, level, trial, fell, **extra):
+    spec = {"experiment": exp, "controller": controller, "condition": condition, "level": level,
+            "trial": trial, "seed": trial, "cmd_vel": [0.5, 0.0, 0.0],
+            "duration_s": 12.5, "scenario": ["flat"]}
+    return {"trial_id": f"{exp}/{controller}/{condition}_{level}/trial{trial:02d}", "spec": spec,
+            "status": "ok", "fell": fell, "rmse_vx": extra.pop("rmse_vx", 0.1), "rmse_vy": 0.05,
+            **extra}
+
+
+def test_hardest_terrain_level_stops_at_the_first_failure():
+    recs = [_rec("terrain", "ours", "uneven", 0.03, 0, False, distance_x_m=4.0),
+            _rec("terrain", "ours", "uneven", 0.04, 0, False, distance_x_m=1.0),  # stuck: fails
+            _rec("terrain", "ours", "uneven", 0.05, 0, False, distance_x_m=4.0),  # never counted
+            _rec("terrain", "ours", "uneven", 0.03, 1, True, distance_x_m=0.5)]
+    assert R.hardest_levels(recs, "uneven") == {("ours", 0): 0.03, ("ours", 1): None}
+    row = R.terrain_rows(recs)[0]
+    assert row["uneven"] == pytest.approx((0.015, 0.015))  # levels 0.03 and 0 (none)
+    assert row["uneven_min"] == 0.0
+
+
+def test_payload_rows_success_rate_and_rmse_of_successes_only():
+    recs = [_rec("payload", "ours", "payload", 5.0, 0, False, rmse_vx=0.02, calf_tau_ff_mean_nm=7.0),
+            _rec("payload", "ours", "payload", 5.0, 1, False, rmse_vx=0.04, calf_tau_ff_mean_nm=9.0),
+            _rec("payload", "ours", "payload", 5.0, 2, True, rmse_vx=0.90, calf_tau_ff_mean_nm=8.0),
+            {**_rec("payload", "ours", "payload", 5.0, 3, True), "status": "error", "error": "boom"}]
+    (row,) = R.payload_rows(recs)
+    assert row["success_rate"] == pytest.approx(0.5) and row["errors"] == 1
+    assert row["rmse_vx"] == pytest.approx((0.03, 0.01))
+    assert row["calf_tau_ff"] == pytest.approx((8.0, math.sqrt(2.0 / 3.0)))
+    table = R.markdown_table("payload", recs)
+    assert "| Ours | 5 kg | 4 | 0.5 | 0.03 ± 0.01 | 8.0 ± 0.8 |" in table
+    assert "failed to run" in table and "boom" in table
+
+
+def test_mean_std_ignores_missing_values():
+    assert R.mean_std([1.0, None, 3.0, float("nan")]) == (2.0, 1.0)
+    assert R.mean_std([None]) is None
+    assert R.fmt(None) == "/"

@@ -1,0 +1,97 @@
+"""Experiment protocols (go2_bringup.experiments.protocols) against hand-worked values."""
+
+from __future__ import annotations
+
+import pytest
+
+from go2_bringup.experiments import protocols as P
+from go2_common.scenario import parse_scenario
+
+
+def test_push_schedule_starts_at_10_n_and_rises_5_n_every_5_s():
+    levels = P.push_schedule(max_n=25.0)
+    assert levels == [(2.5, 10.0), (7.5, 15.0), (12.5, 20.0), (17.5, 25.0)]
+    # The paper's protocol up to PUSH_MAX_N = 130 N: (130 - 10) / 5 + 1 = 25 levels.
+    assert len(P.push_schedule()) == 25
+
+
+def test_push_trial_is_one_run_of_continuous_pushes_along_the_direction():
+    chains = P.chains_for("push", ["ours"], trials=1, seed=0, settings=P.ProtocolSettings(push_max_n=20.0))
+    specs = [stage[0] for chain in chains for stage in chain]
+    assert [s.condition for s in specs] == ["push(1,0)", "push(-1,0)", "push(0,1)"]
+    back = specs[1]
+    assert back.scenario == ("push:fx=-10,fy=0,t=2.5", "push:fx=-15,fy=0,t=7.5", "push:fx=-20,fy=0,t=12.5")
+    assert back.duration_s == pytest.approx(17.5)  # last level starts at 12.5 s and lasts 5 s
+    scenario = parse_scenario(list(back.scenario))
+    assert [p.force_world for p in scenario.pushes] == [(-10.0, 0.0, 0.0), (-15.0, 0.0, 0.0), (-20.0, 0.0, 0.0)]
+    assert all(p.duration_s is None for p in scenario.pushes)
+
+
+@pytest.mark.parametrize("fall, expected", [
+    (None, 20.0),   # held every level to the end of the run
+    (14.0, 15.0),   # 10 N [2.5, 7.5) and 15 N [7.5, 12.5) done; fell during 20 N
+    (12.5, 15.0),   # falling exactly at the end of the 15 N interval still holds it
+    (12.4, 10.0),
+    (5.0, 0.0),     # fell during the first level
+])
+def test_max_force_held_counts_whole_intervals_before_the_fall(fall, expected):
+    spec = P.chains_for("push", ["ours"], 1, 0, P.ProtocolSettings(push_max_n=20.0))[2][0][0]  # (0, 1)
+    assert P.max_force_held(spec, fall) == expected
+
+
+def test_terrain_chains_escalate_per_controller_kind_and_trial():
+    chains = P.chains_for("terrain", ["ours", "baseline"], trials=2, seed=3)
+    assert len(chains) == 2 * 2 * 2
+    uneven = chains[0]
+    assert [stage[0].level for stage in uneven] == list(P.UNEVEN_HEIGHTS_M)
+    first = uneven[0][0]
+    assert first.scenario == ("uneven:h=0.03,seed=3000",)
+    assert first.duration_s == pytest.approx(P.LOCOMOTION_START_S + 10.0)
+    assert first.trial_id == "terrain/ours/uneven_0.03/trial00"
+    assert [stage[0].level for stage in chains[1]] == list(P.SLOPES_DEG)
+
+
+def test_payload_chain_has_one_stage_per_mass_with_all_trials():
+    chains = P.chains_for("biased_payload", ["ours"], trials=3, seed=0)
+    assert len(chains) == 1 and len(chains[0]) == len(P.PAYLOADS_KG)
+    stage = chains[0][1]
+    assert [s.trial for s in stage] == [0, 1, 2]
+    assert stage[0].scenario == ("payload:kg=5,y=0.07,t=2.5",)
+    assert stage[0].cmd_vel == (0.3, 0.0, 0.0)
+    assert stage[2].seed == 2
+
+
+def test_bringup_arguments_of_a_trial():
+    spec = P.chains_for("payload", ["baseline"], 1, 0)[0][0][0]
+    assert spec.bringup_args() == ["--controller", "baseline", "--duration", "12.5", "--seed", "0",
+                                   "--cmd-vel", "0.3", "0", "0", "--scenario", "payload:kg=2.5,y=0,t=2.5"]
+
+
+def test_terrain_success_needs_half_the_commanded_distance():
+    spec = P.chains_for("terrain", ["ours"], 1, 0)[0][0][0]
+    # 10 s of locomotion, measured from 1 s after its start: 0.5 * 0.5 m/s * 9 s = 2.25 m.
+    assert P.trial_succeeded(spec, {"status": "ok", "fell": False, "distance_x_m": 2.3})
+    assert not P.trial_succeeded(spec, {"status": "ok", "fell": False, "distance_x_m": 2.2})
+    assert not P.trial_succeeded(spec, {"status": "ok", "fell": True, "distance_x_m": 4.0})
+    assert not P.trial_succeeded(spec, {"status": "error"})
+
+
+def test_a_stage_passes_when_any_trial_succeeded():
+    stage = P.chains_for("payload", ["ours"], 2, 0)[0][0]
+    ok, fell = {"status": "ok", "fell": False}, {"status": "ok", "fell": True}
+    assert P.stage_passed([(stage[0], fell), (stage[1], ok)])
+    assert not P.stage_passed([(stage[0], fell), (stage[1], {"status": "error"})])
+
+
+def test_reduced_settings_keep_one_level_each():
+    cfg = P.ProtocolSettings.reduced()
+    counts = {e: sum(len(st) for ch in P.chains_for(e, ["ours"], 1, 0, cfg) for st in ch)
+              for e in P.EXPERIMENTS}
+    assert counts == {"tracking": 1, "push": 1, "terrain": 2, "payload": 1, "biased_payload": 1}
+
+
+def test_bad_arguments_are_rejected():
+    with pytest.raises(ValueError, match="unknown experiment"):
+        P.chains_for("swimming", ["ours"], 1, 0)
+    with pytest.raises(ValueError, match="trials"):
+        P.chains_for("tracking", ["ours"], 0, 0)

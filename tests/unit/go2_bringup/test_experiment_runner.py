@@ -1,0 +1,71 @@
+"""The trial scheduler (go2_bringup.experiments.runner.run_chains).
+
+The trial function here stands in for ``bringup.py`` so that the scheduling rules
+(stages in order, a chain stops at a failed stage, finished trials are reused,
+errors are rerun, jobs get distinct slots) are checked exactly; the real runs are
+checked end to end by tests/closed_loop/test_experiments_reduced.py.
+"""
+
+from __future__ import annotations
+
+import json
+import threading
+
+from go2_bringup.experiments import protocols as P
+from go2_bringup.experiments import runner
+
+
+def _fake_trials(fail_from_kg: float):
+    calls, slots, lock = [], set(), threading.Lock()
+
+    def trial_fn(spec, out, slot):
+        with lock:
+            calls.append(spec.trial_id)
+            slots.add(slot)
+        return {"trial_id": spec.trial_id, "status": "ok", "fell": spec.level >= fail_from_kg}
+
+    return trial_fn, calls, slots
+
+
+def test_a_chain_stops_after_the_first_failed_stage(tmp_path):
+    chains = P.chains_for("payload", ["ours", "baseline"], trials=2, seed=0)
+    trial_fn, calls, slots = _fake_trials(fail_from_kg=7.5)
+    skipped = []
+    records = runner.run_chains(chains, tmp_path, jobs=3, trial_fn=trial_fn, on_skip_levels=skipped.append)
+    # 2.5, 5 and 7.5 kg run (7.5 fails: both trials fell), 10 kg and up never run.
+    assert sorted(calls) == sorted(f"payload/{c}/payload_{kg:g}/trial{k:02d}"
+                                   for c in ("ours", "baseline") for kg in (2.5, 5.0, 7.5) for k in (0, 1))
+    assert len(records) == 12
+    assert skipped == [2 * (len(P.PAYLOADS_KG) - 3)] * 2
+    assert slots <= {0, 1, 2}
+
+
+def test_finished_trials_are_reused_and_errors_rerun(tmp_path):
+    chain = P.chains_for("tracking", ["ours"], trials=2, seed=0)
+    done, errored = chain[0][0][0], chain[1][0][0]
+    for spec, status in ((done, "ok"), (errored, "error")):
+        path = runner.TrialPaths.of(tmp_path, spec).record
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps({"trial_id": spec.trial_id, "status": status, "fell": False}))
+    calls, seen = [], []
+
+    def trial_fn(spec, out, slot):
+        calls.append(spec.trial_id)
+        return {"trial_id": spec.trial_id, "status": "ok", "fell": False}
+
+    runner.run_chains(chain, tmp_path, jobs=1, trial_fn=trial_fn,
+                      on_done=lambda spec, rec, reused: seen.append((spec.trial_id, reused)))
+    assert calls == [errored.trial_id]
+    assert sorted(seen) == sorted([(done.trial_id, True), (errored.trial_id, False)])
+
+
+def test_an_exception_in_a_trial_is_recorded_as_an_error(tmp_path):
+    chain = P.chains_for("tracking", ["ours"], trials=1, seed=0)
+
+    def broken(spec, out, slot):
+        raise RuntimeError("simulated crash")
+
+    (rec,) = runner.run_chains(chain, tmp_path, trial_fn=broken)
+    assert rec["status"] == "error" and "simulated crash" in rec["error"]
+    on_disk = json.loads(runner.TrialPaths.of(tmp_path, chain[0][0][0]).record.read_text())
+    assert on_disk["status"] == "error"
