@@ -49,6 +49,14 @@ elsewhere)
 
 Reference: ``ReferenceTable`` (the CCMPC dataset), looked up by the env's command
 index and integer phase step; the dataset step must equal the policy step.
+
+Evaluation hooks (``evaluate.py``; the defaults keep training unchanged):
+``fixed_command`` gives every env that grid command, at every reset, and turns
+command resampling off; ``RandomizationConfig(max_push_vel=0)`` turns pushes off and
+``friction_range=(mu, mu)`` fixes the friction.  After each ``step`` the attributes
+``last_base_lin_vel_body`` (m/s) / ``last_base_ang_vel_body`` (rad/s), (N, 3), hold
+the true base velocity in the body frame at the end of the physics step, *before*
+done envs are reset.
 """
 
 from __future__ import annotations
@@ -125,6 +133,9 @@ class EnvConfig:
     num_models: int = 64
     episode_length_s: float = 20.0
     command_resample_s: float = 10.0
+    #: (vx m/s, vy m/s, wz rad/s) for every env, no resampling (evaluation); must be a grid
+    #: command of the dataset.  None: random grid commands (training).
+    fixed_command: tuple[float, float, float] | None = None
     random_initial_phase: bool = True
     init_joint_noise_rad: float = 0.1
     init_base_vel_noise: float = 0.1
@@ -219,6 +230,7 @@ class Go2TrackingEnv(VecEnv):
         self.device = "cpu"
         self.max_episode_length = config.max_episode_length
         self.rng = np.random.default_rng(config.seed)
+        self._fixed_cmd = None if config.fixed_command is None else self._grid_index(config.fixed_command)
 
         self.model = build_training_model(config.physics_dt, config.kp, config.kd)
         self.idx = training_model_indices(self.model)
@@ -263,6 +275,10 @@ class Go2TrackingEnv(VecEnv):
         self._time_outs = np.zeros(n, dtype=bool)
         #: tau_ff added in the last step (N m, (N, 12)); zeros for the baselines.
         self.applied_tau_ff = np.zeros((n, C.NUM_JOINTS))
+        #: True base velocity, body frame, after the last physics step and before resets:
+        #: linear m/s and angular rad/s, (N, 3) each (see the module docstring).
+        self.last_base_lin_vel_body = np.zeros((n, 3))
+        self.last_base_ang_vel_body = np.zeros((n, 3))
         #: Joint targets a of the last step (rad, (N, 12)).
         self.joint_targets = np.tile(C.DEFAULT_JOINT_POSITIONS, (n, 1))
         self.common_step_counter = 0
@@ -287,6 +303,14 @@ class Go2TrackingEnv(VecEnv):
                 mm.body_mass[self._base_body] = self._nominal_base_mass + float(dm)
                 mujoco.mj_setConst(mm, scratch)
             self._pool.append(mm)
+
+    def _grid_index(self, command) -> int:
+        c = np.asarray(command, dtype=np.float64).reshape(3)
+        i = int(self.reference.command_index(c))
+        if not np.allclose(self.reference.commands[i], c, atol=1e-6):
+            raise ValueError(f"fixed_command {c.tolist()} is not a grid command of the dataset "
+                             f"(nearest {self.reference.commands[i].tolist()})")
+        return i
 
     def _home_state(self) -> np.ndarray:
         d = mujoco.MjData(self.model)
@@ -372,6 +396,8 @@ class Go2TrackingEnv(VecEnv):
         quat = s[:, self._bq + 3:self._bq + 7]
         quat = quat / np.linalg.norm(quat, axis=1, keepdims=True)
         v_body = quat_rotate_inverse(quat, s[:, self._bv:self._bv + 3])
+        self.last_base_lin_vel_body[:] = v_body
+        self.last_base_ang_vel_body[:] = s[:, self._bv + 3:self._bv + 6]
         ref = self.reference.lookup(self._cmd_idx, self._phase)
         rs = RewardState(
             base_quat=quat, ref_roll_pitch=ref.roll_pitch,
@@ -402,6 +428,8 @@ class Go2TrackingEnv(VecEnv):
                                                                   size=(ids.size, 2))
 
     def _resample_commands(self, alive: np.ndarray) -> None:
+        if self._fixed_cmd is not None:
+            return
         due = alive & (self._ep_len % self._resample_interval == 0)
         ids = np.flatnonzero(due)
         if ids.size:
@@ -422,7 +450,8 @@ class Go2TrackingEnv(VecEnv):
         self._ep_len[ids] = 0
         self._phase[ids] = (self.rng.integers(0, self.reference.steps_per_cycle, size=k)
                             if cfg.random_initial_phase else 0)
-        self._cmd_idx[ids] = self.rng.integers(0, self.reference.num_commands, size=k)
+        self._cmd_idx[ids] = (self._fixed_cmd if self._fixed_cmd is not None
+                              else self.rng.integers(0, self.reference.num_commands, size=k))
         self._action[ids] = 0.0
         self._prev_action[ids] = 0.0
         self._prev_joint_vel[ids] = s[:, self._jv]
