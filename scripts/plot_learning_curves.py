@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Learning curves of the three policies (the paper's learning-efficiency figure).
 
-Reads ``<runs>/<method>/progress.csv`` (written by ``scripts/train_policy.py``) for
+Reads ``<runs>/<method>/progress.csv`` (written by ``scripts/train_policy.py``; else the
+copy committed next to the policy, ``src/policy_node/policies/<method>/progress.csv``) for
 ours, baseline and baseline_dr (whichever exist) and plots the mean episode reward
 (``--metric``, default ``mean_reward``; ``mean_step_reward`` is the mean reward per
 policy step) against environment steps and against wall time, side by side, as PNG.
@@ -44,6 +45,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--runs", default=str(ROOT / "runs" / "train"))
     ap.add_argument("--out", default="")
+    ap.add_argument("--note", default="", help="a line under the title (e.g. how the runs shared the CPU)")
     ap.add_argument("--metric", default="mean_reward",
                     choices=("mean_reward", "mean_step_reward", "mean_episode_length"))
     args = ap.parse_args()
@@ -58,6 +60,8 @@ def main() -> int:
     found = 0
     for method, label in METHODS:
         path = runs / method / "progress.csv"
+        if not path.is_file():  # the copy installed with the committed policy
+            path = ROOT / "src" / "policy_node" / "policies" / method / "progress.csv"
         if not path.is_file():
             continue
         steps, wall, value = read_progress(path, args.metric)
@@ -77,7 +81,7 @@ def main() -> int:
     for ax in (ax_steps, ax_wall):
         ax.grid(alpha=0.3)
         ax.legend()
-    fig.suptitle("Learning curves (MuJoCo, CPU)")
+    fig.suptitle("Learning curves (MuJoCo, CPU)" + (f"\n{args.note}" if args.note else ""))
     fig.tight_layout()
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=120)

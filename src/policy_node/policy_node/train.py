@@ -333,6 +333,8 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, install
         dest.mkdir(parents=True, exist_ok=True)
         shutil.copy2(result.policy_path, dest / "policy.pt")
         shutil.copy2(out / "MODEL_CARD.md", dest / "MODEL_CARD.md")
+        # The learning curve travels with the policy (runs/ is not committed).
+        shutil.copy2(csv_path, dest / "progress.csv")
         result.installed_to = dest
     return result
 

@@ -62,6 +62,29 @@ TITLES = {"tracking": "Velocity tracking at 0.5 m/s on flat ground (the sim-to-r
           "biased_payload": "Biased payloads (7 cm along base y, 0.3 m/s)"}
 
 
+def sim_to_real_table(out: Path) -> str | None:
+    """Our sim-to-real table: RMSE v_x in the training environment
+    (``<out>/sim2real/training_env.json``, from ``scripts/evaluate_policies.py``) and in
+    the full ROS stack (the tracking trials), beside the paper's three columns."""
+    import json  # noqa: PLC0415
+
+    env_path = out / "sim2real" / "training_env.json"
+    training = json.loads(env_path.read_text())["results"] if env_path.exists() else {}
+    stack = {r["controller"]: r for r in R.tracking_rows(R.load_records(out, "tracking"))}
+    if not training and not stack:
+        return None
+    lines = ["| Method | Training env (MuJoCo, ours) | Full ROS stack (MuJoCo, ours) | "
+             "Isaac Gym (paper) | PyBullet (paper) | Real (paper) |", "| --- " * 6 + "|"]
+    for c in ("baseline", "baseline_dr", "ours"):
+        t = training.get(c)
+        cells = [R.LABELS[c],
+                 f"{t['rmse_vx_mean']:.3f} ± {t['rmse_vx_std']:.3f}" if t else "/",
+                 R.fmt(stack[c]["rmse_vx"], 3) if c in stack else "/"]
+        cells += [_pm(SIM2REAL[c][k]) for k in ("Isaac Gym", "PyBullet", "Real")]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def write_report(out: Path) -> Path:
     """(Re)write ``<out>/REPORT.md`` from the tables in ``<out>/<experiment>/``."""
     paper = _paper_tables()
@@ -83,6 +106,12 @@ def write_report(out: Path) -> Path:
         else:
             lines += ["*Not run yet.*", ""]
         lines += ["**Paper:**", "", paper[exp], ""]
+        if exp == "tracking":
+            table = sim_to_real_table(out)
+            if table:
+                lines += ["**Sim-to-real table** (velocity RMSE v_x, m/s; the paper's sim-to-sim "
+                          "step is Isaac Gym -> PyBullet, ours is the training environment -> the "
+                          "full ROS stack with online CCMPC and the Kalman estimator):", "", table, ""]
         for png in sorted(folder.glob("*.png")):
             lines += [f"![{png.stem}]({exp}/{png.name})", ""]
     path = out / "REPORT.md"
