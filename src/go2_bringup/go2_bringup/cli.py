@@ -31,6 +31,12 @@ NODE_NAMES = {"bridge": "sim_bridge", "estimator": "state_estimator", "ccmpc": "
               "policy": "policy"}
 #: After a fall the run goes on this long (sim time) so the recording shows it, s.
 AFTER_FALL_S = 1.0
+#: Realtime mode: niceness per process.  The 500 Hz loop that must answer every tick
+#: within 2 ms (bridge physics, estimator + LLC) first, then the MPC (two ticks of
+#: latency budget) and the policy (50 Hz); the bringup's own monitor and the bag
+#: recorder only observe, so they yield.  Lockstep needs none of this.
+REALTIME_NICE = {"bridge": -10, "estimator": -10, "ccmpc": -5, "policy": -5, "recorder": 5}
+MONITOR_NICE_REALTIME = 5
 
 
 def _repo_root() -> Path:
@@ -105,6 +111,9 @@ def _node_specs(args, controller: str) -> list[NodeSpec]:
         bridge_params["render_path"] = str(Path(args.render).resolve())
     specs.append(NodeSpec("bridge", "sim_bridge_node", "sim_bridge_node",
                           _config_file("sim_bridge_node"), bridge_params))
+    if args.mode == "realtime":
+        for spec in specs:
+            spec.nice = REALTIME_NICE.get(spec.name, 0)
     return specs
 
 
@@ -175,9 +184,12 @@ def main(argv: list[str]) -> int:
             bag = str(Path(args.record).resolve())
             # The recorder is its own process (the project's `ros2 bag record`), started
             # first so that it sees every topic from the first tick on.
-            group.start_command("recorder", ["ros2", "bag", "record", "-a", "-o", bag], env=env)
+            group.start_command("recorder", ["ros2", "bag", "record", "-a", "-o", bag], env=env,
+                                nice=REALTIME_NICE["recorder"] if args.mode == "realtime" else 0)
         for spec in specs:
             group.start(spec, env=env)
+        if args.mode == "realtime":
+            os.nice(MONITOR_NICE_REALTIME)  # after the children: they do not inherit it
         _wait_for_nodes(monitor, executor, [NODE_NAMES[s.name] for s in specs], group,
                         args.start_timeout)
         wall_start = time.monotonic()
@@ -197,7 +209,8 @@ def main(argv: list[str]) -> int:
             monitor.spin_ticks(0.01, executor)
     summary = summarize(monitor.record, controller=controller, mode=args.mode,
                         command=tuple(args.cmd_vel), sim_duration_s=monitor.last_sim_time,
-                        wall_s=wall, bridge_stats=monitor.bridge_stats, bag=bag)
+                        wall_s=wall, bridge_stats=monitor.bridge_stats, bag=bag,
+                        estimator_stats=monitor.estimator_stats)
     summary["cpu_s"] = {name: round(value, 2) for name, value in cpu.items()}
     summary["cpu_s"]["bringup_monitor"] = round(time.process_time() - cpu_start, 2)
     monitor.destroy_node()

@@ -30,6 +30,9 @@ class NodeSpec:
     executable: str
     params_file: Path | None = None
     params: dict = dataclasses.field(default_factory=dict)  #: -p name:=value overrides
+    #: Scheduling niceness of the process (-20 highest .. 19 lowest; < 0 needs root or
+    #: CAP_SYS_NICE, else it is left at 0 with a warning).
+    nice: int = 0
 
 
 def find_executable(package: str, executable: str) -> Path:
@@ -77,14 +80,16 @@ class ProcessGroup:
         self._cpu_seen: dict[str, float] = {}
 
     def start(self, spec: NodeSpec, env: dict | None = None) -> None:
-        self.start_command(spec.name, node_command(spec), env)
+        self.start_command(spec.name, node_command(spec), env, nice=spec.nice)
 
-    def start_command(self, name: str, cmd: list[str], env: dict | None = None) -> None:
+    def start_command(self, name: str, cmd: list[str], env: dict | None = None, nice: int = 0) -> None:
         """Run ``cmd`` as process ``name`` (log prefix), in its own process group."""
         proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                                 bufsize=1, env=env, start_new_session=True,
                                 stdin=subprocess.DEVNULL)
         self.procs[name] = proc
+        if nice:
+            self._set_nice(name, proc.pid, nice)
         log_file = None
         if self._log_dir is not None:
             self._log_dir.mkdir(parents=True, exist_ok=True)
@@ -92,6 +97,18 @@ class ProcessGroup:
         thread = threading.Thread(target=self._pump, args=(name, proc, log_file), daemon=True)
         thread.start()
         self._threads.append(thread)
+
+    def _set_nice(self, name: str, pid: int, nice: int) -> None:
+        # Right after the fork: the interpreter has one thread yet, and the threads it
+        # starts later (DDS, executor) inherit its niceness.
+        try:
+            os.setpriority(os.PRIO_PROCESS, pid, nice)
+        except PermissionError:
+            with self._lock:
+                self._out.write(f"[launcher] cannot set niceness {nice} of {name} (needs root or "
+                                "CAP_SYS_NICE); it runs at the default priority\n")
+        except ProcessLookupError:
+            pass  # exited already; reported by crashed()
 
     def _pump(self, name: str, proc: subprocess.Popen, log_file) -> None:
         prefix = f"[{name}] "

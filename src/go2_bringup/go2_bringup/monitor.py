@@ -55,6 +55,7 @@ class RunMonitor(TickNode):
         self.record = RunRecord()
         self.scenario = scenario
         self.bridge_stats: dict = {}
+        self.estimator_stats: dict = {}
         self.last_sim_time = 0.0
         self._cmd_pub = self.create_publisher(Twist, "/cmd_vel", LATCHED_QOS)
         self.publish_command(command)
@@ -118,6 +119,8 @@ class RunMonitor(TickNode):
         for status in msg.status:
             if status.name == "sim_bridge":
                 self.bridge_stats = {kv.key: _number(kv.value) for kv in status.values}
+            elif status.name == "state_estimator":
+                self.estimator_stats = {kv.key: _number(kv.value) for kv in status.values}
 
     def _on_status(self, msg: String) -> None:
         state, _, reason = msg.data.partition(":")

@@ -73,8 +73,26 @@ def estimator_rmse(truth: dict, estimate: dict, t_start: float) -> float | None:
     return float(np.sqrt(np.mean(np.sum(err ** 2, axis=1))))
 
 
+def deadline_report(mode: str, bridge_stats: dict, estimator_stats: dict) -> dict:
+    """Realtime deadline misses per loop: the LLC's /lowcmd late at the bridge, and the
+    MPC output / policy action late at the LLC (counted by the estimator node up to its
+    last once-per-second report); ``*_pct`` are percentages of the ticks stepped."""
+    ticks = int(bridge_stats.get("tick", 0) or 0)
+    misses = {"ticks": ticks,
+              "lowcmd_late": int(bridge_stats.get("late_commands", 0) or 0),
+              "mpc_late": int(estimator_stats.get("late_mpc", 0) or 0),
+              "policy_late": int(estimator_stats.get("late_policy", 0) or 0),
+              "bridge_overruns": int(bridge_stats.get("overruns", 0) or 0)}
+    if mode != "realtime":
+        return {k: (v if k == "ticks" else 0) for k, v in misses.items()}
+    for key in ("lowcmd_late", "mpc_late", "bridge_overruns"):
+        misses[f"{key}_pct"] = round(100.0 * misses[key] / ticks, 3) if ticks else None
+    return misses
+
+
 def summarize(record: RunRecord, *, controller: str, mode: str, command: tuple[float, float, float],
-              sim_duration_s: float, wall_s: float, bridge_stats: dict, bag: str | None) -> dict:
+              sim_duration_s: float, wall_s: float, bridge_stats: dict, bag: str | None,
+              estimator_stats: dict | None = None) -> dict:
     """The JSON summary of issue 6 (keys fixed; None where a figure is not available)."""
     t = np.asarray(record.truth_t)
     start = record.locomotion_start_s
@@ -109,6 +127,7 @@ def summarize(record: RunRecord, *, controller: str, mode: str, command: tuple[f
         "estimator_vel_rmse": estimator_rmse(record.truth_v_world, record.estimate_v_world,
                                              (start or 0.0)),
         "deadline_misses": (int(bridge_stats.get("late_commands", 0)) if mode == "realtime" else 0),
+        "deadline_misses_detail": deadline_report(mode, bridge_stats, estimator_stats or {}),
         "bridge": bridge_stats,
         "controller_states": record.controller_states,
         "bag": bag,
@@ -138,6 +157,12 @@ def describe(summary: dict) -> str:
                  + (f" (cycle p50 {p50:.2f} ms, p99 {summary['mpc_cycle_ms_p99']:.2f} ms)" if p50 is not None else "")
                  + f", policy {summary['policy_rate_hz']:.0f} Hz, LLC {summary['llc_rate_hz']:.0f} Hz; "
                  f"real-time factor {summary['rtf']} ({summary['mode']}).")
+    d = summary.get("deadline_misses_detail") or {}
+    if summary["mode"] == "realtime" and d.get("ticks"):
+        lines.append(f"Deadline misses over {d['ticks']} ticks: LLC /lowcmd late {d['lowcmd_late']} "
+                     f"({d['lowcmd_late_pct']} %), MPC output late at the LLC {d['mpc_late']} "
+                     f"({d['mpc_late_pct']} %), policy action late {d['policy_late']}, "
+                     f"bridge overruns {d['bridge_overruns']}.")
     if summary["bag"]:
         lines.append(f"Recorded to {summary['bag']}.")
     return "\n".join(lines)

@@ -54,6 +54,10 @@ class BridgeConfig:
     duration_s: float = 0.0
     #: Publish /sim/ground_truth every this many ticks (1 = 500 Hz).
     ground_truth_every: int = 1
+    #: Publish /clock every this many ticks (1 = 500 Hz).  The controllers take their
+    #: time from message stamps; /clock only sets the ROS time of the nodes (logs,
+    #: ``ros2 bag record --use-sim-time``), and every message costs CPU in each node.
+    clock_every: int = 1
     #: Offscreen video of the run (mp4 path; "" = none).  Needs MUJOCO_GL=osmesa or egl.
     render_path: str = ""
     render_fps: float = 30.0
@@ -72,6 +76,8 @@ class BridgeConfig:
                 raise ValueError(f"{name} must be >= 0 (0 = off), got {getattr(self, name)}")
         if self.ground_truth_every < 1:
             raise ValueError("ground_truth_every must be >= 1")
+        if self.clock_every < 1:
+            raise ValueError("clock_every must be >= 1")
         try:
             parse_scenario(self.scenario)
         except ScenarioError as exc:

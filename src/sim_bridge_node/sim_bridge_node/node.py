@@ -143,7 +143,8 @@ class SimBridgeNode(TickNode):
     def publish_state(self) -> None:
         state = self.sim.read_state()
         stamp = cv.seconds_to_time(state.stamp)
-        self._pub_clock.publish(Clock(clock=stamp))
+        if state.tick % self.cfg.clock_every == 0:
+            self._pub_clock.publish(Clock(clock=stamp))
         self._pub_state.publish(encode_lowstate(state))
         if state.tick % self.cfg.ground_truth_every == 0:
             pos, quat, lin, ang = self.sim.ground_truth()

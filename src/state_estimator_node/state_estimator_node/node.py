@@ -5,7 +5,8 @@ Topics:
              /policy/action (go2_msgs/PolicyAction)
   publishes  /lowcmd (go2_msgs/LowCmd), /state_estimate (go2_msgs/EstimatedState),
              /odom (nav_msgs/Odometry, every ``odom_every_ticks``), /controller/status (std_msgs/String "STATE: reason",
-             latched, one per transition)
+             latched, one per transition), /diagnostics (diagnostic_msgs/DiagnosticArray,
+             status "state_estimator": the counters of ``stats``, once per wall second)
 
 Every /lowstate tick k gets exactly one /lowcmd of tick k.  In ``lockstep`` mode
 the node first waits (up to ``input_timeout_s`` wall) for the inputs due at k:
@@ -21,6 +22,7 @@ from __future__ import annotations
 import time
 
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nav_msgs.msg import Odometry
 from std_msgs.msg import String
 
@@ -43,6 +45,8 @@ class StateEstimatorNode(TickNode):
         self._pub_est = self.create_publisher(EstimatedState, "/state_estimate", CONTROL_QOS)
         self._pub_odom = self.create_publisher(Odometry, "/odom", STREAM_QOS)
         self._pub_status = self.create_publisher(String, "/controller/status", LATCHED_QOS)
+        self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self._last_diag = time.monotonic()
         self.create_decoded_subscription(LowState, "/lowstate", decode_lowstate, self._on_lowstate,
                                          CONTROL_QOS)
         self.create_tick_subscription(MpcOutput, "/ccmpc/output", self._on_mpc, CONTROL_QOS)
@@ -172,12 +176,21 @@ class StateEstimatorNode(TickNode):
     def _publish_status(self, text: str) -> None:
         self._pub_status.publish(String(data=text))
 
+    def _publish_diagnostics(self) -> None:
+        status = DiagnosticStatus(level=DiagnosticStatus.OK, name="state_estimator",
+                                  message=f"{self.timing.mode} tick {self._last_tick}")
+        status.values = [KeyValue(key=k, value=str(v)) for k, v in self.stats.items()]
+        self._pub_diag.publish(DiagnosticArray(status=[status]))
+
     def run(self, executor) -> None:
         while rclpy.ok():
             self.spin_ticks(0.05, executor)
             if self.timing.mode == "realtime":
                 self._try_process()
             self.spin_others(executor)
+            if time.monotonic() - self._last_diag >= 1.0:
+                self._last_diag = time.monotonic()
+                self._publish_diagnostics()
             if self._pending is not None and \
                     time.monotonic() - self._pending_since > self.timing.input_timeout_s:
                 self.stats["input_timeouts"] += 1

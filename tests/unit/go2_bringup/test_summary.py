@@ -59,3 +59,16 @@ def test_summary_keys_and_values():
     assert s["mpc_rate_hz"] == 500 and s["policy_rate_hz"] == 50 and s["llc_rate_hz"] == 500
     assert s["mpc_cycle_ms_p50"] == pytest.approx(0.4)
     assert "did not fall" in describe(s)
+
+
+def test_deadline_report_in_percent_of_ticks():
+    from go2_bringup.summary import deadline_report
+
+    bridge = {"tick": 10000, "late_commands": 50, "overruns": 3}
+    estimator = {"late_mpc": 125, "late_policy": 2}
+    d = deadline_report("realtime", bridge, estimator)
+    assert d == {"ticks": 10000, "lowcmd_late": 50, "mpc_late": 125, "policy_late": 2,
+                 "bridge_overruns": 3, "lowcmd_late_pct": 0.5, "mpc_late_pct": 1.25,
+                 "bridge_overruns_pct": 0.03}
+    # Lockstep has no deadlines: the counters are zero whatever the nodes report.
+    assert deadline_report("lockstep", bridge, estimator)["mpc_late"] == 0
