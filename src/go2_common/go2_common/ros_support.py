@@ -12,6 +12,10 @@ config from the declared values (type errors are reported with the key).
 
 from __future__ import annotations
 
+import os
+import time
+from pathlib import Path
+
 from typing import TypeVar
 
 from rclpy.node import Node
@@ -60,6 +64,9 @@ def run_tick_node(node_factory, args=None) -> None:
     rclpy's own signal handler is replaced: SIGINT and SIGTERM raise
     KeyboardInterrupt in the loop, so the node can log its final statistics
     while its context is still valid, then it is destroyed and rclpy shut down.
+
+    With ``GO2_PROFILE_DIR`` set, the loop runs under cProfile and the profile is
+    written to ``$GO2_PROFILE_DIR/<node name>.prof`` at exit (``python -m pstats``).
     """
     import signal  # noqa: PLC0415
 
@@ -73,15 +80,29 @@ def run_tick_node(node_factory, args=None) -> None:
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     signal.signal(signal.SIGINT, _interrupt)
     signal.signal(signal.SIGTERM, _interrupt)
-    node = None
+    node, profiler = None, None
     try:
         node = node_factory()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
+        if os.environ.get("GO2_PROFILE_DIR"):
+            import cProfile  # noqa: PLC0415
+
+            # CPU time, not wall: waits and preemption by other processes do not count.
+            profiler = cProfile.Profile(time.process_time)
+            profiler.enable()
         node.run(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        if profiler is not None:
+            profiler.disable()
+            out = Path(os.environ["GO2_PROFILE_DIR"])
+            try:
+                out.mkdir(parents=True, exist_ok=True)
+                profiler.dump_stats(str(out / f"{node.get_name()}.prof"))
+            except OSError as exc:  # the profile is optional; the shutdown goes on
+                print(f"GO2_PROFILE_DIR: cannot write the profile: {exc}", flush=True)
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
         if node is not None:

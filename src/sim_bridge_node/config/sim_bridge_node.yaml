@@ -13,6 +13,6 @@ sim_bridge:
     lockstep_timeout_s: 2.0   # wall s to wait for a tick's /lowcmd before stepping anyway
     realtime_factor: 1.0
     duration_s: 0.0           # sim s; 0 = run until shut down
-    ground_truth_every: 1     # ticks between /sim/ground_truth messages (1 = 500 Hz)
+    ground_truth_every: 5     # ticks between /sim/ground_truth messages (5 = 100 Hz, what the monitor samples)
     clock_every: 1            # ticks between /clock messages (1 = 500 Hz)
     render_path: ""           # mp4 path; needs MUJOCO_GL=osmesa
