@@ -77,6 +77,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "slope:deg=..; friction:mu=.. (join with + or repeat the option)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--record", metavar="DIR", default=None, help="record a rosbag2 (mcap) to DIR")
+    p.add_argument("--record-topics", metavar="T1,T2", default=None,
+                   help="with --record: only these topics (default: every topic); the recorder is "
+                        "one of the busiest processes, so a short list makes long runs faster")
     p.add_argument("--render", metavar="FILE.mp4", default=None, help="offscreen video of the run")
     p.add_argument("--summary", metavar="FILE.json", default=None, help="write the run summary")
     p.add_argument("--setup-only", action="store_true", help="only set up the environment")
@@ -184,7 +187,9 @@ def main(argv: list[str]) -> int:
             bag = str(Path(args.record).resolve())
             # The recorder is its own process (the project's `ros2 bag record`), started
             # first so that it sees every topic from the first tick on.
-            group.start_command("recorder", ["ros2", "bag", "record", "-a", "-o", bag], env=env,
+            topics = ([t.strip() for t in args.record_topics.split(",") if t.strip()]
+                      if args.record_topics else ["-a"])
+            group.start_command("recorder", ["ros2", "bag", "record", *topics, "-o", bag], env=env,
                                 nice=REALTIME_NICE["recorder"] if args.mode == "realtime" else 0)
         for spec in specs:
             group.start(spec, env=env)

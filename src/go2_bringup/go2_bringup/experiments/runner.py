@@ -35,6 +35,13 @@ from go2_bringup.experiments import protocols as P
 
 #: Domain id of job slot 0; slots count up from here (ids 0-232 are valid for Fast DDS).
 DOMAIN_ID_BASE = 60
+#: Topics recorded in each trial's bag: what the analysis and plots read, plus the
+#: command, the controller's state changes and the diagnostics.  Recording every
+#: topic (``bringup.py --record`` alone) makes the recorder the busiest process of
+#: a run (/clock, /lowcmd and /state_estimate at 500 Hz); rerun a trial with
+#: ``bringup.py --record`` (its command is in the trial record) to get them all.
+RECORDED_TOPICS = ("/sim/ground_truth", "/ccmpc/output", "/lowstate", "/policy/action", "/cmd_vel",
+                   "/controller/status", "/diagnostics", "/odom")
 #: Wall-time limit of one trial: this much per simulated second, plus start-up.
 TIMEOUT_PER_SIM_S = 8.0
 TIMEOUT_STARTUP_S = 180.0
@@ -80,7 +87,7 @@ def run_trial(spec: P.TrialSpec, out: Path, slot: int, *, bringup: Path, record_
     summary_path.unlink(missing_ok=True)
     cmd = [sys.executable, str(bringup), *spec.bringup_args(), "--summary", str(summary_path)]
     if record_bag:
-        cmd += ["--record", str(paths.bag)]
+        cmd += ["--record", str(paths.bag), "--record-topics", ",".join(RECORDED_TOPICS)]
     env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN_ID_BASE + slot), PYTHONUNBUFFERED="1")
     timeout = TIMEOUT_STARTUP_S + TIMEOUT_PER_SIM_S * spec.duration_s
     record = {"trial_id": spec.trial_id, "spec": dataclasses.asdict(spec), "command": cmd[1:]}
