@@ -69,3 +69,12 @@ def test_an_exception_in_a_trial_is_recorded_as_an_error(tmp_path):
     assert rec["status"] == "error" and "simulated crash" in rec["error"]
     on_disk = json.loads(runner.TrialPaths.of(tmp_path, chain[0][0][0]).record.read_text())
     assert on_disk["status"] == "error"
+
+
+def test_a_disturbed_lockstep_run_is_not_a_result():
+    clean = {"mode": "lockstep", "bridge": {"lockstep_timeouts": 0, "stale_commands_dropped": 0}}
+    assert runner.disturbance(clean) is None
+    crossed = {"mode": "lockstep", "bridge": {"lockstep_timeouts": 1, "stale_commands_dropped": 3012}}
+    assert "3012 stale" in runner.disturbance(crossed)
+    # Realtime runs drop stale commands by design.
+    assert runner.disturbance({"mode": "realtime", "bridge": {"stale_commands_dropped": 5}}) is None

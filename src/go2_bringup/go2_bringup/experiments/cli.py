@@ -39,6 +39,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--jobs", type=int, default=1,
                    help="trials in parallel (each its own ROS_DOMAIN_ID); 1 per 2 free cores is sensible")
     p.add_argument("--seed", type=int, default=0, help="base seed (trial k uses seed*1000+k)")
+    p.add_argument("--domain-base", type=int, default=runner.DOMAIN_ID_BASE,
+                   help="ROS_DOMAIN_ID of job 1 (job k: base + k - 1); give two run_experiments.py "
+                        "running at once bases at least --jobs apart")
     p.add_argument("--reduced", action="store_true",
                    help="short protocols (one level, a few seconds) that check the pipeline end to end")
     p.add_argument("--no-bags", action="store_true", help="do not record bags (no series-based plots)")
@@ -50,6 +53,10 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     if args.trials < 1 or args.jobs < 1:
         print("run_experiments: --trials and --jobs must be >= 1", file=sys.stderr)
+        return 2
+    if not 0 <= args.domain_base <= 232 - args.jobs:
+        print(f"run_experiments: --domain-base must be in 0..{232 - args.jobs} (Fast DDS domain ids "
+              "go up to 232)", file=sys.stderr)
         return 2
     out = Path(args.out).resolve()
     bringup = _bringup_script()
@@ -87,7 +94,8 @@ def main(argv: list[str] | None = None) -> int:
             started = time.monotonic()
             runner.run_chains(chains, out, jobs=args.jobs, on_done=on_done, on_skip_levels=on_skip,
                               trial_fn=lambda spec, o, slot: runner.run_trial(
-                                  spec, o, slot, bringup=bringup, record_bag=not args.no_bags))
+                                  spec, o, slot, bringup=bringup, record_bag=not args.no_bags,
+                                  domain_base=args.domain_base))
             bar.close()
             failed_runs += counts["error"]
             print(f"{experiment}: {counts} in {time.monotonic() - started:.0f} s")

@@ -34,6 +34,7 @@ from go2_bringup.experiments import analysis
 from go2_bringup.experiments import protocols as P
 
 #: Domain id of job slot 0; slots count up from here (ids 0-232 are valid for Fast DDS).
+#: Two ``run_experiments.py`` at once need different bases (``--domain-base``).
 DOMAIN_ID_BASE = 60
 #: Topics recorded in each trial's bag: what the analysis and plots read, plus the
 #: command, the controller's state changes and the diagnostics.  Recording every
@@ -75,7 +76,27 @@ def _write_json(path: Path, data: dict) -> None:
     tmp.replace(path)  # atomic: a record is either complete or absent
 
 
-def run_trial(spec: P.TrialSpec, out: Path, slot: int, *, bringup: Path, record_bag: bool = True) -> dict:
+def disturbance(summary: dict) -> str | None:
+    """Why a lockstep run cannot be trusted, or None.
+
+    In lockstep every tick is answered exactly once, so a lockstep timeout (no answer
+    within seconds) or stale commands at the bridge (answers to ticks already stepped)
+    mean something else was publishing on the same topics -- another stack on the same
+    ROS_DOMAIN_ID -- or a node stalled.  Such a trial is recorded as an error (rerun
+    next time), never as a result."""
+    if summary.get("mode") != "lockstep":
+        return None
+    bridge = summary.get("bridge") or {}
+    timeouts = int(bridge.get("lockstep_timeouts", 0) or 0)
+    stale = int(bridge.get("stale_commands_dropped", 0) or 0)
+    if timeouts or stale:
+        return (f"lockstep run disturbed: {timeouts} lockstep timeout(s), {stale} stale command(s) "
+                "at the bridge (another stack on the same ROS_DOMAIN_ID, or a stalled node)")
+    return None
+
+
+def run_trial(spec: P.TrialSpec, out: Path, slot: int, *, bringup: Path, record_bag: bool = True,
+              domain_base: int = DOMAIN_ID_BASE) -> dict:
     """Run one trial (blocking) and write its record; returns the record."""
     paths = TrialPaths.of(out, spec)
     for p in (paths.record, paths.series, paths.log):
@@ -88,7 +109,7 @@ def run_trial(spec: P.TrialSpec, out: Path, slot: int, *, bringup: Path, record_
     cmd = [sys.executable, str(bringup), *spec.bringup_args(), "--summary", str(summary_path)]
     if record_bag:
         cmd += ["--record", str(paths.bag), "--record-topics", ",".join(RECORDED_TOPICS)]
-    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN_ID_BASE + slot), PYTHONUNBUFFERED="1")
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_base + slot), PYTHONUNBUFFERED="1")
     timeout = TIMEOUT_STARTUP_S + TIMEOUT_PER_SIM_S * spec.duration_s
     record = {"trial_id": spec.trial_id, "spec": dataclasses.asdict(spec), "command": cmd[1:]}
     started = time.monotonic()
@@ -101,11 +122,14 @@ def run_trial(spec: P.TrialSpec, out: Path, slot: int, *, bringup: Path, record_
             code = None
     record["wall_total_s"] = round(time.monotonic() - started, 1)
     summary = load_record(summary_path)
-    if code != 0 or summary is None:
+    disturbed = disturbance(summary) if summary else None
+    if code != 0 or summary is None or disturbed:
         tail = paths.log.read_text(errors="replace")[-3000:] if paths.log.exists() else ""
         why = "timed out" if code is None else f"exit code {code}"
-        record.update(status="error", error=f"bringup {why}" + ("" if summary else ", no summary"),
-                      log_tail=tail)
+        record.update(status="error", log_tail=tail,
+                      error=disturbed or (f"bringup {why}" + ("" if summary else ", no summary")))
+        if summary:
+            record["summary"] = {"bridge": summary.get("bridge")}
         _write_json(paths.record, record)
         return record
     series = None
