@@ -1,12 +1,17 @@
-"""Fast CDR encoding/decoding of the two hot 500 Hz messages, LowState and LowCmd.
+"""Fast CDR encoding/decoding of the hot 500 Hz messages: LowState, LowCmd, MpcOutput,
+EstimatedState (and the 50 Hz PolicyAction).
 
 Why: rclpy turns a LowState or LowCmd (12 nested motor structs) into Python
 objects at ~75-90 us per message and back at ~100 us, several times per tick in
-every node.  These messages have a fixed layout apart from the header's
-``frame_id`` string, so the serialized bytes (what ``raw=True`` subscriptions
-deliver and what ``Publisher.publish(bytes)`` sends) can be read and written
-with one numpy structured view, in a few microseconds, straight to and from the
-records of ``go2_common.types``.
+every node; MpcOutput and EstimatedState (nested geometry_msgs Pose / Twist /
+Vector3) cost about as much.  These messages have a fixed layout apart from the
+header's ``frame_id`` string, so the serialized bytes (what ``raw=True``
+subscriptions deliver and what ``Publisher.publish(bytes)`` sends) can be read
+and written with one numpy view, in a few microseconds, straight to and from
+the records of ``go2_common.types``.  The conversions are those of
+``go2_common.conversions`` (e.g. MpcOutput's reference base orientation travels
+as a quaternion made by ``rpy_to_quaternion`` and comes back through
+``quaternion_to_rpy``), so a record decodes to the same values either way.
 
 Format: ROS 2 CDR (XCDR1, little endian): a 4-byte encapsulation header
 ``00 01 00 00``, then the fields in .msg order, each aligned to its size
@@ -26,7 +31,9 @@ import struct
 import numpy as np
 
 from go2_common import constants as C
-from go2_common.types import LowStateData, MotorCommand
+from go2_common.rotations import quaternion_to_rpy, rpy_to_quaternion
+from go2_common.types import (EstimatedStateData, LowStateData, MotorCommand, MpcOutputData,
+                              PolicyActionData)
 
 _ENCAPSULATION_LE = b"\x00\x01\x00\x00"
 
@@ -43,7 +50,7 @@ _IMU_AND_FEET_FLOATS = 13 + 4
 
 
 class CdrLayoutError(ValueError):
-    """The bytes are not a LowState/LowCmd in the expected CDR layout."""
+    """The bytes are not the expected message in the expected CDR layout."""
 
 
 def _align(offset: int, size: int) -> int:
@@ -55,10 +62,24 @@ def _read_header(buf: bytes) -> tuple[float, int]:
     if len(buf) < 16 or buf[:2] != _ENCAPSULATION_LE[:2] or buf[2] != 0:
         raise CdrLayoutError("not little-endian CDR")
     sec, nanosec, length = struct.unpack_from("<iII", buf, 4)
-    if length > 256:
+    if not 1 <= length <= 256:  # a CDR string's length counts its terminating NUL
         raise CdrLayoutError(f"frame_id of {length} bytes")
+    if len(buf) < 16 + length or buf[15 + length] != 0:
+        raise CdrLayoutError("frame_id not NUL-terminated")
     tick_offset = _align(12 + length, 8)
     return sec + nanosec * 1e-9, tick_offset
+
+
+def _body_start(buf: bytes, body_bytes: int, name: str) -> tuple[float, int]:
+    """(stamp s, index in ``buf`` of the uint64 tick) of a message whose header is followed
+    by ``body_bytes`` of fixed layout (tick included); checks the length.  The middleware may
+    pad a sample to a multiple of 4 bytes, so up to 3 bytes more are accepted."""
+    stamp, tick_offset = _read_header(buf)
+    start = 4 + tick_offset
+    end = start + body_bytes
+    if not end <= len(buf) < end + 4:
+        raise CdrLayoutError(f"{name} of {len(buf)} bytes (expected {end})")
+    return stamp, start
 
 
 def _header_bytes(stamp: float, frame_id: bytes) -> bytes:
@@ -138,12 +159,176 @@ def encode_lowstate(data: LowStateData, frame_id: str = "base") -> bytes:
                      struct.pack("<Q", int(data.tick)), motors.tobytes(), floats.tobytes()))
 
 
-# ----------------------------------------------------------------------------- partial reads
+# ----------------------------------------------------------------------------- float64 bodies
+#
+# MpcOutput, EstimatedState and PolicyAction are, after the header, a uint64 tick and a
+# run of float64 (geometry_msgs Pose = position x, y, z + orientation x, y, z, w; Twist =
+# linear + angular Vector3; Vector3 = x, y, z: all float64, no padding between them), and
+# for MpcOutput a uint32, a uint8 and a bool at the end.  The tick sits at an offset that
+# is a multiple of 8 after the encapsulation header, so no padding follows it either.
 
-#: Bytes of go2_msgs/MpcOutput after its header: tick 8, grf/tau_ff/q_ref/dq_ref 4 x 96,
-#: contact and phase_time_left 2 x 32, foot_position_ref 96, Pose 56, Twist 48,
-#: solve_time_ms 8, iterations 4, status 1, command_clamped 1.
-_MPC_OUTPUT_BODY_BYTES = 8 + 4 * 96 + 2 * 32 + 96 + 56 + 48 + 8 + 4 + 1 + 1
+
+def _f64(value, size: int) -> np.ndarray:
+    """``value`` as ``size`` float64 (raises ValueError on another number of elements)."""
+    return np.asarray(value, dtype=float).reshape(size)
+
+
+def _floats(buf: bytes, start: int, count: int) -> np.ndarray:
+    """``count`` float64 after the tick at ``start``, as a fresh (aligned, writeable) array."""
+    return np.frombuffer(buf, "<f8", count, start + 8).copy()
+
+
+def _message(stamp: float, frame_id: str, tick: int, floats: np.ndarray, tail: bytes = b"") -> bytes:
+    return b"".join((_ENCAPSULATION_LE, _header_bytes(stamp, frame_id.encode()),
+                     struct.pack("<Q", int(tick)), floats.astype("<f8", copy=False).tobytes(), tail))
+
+
+# ----------------------------------------------------------------------------- MpcOutput
+
+#: float64 of MpcOutput after its tick: grf, tau_ff, q_ref, dq_ref (4 x 12), contact,
+#: phase_time_left (2 x 4), foot_position_ref 12, base_pose_ref 7, base_twist_ref 6,
+#: solve_time_ms 1; then uint32 iterations, uint8 status, bool command_clamped.
+_MPC_FLOATS = 4 * 12 + 2 * 4 + 12 + 7 + 6 + 1
+_MPC_TAIL = struct.Struct("<IBB")
+_MPC_GRF, _MPC_TAU, _MPC_QREF, _MPC_DQREF = (slice(12 * i, 12 * i + 12) for i in range(4))
+_MPC_CONTACT, _MPC_PHASE, _MPC_FOOT = slice(48, 52), slice(52, 56), slice(56, 68)
+_MPC_POS, _MPC_QUAT_XYZW = slice(68, 71), slice(71, 75)
+_MPC_LIN, _MPC_ANG, _MPC_SOLVE = slice(75, 78), slice(78, 81), 81
+#: w, x, y, z of a geometry_msgs quaternion stored x, y, z, w from index 0.
+_WXYZ_FROM_XYZW = np.array([3, 0, 1, 2])
+#: Bytes of go2_msgs/MpcOutput after its header: tick, the float64, uint32, uint8, bool.
+_MPC_OUTPUT_BODY_BYTES = 8 + 8 * _MPC_FLOATS + _MPC_TAIL.size
+assert _MPC_OUTPUT_BODY_BYTES == 8 + 4 * 96 + 2 * 32 + 96 + 56 + 48 + 8 + 4 + 1 + 1
+
+
+def _rpy_or_nan(quat_wxyz: np.ndarray) -> np.ndarray:
+    """``quaternion_to_rpy``; NaN for a zero or non-finite quaternion (which it refuses):
+    the bytes are a well-formed message, its values are for the consumer to judge."""
+    try:
+        return quaternion_to_rpy(quat_wxyz)
+    except ValueError:
+        return np.full(3, np.nan)
+
+
+def decode_mpc_output(buf: bytes) -> MpcOutputData:
+    """Serialized go2_msgs/MpcOutput -> MpcOutputData, as ``conversions.mpc_output_from_msg``
+    (float64 arrays; ``base_rpy_ref`` from the pose's quaternion, NaN where that quaternion
+    is zero or not finite, where ``mpc_output_from_msg`` raises; values not validated)."""
+    stamp, start = _body_start(buf, _MPC_OUTPUT_BODY_BYTES, "MpcOutput")
+    (tick,) = struct.unpack_from("<Q", buf, start)
+    f = _floats(buf, start, _MPC_FLOATS)
+    iterations, status, clamped = _MPC_TAIL.unpack_from(buf, start + 8 + 8 * _MPC_FLOATS)
+    return MpcOutputData(
+        tick=int(tick), stamp=stamp,
+        tau_ff=f[_MPC_TAU], q_ref=f[_MPC_QREF], dq_ref=f[_MPC_DQREF],
+        grf=f[_MPC_GRF].reshape(4, 3), contact=f[_MPC_CONTACT], phase_time_left=f[_MPC_PHASE],
+        foot_position_ref=f[_MPC_FOOT].reshape(4, 3), base_position_ref=f[_MPC_POS],
+        base_rpy_ref=_rpy_or_nan(f[_MPC_QUAT_XYZW][_WXYZ_FROM_XYZW]),
+        base_linear_velocity_ref=f[_MPC_LIN], base_angular_velocity_ref=f[_MPC_ANG],
+        solve_time_ms=float(f[_MPC_SOLVE]), iterations=int(iterations), status=int(status),
+        command_clamped=bool(clamped))
+
+
+def encode_mpc_output(data: MpcOutputData, frame_id: str = "odom") -> bytes:
+    """MpcOutputData -> serialized go2_msgs/MpcOutput, as ``conversions.mpc_output_to_msg``
+    (missing optional arrays are zeros; the base orientation is ``rpy_to_quaternion(base_rpy_ref)``)."""
+    f = np.zeros(_MPC_FLOATS)
+    if data.grf is not None:
+        f[_MPC_GRF] = _f64(data.grf, 12)
+    f[_MPC_TAU] = _f64(data.tau_ff, 12)
+    f[_MPC_QREF] = _f64(data.q_ref, 12)
+    if data.dq_ref is not None:
+        f[_MPC_DQREF] = _f64(data.dq_ref, 12)
+    if data.contact is not None:
+        f[_MPC_CONTACT] = _f64(data.contact, 4)
+    if data.phase_time_left is not None:
+        f[_MPC_PHASE] = _f64(data.phase_time_left, 4)
+    if data.foot_position_ref is not None:
+        f[_MPC_FOOT] = _f64(data.foot_position_ref, 12)
+    if data.base_position_ref is not None:
+        f[_MPC_POS] = _f64(data.base_position_ref, 3)
+    w, x, y, z = rpy_to_quaternion(np.zeros(3) if data.base_rpy_ref is None else data.base_rpy_ref)
+    f[_MPC_QUAT_XYZW] = x, y, z, w
+    if data.base_linear_velocity_ref is not None:
+        f[_MPC_LIN] = _f64(data.base_linear_velocity_ref, 3)
+    if data.base_angular_velocity_ref is not None:
+        f[_MPC_ANG] = _f64(data.base_angular_velocity_ref, 3)
+    f[_MPC_SOLVE] = float(data.solve_time_ms)
+    try:
+        tail = _MPC_TAIL.pack(int(data.iterations), int(data.status), bool(data.command_clamped))
+    except struct.error as exc:  # as rclpy's field checks: out of the uint32 / uint8 range
+        raise ValueError(f"MpcOutput iterations {data.iterations} / status {data.status}: {exc}") from exc
+    return _message(data.stamp, frame_id, data.tick, f, tail)
+
+
+# ----------------------------------------------------------------------------- EstimatedState
+
+#: float64 of EstimatedState after its tick: pose 7 (position, orientation x, y, z, w),
+#: rpy 3, four Vector3 (linear world, linear body, angular body, angular world),
+#: foot_positions 12, contact_probability 4, covariance_diagonal 18.
+_EST_FLOATS = 7 + 3 + 4 * 3 + 12 + 4 + 18
+_EST_BODY_BYTES = 8 + 8 * _EST_FLOATS
+_EST_POS, _EST_QUAT_XYZW, _EST_RPY = slice(0, 3), slice(3, 7), slice(7, 10)
+_EST_V_WORLD, _EST_V_BODY, _EST_W_BODY, _EST_W_WORLD = (slice(10 + 3 * i, 13 + 3 * i) for i in range(4))
+_EST_FEET, _EST_CONTACT, _EST_COV = slice(22, 34), slice(34, 38), slice(38, 56)
+
+
+def decode_estimated_state(buf: bytes) -> EstimatedStateData:
+    """Serialized go2_msgs/EstimatedState -> EstimatedStateData, as
+    ``conversions.estimated_state_from_msg`` (float64 arrays, quaternion w, x, y, z)."""
+    stamp, start = _body_start(buf, _EST_BODY_BYTES, "EstimatedState")
+    (tick,) = struct.unpack_from("<Q", buf, start)
+    f = _floats(buf, start, _EST_FLOATS)
+    return EstimatedStateData(
+        tick=int(tick), stamp=stamp, position=f[_EST_POS],
+        quaternion=f[_EST_QUAT_XYZW][_WXYZ_FROM_XYZW], rpy=f[_EST_RPY],
+        linear_velocity_world=f[_EST_V_WORLD], linear_velocity_body=f[_EST_V_BODY],
+        angular_velocity_body=f[_EST_W_BODY], angular_velocity_world=f[_EST_W_WORLD],
+        foot_positions_world=f[_EST_FEET].reshape(4, 3), contact_probability=f[_EST_CONTACT],
+        covariance_diagonal=f[_EST_COV])
+
+
+def encode_estimated_state(data: EstimatedStateData, frame_id: str = "odom") -> bytes:
+    """EstimatedStateData -> serialized go2_msgs/EstimatedState, as ``conversions.estimated_state_to_msg``."""
+    f = np.empty(_EST_FLOATS)
+    f[_EST_POS] = _f64(data.position, 3)
+    w, x, y, z = _f64(data.quaternion, 4)
+    f[_EST_QUAT_XYZW] = x, y, z, w
+    f[_EST_RPY] = _f64(data.rpy, 3)
+    f[_EST_V_WORLD] = _f64(data.linear_velocity_world, 3)
+    f[_EST_V_BODY] = _f64(data.linear_velocity_body, 3)
+    f[_EST_W_BODY] = _f64(data.angular_velocity_body, 3)
+    f[_EST_W_WORLD] = _f64(data.angular_velocity_world, 3)
+    f[_EST_FEET] = _f64(data.foot_positions_world, 12)
+    f[_EST_CONTACT] = _f64(data.contact_probability, 4)
+    f[_EST_COV] = _f64(data.covariance_diagonal, 18)
+    return _message(data.stamp, frame_id, data.tick, f)
+
+
+# ----------------------------------------------------------------------------- PolicyAction
+
+#: float64 of PolicyAction after its tick: action 12, inference_time_ms 1.
+_POLICY_FLOATS = 12 + 1
+_POLICY_BODY_BYTES = 8 + 8 * _POLICY_FLOATS
+
+
+def decode_policy_action(buf: bytes) -> PolicyActionData:
+    """Serialized go2_msgs/PolicyAction -> PolicyActionData, as ``conversions.policy_action_from_msg``."""
+    stamp, start = _body_start(buf, _POLICY_BODY_BYTES, "PolicyAction")
+    (tick,) = struct.unpack_from("<Q", buf, start)
+    f = _floats(buf, start, _POLICY_FLOATS)
+    return PolicyActionData(tick=int(tick), stamp=stamp, action=f[:12], inference_time_ms=float(f[12]))
+
+
+def encode_policy_action(data: PolicyActionData, frame_id: str = "base") -> bytes:
+    """PolicyActionData -> serialized go2_msgs/PolicyAction, as ``conversions.policy_action_to_msg``."""
+    f = np.empty(_POLICY_FLOATS)
+    f[:12] = _f64(data.action, 12)
+    f[12] = float(data.inference_time_ms)
+    return _message(data.stamp, frame_id, data.tick, f)
+
+
+# ----------------------------------------------------------------------------- partial reads
 
 
 def read_stamp(buf: bytes) -> float:
@@ -161,10 +346,15 @@ def read_mpc_output_status(buf: bytes) -> tuple[int, float, int, int, bool]:
     may pad a sample to a multiple of 4 bytes, so the end is computed, not taken from
     the buffer length.
     """
-    _, tick_offset = _read_header(buf)
-    end = 4 + tick_offset + _MPC_OUTPUT_BODY_BYTES
-    if not end <= len(buf) < end + 4:
-        raise CdrLayoutError(f"MpcOutput of {len(buf)} bytes (expected {end})")
-    (tick,) = struct.unpack_from("<Q", buf, 4 + tick_offset)
-    solve_ms, iterations, status, clamped = struct.unpack_from("<dIBB", buf, end - 14)
+    _, start = _body_start(buf, _MPC_OUTPUT_BODY_BYTES, "MpcOutput")
+    (tick,) = struct.unpack_from("<Q", buf, start)
+    solve_ms, iterations, status, clamped = struct.unpack_from(
+        "<dIBB", buf, start + _MPC_OUTPUT_BODY_BYTES - 14)
     return int(tick), solve_ms, int(iterations), int(status), bool(clamped)
+
+
+def read_mpc_output_tick(buf: bytes) -> int:
+    """``tick`` of a serialized go2_msgs/MpcOutput, after the same header and length checks
+    as ``decode_mpc_output`` (so bytes that pass here decode there)."""
+    _, start = _body_start(buf, _MPC_OUTPUT_BODY_BYTES, "MpcOutput")
+    return int(struct.unpack_from("<Q", buf, start)[0])
