@@ -65,8 +65,25 @@ def rotation_matrix_to_rpy(rot: np.ndarray) -> np.ndarray:
 
 
 def quaternion_to_rpy(quat_wxyz) -> np.ndarray:
-    """(roll, pitch, yaw), rad, of a (w, x, y, z) quaternion."""
-    return rotation_matrix_to_rpy(quaternion_to_rotation_matrix(quat_wxyz))
+    """(roll, pitch, yaw), rad, of a (w, x, y, z) quaternion (normalised first).
+
+    Equals ``rotation_matrix_to_rpy(quaternion_to_rotation_matrix(q))`` bit for bit (the
+    same float operations on the five matrix entries it reads, without building the
+    matrix: ~3x faster; it runs on every LowState and MpcOutput).
+
+    Raises:
+        ValueError: zero or non-finite quaternion.
+    """
+    w, x, y, z = (float(v) for v in quat_wxyz)
+    n = math.sqrt(w * w + x * x + y * y + z * z)
+    if not math.isfinite(n) or n < 1e-9:
+        raise ValueError(f"invalid quaternion (w, x, y, z): {quat_wxyz!r}")
+    w, x, y, z = w / n, x / n, y / n, z / n
+    r20 = 2.0 * (x * z - w * y)
+    roll = math.atan2(2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y))
+    pitch = math.asin(max(-1.0, min(1.0, -r20)))
+    yaw = math.atan2(2.0 * (x * y + w * z), 1.0 - 2.0 * (y * y + z * z))
+    return np.array([roll, pitch, yaw])
 
 
 def projected_gravity(quat_wxyz) -> np.ndarray:
