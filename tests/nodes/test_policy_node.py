@@ -110,6 +110,10 @@ def test_lockstep_one_action_per_policy_tick_waits_for_mpc_never_nan(tmp_path, r
         feeder.state(10)
         _spin(feeder, executor, lambda: len(feeder.actions) > 2, 0.5)
         assert _ticks(feeder) == [0, 0]
+        # ... an undecodable MPC output is not it (counted and logged, not fatal) ...
+        feeder.pub_mpc.publish(b"\x00\x01\x00\x00not an MpcOutput")
+        _spin(feeder, executor, lambda: len(feeder.actions) > 2, 0.3)
+        assert _ticks(feeder) == [0, 0]
         # ... and answers once it arrives.
         feeder.mpc(9)
         assert _spin(feeder, executor, lambda: _ticks(feeder) == [0, 0, 10], 10.0), node.log()[-3000:]
@@ -132,6 +136,7 @@ def test_lockstep_one_action_per_policy_tick_waits_for_mpc_never_nan(tmp_path, r
     assert all(math.isfinite(a.inference_time_ms) and 0 < a.inference_time_ms < 50 for a in feeder.actions)
     assert feeder.actions[1].header.stamp.nanosec == 20_000_000  # stamp of LowState tick 10
     assert "inference" in node.log() or "stopped" in node.log()
+    assert "undecodable /ccmpc/output ignored" in node.log()
 
 
 def test_realtime_waits_until_inputs_are_present_and_valid(tmp_path, ros, policy_file):

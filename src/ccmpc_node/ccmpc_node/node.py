@@ -6,6 +6,9 @@ Topics:
              (geometry_msgs/Twist, reliable volatile QoS; clamped to the dataset grid with a warning)
   publishes  /ccmpc/output (go2_msgs/MpcOutput): one per estimate tick k, tagged k
 
+/state_estimate and /lowstate are read as raw CDR and /ccmpc/output written as raw CDR
+with ``go2_common.fast_cdr`` (a message that does not decode is counted in ``undecodable``).
+
 The MPC solves for tick k once it has both the estimate and the LowState of k.
 In ``lockstep`` mode every tick is solved in order; in ``realtime`` mode a
 backlog is skipped to the newest tick (each skipped tick counts as a deadline
@@ -20,10 +23,11 @@ import rclpy
 from geometry_msgs.msg import Twist
 
 from go2_common import conversions as cv
-from go2_common.fast_cdr import decode_lowstate
+from go2_common.fast_cdr import decode_estimated_state, decode_lowstate, encode_mpc_output
 from go2_common.kinematics import Go2Model
 from go2_common.ros_support import COMMAND_QOS, CONTROL_QOS, declare_config, run_tick_node
 from go2_common.tick_node import TickNode
+from go2_common.types import EstimatedStateData
 from go2_msgs.msg import EstimatedState, LowState, MpcOutput
 from ccmpc_node.config import CcmpcConfig
 from ccmpc_node.node_config import CcmpcNodeConfig
@@ -41,7 +45,8 @@ class CcmpcNode(TickNode):
         self.command = np.array(self.node_cfg.cmd_vel, dtype=float)
         self._check_command_clamp()
         self._pub = self.create_publisher(MpcOutput, "/ccmpc/output", CONTROL_QOS)
-        self.create_tick_subscription(EstimatedState, "/state_estimate", self._on_estimate, CONTROL_QOS)
+        self.create_decoded_subscription(EstimatedState, "/state_estimate", decode_estimated_state,
+                                         self._on_estimate, CONTROL_QOS)
         self.create_decoded_subscription(LowState, "/lowstate", decode_lowstate, self._on_lowstate,
                                          CONTROL_QOS)
         self.create_subscription(Twist, "/cmd_vel", self._on_cmd_vel, COMMAND_QOS)
@@ -89,8 +94,7 @@ class CcmpcNode(TickNode):
         self._prune(self._q_by_tick)
         self._solve_ready()
 
-    def _on_estimate(self, msg: EstimatedState) -> None:
-        est = cv.estimated_state_from_msg(msg)
+    def _on_estimate(self, est: EstimatedStateData) -> None:
         if not self._fresh(est.tick):
             return
         self._estimates[est.tick] = est
@@ -122,7 +126,7 @@ class CcmpcNode(TickNode):
             self._last_solved = tick
             record = out.to_record(tick, est.stamp)
             record.solve_time_ms = 1e3 * out.cycle_time_s  # end-to-end: state in -> tau_ff out
-            self._pub.publish(cv.mpc_output_to_msg(record))
+            self._pub.publish(encode_mpc_output(record))
             if out.status.is_fallback:
                 self.stats["fallbacks"] += 1
                 self.get_logger().warn(f"tick {tick}: MPC fallback ({out.status.name}: {out.detail})",

@@ -4,15 +4,14 @@ It reads ground truth only for evaluation (the controllers never do).  The
 monitor must not compete with the stack for the two cores, so every 500 Hz
 topic is a raw tick subscription (``go2_common.tick_node``): /lowcmd and
 /policy/action are only counted, the MPC's solve time and status are read from
-the end of the raw message, and ground truth and estimates are fully decoded
-only every ``SAMPLE_EVERY_TICKS`` ticks (100 Hz; RMSEs over 100 Hz samples).
+the end of the raw message, and ground truth and estimates (``fast_cdr``) are
+fully decoded only every ``SAMPLE_EVERY_TICKS`` ticks (100 Hz; RMSEs over 100 Hz samples).
 """
 
 from __future__ import annotations
 
 import math
 
-import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
@@ -21,7 +20,7 @@ from std_msgs.msg import String
 
 from go2_common import conversions as cv
 from go2_common.constants import CONTROL_DT
-from go2_common.fast_cdr import read_mpc_output_status, read_stamp
+from go2_common.fast_cdr import decode_estimated_state, read_mpc_output_status, read_stamp
 from go2_common.ros_support import CONTROL_QOS, LATCHED_QOS, STREAM_QOS
 from go2_common.rotations import quaternion_to_rotation_matrix
 from go2_common.scenario import Scenario
@@ -110,10 +109,8 @@ class RunMonitor(TickNode):
     def _on_estimate(self, raw: bytes) -> None:
         if _sampled(raw) is None:
             return
-        msg = deserialize_message(raw, EstimatedState)
-        v = msg.linear_velocity_world
-        stamp = round(cv.time_to_seconds(msg.header.stamp), 6)
-        self.record.estimate_v_world[stamp] = np.array([v.x, v.y, v.z])
+        est = decode_estimated_state(raw)
+        self.record.estimate_v_world[round(est.stamp, 6)] = est.linear_velocity_world.copy()
 
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
         for status in msg.status:

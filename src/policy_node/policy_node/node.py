@@ -30,6 +30,10 @@ tick 0 until the stack answers) is answered again with the same action.
 LowState, it publishes nothing for that tick (it waits until its inputs are present
 and valid) and counts it.
 
+The 500 Hz topics are read as raw CDR (``go2_common.fast_cdr``); an MPC output is
+decoded only when a policy tick uses it (1 in ``policy_period_ticks``), and the action
+is published as raw CDR.
+
 The inference time (observation + network + action mapping) is in every message
 and its median / p99 / max are logged every ``timing_log_period_s``.
 """
@@ -44,7 +48,8 @@ import torch
 from geometry_msgs.msg import Twist
 
 from go2_common import conversions as cv
-from go2_common.fast_cdr import decode_lowstate
+from go2_common.fast_cdr import (decode_lowstate, decode_mpc_output, encode_policy_action,
+                                 read_mpc_output_tick)
 from go2_common.ros_support import COMMAND_QOS, CONTROL_QOS, declare_config, run_tick_node
 from go2_common.tick_node import TickNode
 from go2_common.types import MpcOutputData, PolicyActionData
@@ -56,6 +61,11 @@ from policy_node.policy_io import PolicyLoadError, load_policy, resolve_policy_p
 
 #: MPC outputs kept (by tick) for matching.
 _MAX_MPC_BUFFER = 50
+
+
+def _peek_mpc_output(raw: bytes) -> tuple[int, bytes]:
+    """(tick, the bytes) of a serialized MpcOutput; CdrLayoutError if it would not decode."""
+    return read_mpc_output_tick(raw), raw
 
 
 class PolicyNode(TickNode):
@@ -76,13 +86,16 @@ class PolicyNode(TickNode):
         self._pub = self.create_publisher(PolicyAction, "/policy/action", CONTROL_QOS)
         self.create_decoded_subscription(LowState, "/lowstate", decode_lowstate, self._on_lowstate,
                                          CONTROL_QOS)
-        self.create_tick_subscription(MpcOutput, "/ccmpc/output", self._on_mpc, CONTROL_QOS)
+        # 500 Hz MPC outputs, of which one in policy_period_ticks is used: kept raw (the tick
+        # read after the header and length checks of decode_mpc_output) and decoded when used.
+        self.create_decoded_subscription(MpcOutput, "/ccmpc/output", _peek_mpc_output, self._on_mpc,
+                                         CONTROL_QOS)
         self.create_subscription(Twist, "/cmd_vel", self._on_cmd_vel, COMMAND_QOS)
-        self._mpc: dict[int, MpcOutputData] = {}
+        self._mpc: dict[int, bytes] = {}  # serialized MpcOutput by tick (see _mpc_record)
         self._pending = None
         self._pending_since = 0.0
         self._last_tick = -1
-        self._last_msg: PolicyAction | None = None
+        self._last_msg: bytes | None = None  # the last /policy/action, serialized
         self._last_timing_log = time.monotonic()
         self.stats = {"published": 0, "fallbacks": 0, "late_mpc": 0, "default_reference": 0,
                       "skipped": 0, "undecodable": self.undecodable}
@@ -101,9 +114,9 @@ class PolicyNode(TickNode):
             return
         self.command = command
 
-    def _on_mpc(self, msg: MpcOutput) -> None:
-        data = cv.mpc_output_from_msg(msg)
-        self._mpc[data.tick] = data
+    def _on_mpc(self, tick_and_raw: tuple[int, bytes]) -> None:
+        tick, raw = tick_and_raw
+        self._mpc[tick] = raw
         while len(self._mpc) > _MAX_MPC_BUFFER:
             self._mpc.pop(min(self._mpc))
         self._try_process()
@@ -128,9 +141,14 @@ class PolicyNode(TickNode):
 
     # ------------------------------------------------------------------ policy tick
 
+    def _mpc_record(self, tick: int) -> MpcOutputData:
+        """The MPC output of ``tick`` (which is in ``_mpc``), decoded.  Its bytes passed the
+        header and length checks of ``decode_mpc_output`` on arrival, so this does not raise."""
+        return decode_mpc_output(self._mpc[tick])
+
     def _newest_mpc(self, due: int) -> MpcOutputData | None:
         ticks = [t for t in self._mpc if t <= due]
-        return self._mpc[max(ticks)] if ticks else None
+        return self._mpc_record(max(ticks)) if ticks else None
 
     def _try_process(self, force: bool = False) -> None:
         state = self._pending
@@ -141,7 +159,7 @@ class PolicyNode(TickNode):
             if due < 0:
                 mpc = None  # tick 0: nothing to wait for (default reference)
             elif due in self._mpc:
-                mpc = self._mpc[due]
+                mpc = self._mpc_record(due)
             elif not force:
                 return  # wait for it (run() enforces the timeout)
             else:
@@ -152,7 +170,7 @@ class PolicyNode(TickNode):
             return
         # realtime: the newest valid inputs, or nothing this tick.
         self._pending = None
-        mpc = self._mpc.get(due) or self._newest_mpc(due)
+        mpc = self._newest_mpc(due)  # the output of tick ``due`` if there, else the newest older
         why = lowstate_problem(state)
         if not why:
             why = mpc_reference_problem(mpc)
@@ -176,7 +194,7 @@ class PolicyNode(TickNode):
         target = result.target
         if not np.all(np.isfinite(target)):  # cannot happen (core guarantees it): belt and braces
             target = self.core.fallback_target()
-        msg = cv.policy_action_to_msg(PolicyActionData(
+        msg = encode_policy_action(PolicyActionData(
             tick=state.tick, stamp=state.stamp, action=target, inference_time_ms=result.inference_time_ms))
         self._pub.publish(msg)
         self._last_msg = msg

@@ -8,6 +8,10 @@ Topics:
              latched, one per transition), /diagnostics (diagnostic_msgs/DiagnosticArray,
              status "state_estimator": the counters of ``stats``, once per wall second)
 
+The 500 Hz topics travel as raw CDR (``go2_common.fast_cdr``): /lowstate,
+/ccmpc/output and /policy/action are decoded with it, /lowcmd and /state_estimate
+encoded with it (a message that does not decode is counted in ``undecodable``).
+
 Every /lowstate tick k gets exactly one /lowcmd of tick k.  In ``lockstep`` mode
 the node first waits (up to ``input_timeout_s`` wall) for the inputs due at k:
 the MPC output of tick ``k - mpc_latency_ticks`` and, for the policy
@@ -27,9 +31,11 @@ from nav_msgs.msg import Odometry
 from std_msgs.msg import String
 
 from go2_common import conversions as cv
-from go2_common.fast_cdr import decode_lowstate, encode_lowcmd
+from go2_common.fast_cdr import (decode_lowstate, decode_mpc_output, decode_policy_action,
+                                 encode_estimated_state, encode_lowcmd)
 from go2_common.ros_support import CONTROL_QOS, LATCHED_QOS, STREAM_QOS, declare_config, run_tick_node
 from go2_common.tick_node import TickNode
+from go2_common.types import MpcOutputData, PolicyActionData
 from go2_msgs.msg import EstimatedState, LowCmd, LowState, MpcOutput, PolicyAction
 from state_estimator_node.config import StateEstimatorConfig, TimingConfig
 from state_estimator_node.core import ControlCore
@@ -49,15 +55,17 @@ class StateEstimatorNode(TickNode):
         self._last_diag = time.monotonic()
         self.create_decoded_subscription(LowState, "/lowstate", decode_lowstate, self._on_lowstate,
                                          CONTROL_QOS)
-        self.create_tick_subscription(MpcOutput, "/ccmpc/output", self._on_mpc, CONTROL_QOS)
-        self.create_tick_subscription(PolicyAction, "/policy/action", self._on_policy, CONTROL_QOS)
+        self.create_decoded_subscription(MpcOutput, "/ccmpc/output", decode_mpc_output, self._on_mpc,
+                                         CONTROL_QOS)
+        self.create_decoded_subscription(PolicyAction, "/policy/action", decode_policy_action,
+                                         self._on_policy, CONTROL_QOS)
         self._pending = None  # LowStateData waiting for its inputs (lockstep)
         self._pending_since = 0.0
         self._mpc_tick = -1  # newest MPC output tick received
         self._policy_tick = -1
         self._last_tick = -1
         self._answered: bytes | None = None  # the /lowcmd of the last tick (re-sent if asked again)
-        self._early_estimate = None  # EstimatedState of the first tick, resent while it waits
+        self._early_estimate: bytes | None = None  # EstimatedState of the first tick, resent while it waits
         self._estimated_tick: int | None = None  # tick whose estimate was computed before its command
         self.stats = {"ticks": 0, "input_timeouts": 0, "late_mpc": 0, "late_policy": 0,
                       "skipped_lowstates": 0,
@@ -105,17 +113,15 @@ class StateEstimatorNode(TickNode):
         estimate = self.core.on_lowstate(state)
         self._estimated_tick = state.tick
         if estimate is not None:
-            self._early_estimate = cv.estimated_state_to_msg(estimate)
+            self._early_estimate = encode_estimated_state(estimate)
             self._pub_est.publish(self._early_estimate)
 
-    def _on_mpc(self, msg: MpcOutput) -> None:
-        data = cv.mpc_output_from_msg(msg)
+    def _on_mpc(self, data: MpcOutputData) -> None:
         self.core.on_mpc_output(data)
         self._mpc_tick = max(self._mpc_tick, data.tick)
         self._try_process()
 
-    def _on_policy(self, msg: PolicyAction) -> None:
-        data = cv.policy_action_from_msg(msg)
+    def _on_policy(self, data: PolicyActionData) -> None:
         self.core.on_policy_action(data)
         self._policy_tick = max(self._policy_tick, data.tick)
         self._try_process()
@@ -163,7 +169,7 @@ class StateEstimatorNode(TickNode):
         self._last_tick = state.tick
         self.stats["ticks"] += 1
         if estimate is not None:
-            self._pub_est.publish(cv.estimated_state_to_msg(estimate))
+            self._pub_est.publish(encode_estimated_state(estimate))
             if state.tick % self.timing.odom_every_ticks == 0:
                 self._pub_odom.publish(cv.estimated_state_to_odometry(estimate))
         for tr in self.core.safety.pop_transitions():
