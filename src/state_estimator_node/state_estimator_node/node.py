@@ -16,8 +16,10 @@ Every /lowstate tick k gets exactly one /lowcmd of tick k.  In ``lockstep`` mode
 the node first waits (up to ``input_timeout_s`` wall) for the inputs due at k:
 the MPC output of tick ``k - mpc_latency_ticks`` and, for the policy
 controllers, the action of the last policy tick ``<= k - policy_latency_ticks``
-(policy ticks are multiples of ``policy_period_ticks``).  That makes runs
-independent of CPU speed.  In ``realtime`` mode it uses what has arrived and
+(policy ticks are multiples of ``policy_period_ticks``), and uses exactly those: an
+input that arrives earlier than it is due (the MPC output of k - 1 may beat the
+LowState of k) waits until the tick it is due for.  That makes runs independent
+of CPU speed.  In ``realtime`` mode it uses what has arrived and
 counts the inputs that were late (deadline misses).
 """
 
@@ -39,6 +41,10 @@ from go2_common.types import MpcOutputData, PolicyActionData
 from go2_msgs.msg import EstimatedState, LowCmd, LowState, MpcOutput, PolicyAction
 from state_estimator_node.config import StateEstimatorConfig, TimingConfig
 from state_estimator_node.core import ControlCore
+
+
+#: Lockstep inputs held for later ticks at most (a few ticks' worth are in flight).
+_MAX_INBOX = 50
 
 
 class StateEstimatorNode(TickNode):
@@ -63,6 +69,9 @@ class StateEstimatorNode(TickNode):
         self._pending_since = 0.0
         self._mpc_tick = -1  # newest MPC output tick received
         self._policy_tick = -1
+        # Lockstep: inputs wait here until a tick they are due for is processed (see _feed_due).
+        self._mpc_inbox: list[MpcOutputData] = []
+        self._policy_inbox: list[PolicyActionData] = []
         self._last_tick = -1
         self._answered: bytes | None = None  # the /lowcmd of the last tick (re-sent if asked again)
         self._early_estimate: bytes | None = None  # EstimatedState of the first tick, resent while it waits
@@ -83,6 +92,8 @@ class StateEstimatorNode(TickNode):
                 self.core.reset()
                 self._last_tick = -1
                 self._early_estimate = None
+                self._mpc_inbox.clear()
+                self._policy_inbox.clear()
             elif state.tick == self._last_tick and self._answered is not None:
                 self._pub_cmd.publish(self._answered)  # a republished tick: answer again
                 return
@@ -117,14 +128,38 @@ class StateEstimatorNode(TickNode):
             self._pub_est.publish(self._early_estimate)
 
     def _on_mpc(self, data: MpcOutputData) -> None:
-        self.core.on_mpc_output(data)
+        if self.timing.mode == "lockstep":
+            self._mpc_inbox.append(data)
+        else:
+            self.core.on_mpc_output(data)
         self._mpc_tick = max(self._mpc_tick, data.tick)
         self._try_process()
 
     def _on_policy(self, data: PolicyActionData) -> None:
-        self.core.on_policy_action(data)
+        if self.timing.mode == "lockstep" and self._uses_policy:
+            self._policy_inbox.append(data)
+        else:
+            self.core.on_policy_action(data)
         self._policy_tick = max(self._policy_tick, data.tick)
         self._try_process()
+
+    def _feed_due(self, mpc_due: int, policy_due: int) -> None:
+        """Lockstep: hand the core the inputs of ticks <= the due ones (in arrival order), not
+        newer ones.  The MPC output of tick k - 1 can arrive before the LowState of tick k
+        (the MPC and the bridge race); used at once, it would make tick k depend on that
+        race, i.e. on CPU speed and load.  (An inbox that grows past ``_MAX_INBOX`` -- inputs
+        far ahead of the ticks, which a sane stack does not send -- is fed regardless.)"""
+        for inbox, due, feed in ((self._mpc_inbox, mpc_due, self.core.on_mpc_output),
+                                 (self._policy_inbox, policy_due, self.core.on_policy_action)):
+            if not inbox:
+                continue
+            keep = []
+            for item in inbox:
+                if isinstance(item.tick, int) and item.tick > due and len(inbox) <= _MAX_INBOX:
+                    keep.append(item)
+                else:
+                    feed(item)
+            inbox[:] = keep
 
     # ------------------------------------------------------------------ tick
 
@@ -154,6 +189,8 @@ class StateEstimatorNode(TickNode):
             self.stats["late_mpc"] += int(missing_mpc and mpc_due > 0)
             self.stats["late_policy"] += int(missing_policy and policy_due > 0)
         self._pending = None
+        if self.timing.mode == "lockstep":
+            self._feed_due(mpc_due, policy_due)
         self._process(state)
 
     def _process(self, state) -> None:
