@@ -23,6 +23,30 @@ class LaunchError(RuntimeError):
     """A node could not be started (missing executable, bad parameter file)."""
 
 
+def _parent_death_signal():
+    """A ``preexec_fn`` that makes the child get SIGTERM when its parent dies (Linux
+    ``prctl(PR_SET_PDEATHSIG)``), or None where that is not available.
+
+    The nodes run in their own sessions (so that a terminal's Ctrl-C reaches only the
+    bringup, which then stops them in order); without this a bringup killed by
+    SIGKILL or a crash would leave them running, still answering on the ROS domain."""
+    try:
+        import ctypes  # noqa: PLC0415
+
+        prctl = ctypes.CDLL(None, use_errno=True).prctl  # looked up here, not in the child
+    except (OSError, AttributeError):
+        return None
+    pr_set_pdeathsig, sigterm = 1, int(signal.SIGTERM)
+
+    def preexec() -> None:
+        prctl(pr_set_pdeathsig, sigterm)
+
+    return preexec
+
+
+PARENT_DEATH_SIGNAL = _parent_death_signal()
+
+
 @dataclasses.dataclass
 class NodeSpec:
     name: str  #: log prefix, e.g. "bridge"
@@ -86,7 +110,7 @@ class ProcessGroup:
         """Run ``cmd`` as process ``name`` (log prefix), in its own process group."""
         proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                                 bufsize=1, env=env, start_new_session=True,
-                                stdin=subprocess.DEVNULL)
+                                stdin=subprocess.DEVNULL, preexec_fn=PARENT_DEATH_SIGNAL)
         self.procs[name] = proc
         if nice:
             self._set_nice(name, proc.pid, nice)

@@ -78,3 +78,43 @@ def test_a_disturbed_lockstep_run_is_not_a_result():
     assert "3012 stale" in runner.disturbance(crossed)
     # Realtime runs drop stale commands by design.
     assert runner.disturbance({"mode": "realtime", "bridge": {"stale_commands_dropped": 5}}) is None
+
+
+def test_a_child_dies_with_its_parent(tmp_path):
+    """PARENT_DEATH_SIGNAL: a grandchild started with it is gone once its parent is killed."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from go2_bringup.launcher import PARENT_DEATH_SIGNAL
+
+    assert PARENT_DEATH_SIGNAL is not None  # Linux
+    pid_file = tmp_path / "child.pid"
+    parent_code = (
+        "import subprocess, sys, time\n"
+        "from go2_bringup.launcher import PARENT_DEATH_SIGNAL\n"
+        "c = subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(60)'],"
+        " preexec_fn=PARENT_DEATH_SIGNAL, start_new_session=True)\n"
+        f"open({str(pid_file)!r}, 'w').write(str(c.pid))\n"
+        "time.sleep(60)\n")
+    parent = subprocess.Popen([sys.executable, "-c", parent_code], env=dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path)))
+    deadline = time.monotonic() + 20
+    while not pid_file.exists() or not pid_file.read_text():
+        assert time.monotonic() < deadline
+        time.sleep(0.05)
+    child = int(pid_file.read_text())
+    parent.send_signal(signal.SIGKILL)
+    parent.wait()
+    deadline = time.monotonic() + 10
+    while True:
+        try:
+            os.kill(child, 0)
+        except ProcessLookupError:
+            break
+        # A zombie counts as gone (its parent, the test runner's init, reaps it).
+        if open(f"/proc/{child}/stat").read().split(")")[1].split()[0] == "Z":
+            break
+        assert time.monotonic() < deadline, "the grandchild outlived its parent"
+        time.sleep(0.05)

@@ -31,6 +31,7 @@ from pathlib import Path
 from typing import Callable
 
 from go2_bringup.experiments import analysis
+from go2_bringup.launcher import PARENT_DEATH_SIGNAL
 from go2_bringup.experiments import protocols as P
 
 #: Domain id of job slot 0; slots count up from here (ids 0-232 are valid for Fast DDS).
@@ -115,8 +116,9 @@ def run_trial(spec: P.TrialSpec, out: Path, slot: int, *, bringup: Path, record_
     started = time.monotonic()
     with open(paths.log, "w") as log:
         try:
+            # The bringup dies with this process (no orphan stack left on the domain).
             proc = subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT, env=env,
-                                  timeout=timeout, check=False)
+                                  timeout=timeout, check=False, preexec_fn=PARENT_DEATH_SIGNAL)
             code = proc.returncode
         except subprocess.TimeoutExpired:
             code = None
