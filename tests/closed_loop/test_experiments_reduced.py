@@ -9,6 +9,7 @@ written, and that a rerun reuses the finished trials instead of running them aga
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -21,9 +22,14 @@ REPO_ROOT = Path(__file__).resolve().parents[2]
 SCRIPT = REPO_ROOT / "scripts" / "run_experiments.py"
 
 
+#: Its own ROS domain, so that a stack running beside the tests cannot disturb it.
+DOMAIN_BASE = 150 + os.getpid() % 80
+
+
 def _run(out: Path, *args: str, timeout: float = 900.0) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, str(SCRIPT), "--reduced", "--controllers", "ours",
-                           "--trials", "1", "--out", str(out), *args],
+                           "--trials", "1", "--out", str(out), "--domain-base", str(DOMAIN_BASE),
+                           *args],
                           capture_output=True, text=True, timeout=timeout, check=False)
 
 

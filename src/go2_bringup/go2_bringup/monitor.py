@@ -15,13 +15,14 @@ import math
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from std_msgs.msg import String
 
 from go2_common import conversions as cv
 from go2_common.constants import CONTROL_DT
 from go2_common.fast_cdr import decode_estimated_state, read_mpc_output_status, read_stamp
-from go2_common.ros_support import CONTROL_QOS, LATCHED_QOS, STREAM_QOS
+from go2_common.ros_support import LATCHED_QOS, STREAM_QOS
 from go2_common.rotations import quaternion_to_rotation_matrix
 from go2_common.scenario import Scenario
 from go2_common.tick_node import TickNode
@@ -60,11 +61,15 @@ class RunMonitor(TickNode):
         self.publish_command(command)
         self.create_tick_subscription(Odometry, "/sim/ground_truth", self._on_truth, STREAM_QOS,
                                       raw=True)
-        self.create_tick_subscription(MpcOutput, "/ccmpc/output", self._on_mpc, CONTROL_QOS, raw=True)
-        self.create_tick_subscription(LowCmd, "/lowcmd", self._on_lowcmd, CONTROL_QOS, raw=True)
-        self.create_tick_subscription(PolicyAction, "/policy/action", self._on_policy, CONTROL_QOS,
+        # The rates are counted from these, so a monitor that falls behind on a busy
+        # machine must catch up rather than lose messages: a deep queue (2 s at 500 Hz).
+        counted = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                             history=HistoryPolicy.KEEP_LAST, durability=DurabilityPolicy.VOLATILE)
+        self.create_tick_subscription(MpcOutput, "/ccmpc/output", self._on_mpc, counted, raw=True)
+        self.create_tick_subscription(LowCmd, "/lowcmd", self._on_lowcmd, counted, raw=True)
+        self.create_tick_subscription(PolicyAction, "/policy/action", self._on_policy, counted,
                                       raw=True)
-        self.create_tick_subscription(EstimatedState, "/state_estimate", self._on_estimate, CONTROL_QOS,
+        self.create_tick_subscription(EstimatedState, "/state_estimate", self._on_estimate, counted,
                                       raw=True)
         self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 10)
         self.create_subscription(String, "/controller/status", self._on_status, LATCHED_QOS)
