@@ -76,6 +76,10 @@ def test_hardest_terrain_level_stops_at_the_first_failure():
             _rec("terrain", "ours", "uneven", 0.05, 0, False, distance_x_m=4.0),  # never counted
             _rec("terrain", "ours", "uneven", 0.03, 1, True, distance_x_m=0.5)]
     assert R.hardest_levels(recs, "uneven") == {("ours", 0): 0.03, ("ours", 1): None}
+    # A chain cut by a run that failed to run has no known level.
+    broken = [_rec("terrain", "ours", "uneven", 0.03, 2, False, distance_x_m=4.0),
+              {**_rec("terrain", "ours", "uneven", 0.04, 2, False), "status": "error"}]
+    assert R.hardest_levels(broken, "uneven") == {}
     row = R.terrain_rows(recs)[0]
     assert row["uneven"] == pytest.approx((0.015, 0.015))  # levels 0.03 and 0 (none)
     assert row["uneven_min"] == 0.0
@@ -87,11 +91,12 @@ def test_payload_rows_success_rate_and_rmse_of_successes_only():
             _rec("payload", "ours", "payload", 5.0, 2, True, rmse_vx=0.90, calf_tau_ff_mean_nm=8.0),
             {**_rec("payload", "ours", "payload", 5.0, 3, True), "status": "error", "error": "boom"}]
     (row,) = R.payload_rows(recs)
-    assert row["success_rate"] == pytest.approx(0.5) and row["errors"] == 1
+    # 2 of the 3 trials that ran succeeded; the one that failed to run is no result.
+    assert row["success_rate"] == pytest.approx(2 / 3) and row["errors"] == 1 and row["trials"] == 3
     assert row["rmse_vx"] == pytest.approx((0.03, 0.01))
     assert row["calf_tau_ff"] == pytest.approx((8.0, math.sqrt(2.0 / 3.0)))
     table = R.markdown_table("payload", recs)
-    assert "| Ours | 5 kg | 4 | 0.5 | 0.03 ± 0.01 | 8.0 ± 0.8 |" in table
+    assert "| Ours | 5 kg | 3 | 0.7 | 0.03 ± 0.01 | 8.0 ± 0.8 |" in table
     assert "failed to run" in table and "boom" in table
 
 

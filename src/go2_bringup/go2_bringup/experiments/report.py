@@ -125,7 +125,9 @@ def push_rows(records: list[dict]) -> list[dict]:
 
 def hardest_levels(records: list[dict], condition: str) -> dict[tuple[str, int], float | None]:
     """(controller, trial) -> the hardest level traversed before the first failure
-    (None: not even the first level)."""
+    (None: not even the first level).  A chain whose run is incomplete -- a trial
+    that failed to run, before any failure of the robot -- is left out: its level
+    is not known."""
     by_chain = defaultdict(list)
     for r in records:
         s = r["spec"]
@@ -133,12 +135,18 @@ def hardest_levels(records: list[dict], condition: str) -> dict[tuple[str, int],
             by_chain[(s["controller"], s["trial"])].append(r)
     out = {}
     for key, rs in by_chain.items():
-        best = None
+        best, known = None, False
         for r in sorted(rs, key=lambda r: r["spec"]["level"]):
+            if r.get("status") != "ok":
+                break  # unknown from here on
             if not P.trial_succeeded(_spec(r), r):
+                known = True
                 break
             best = r["spec"]["level"]
-        out[key] = best
+        else:
+            known = True  # every level run and passed
+        if known:
+            out[key] = best
     return out
 
 
@@ -148,7 +156,8 @@ def terrain_rows(records: list[dict]) -> list[dict]:
     for c in _controllers(records):
         u = [v for (cc, _), v in uneven.items() if cc == c]
         s = [v for (cc, _), v in slope.items() if cc == c]
-        rows.append({"controller": c, "trials": max(len(u), len(s)),
+        # None (not even the first level) counts as 0 in the mean, as "none traversed".
+        rows.append({"controller": c, "trials_uneven": len(u), "trials_slope": len(s),
                      "uneven": mean_std([0.0 if v is None else v for v in u]),
                      "uneven_min": min((0.0 if v is None else v for v in u), default=None),
                      "slope": mean_std([0.0 if v is None else v for v in s]),
@@ -164,8 +173,9 @@ def payload_rows(records: list[dict]) -> list[dict]:
             rs = [r for r in records if r["spec"]["controller"] == c and r["spec"]["level"] == kg]
             ok = _ok(rs)
             good = [r for r in ok if P.trial_succeeded(_spec(r), r)]
-            rows.append({"controller": c, "kg": kg, "trials": len(rs), "errors": len(rs) - len(ok),
-                         "success_rate": len(good) / len(rs) if rs else None,
+            rows.append({"controller": c, "kg": kg, "trials": len(ok), "errors": len(rs) - len(ok),
+                         # over the trials that ran; a trial that failed to run is no result
+                         "success_rate": len(good) / len(ok) if ok else None,
                          "rmse_vx": mean_std(r["rmse_vx"] for r in good),
                          "rmse_vy": mean_std(r["rmse_vy"] for r in good),
                          "calf_tau_ff": mean_std(r.get("calf_tau_ff_mean_nm") for r in ok),
@@ -193,17 +203,19 @@ def markdown_table(experiment: str, records: list[dict]) -> str:
             lines.append(f"| {d} | {LABELS.get(r['controller'], r['controller'])} | {r['trials']} | "
                          f"{fmt(r['max_force'], 0)} | {fmt(r['rmse'])} |")
     elif experiment == "terrain":
-        lines += ["| Method | Trials | Uneven: max. height range (m) | Slope: max. slope (deg) |",
-                  "| --- | --- | --- | --- |"]
+        lines += ["| Method | Uneven: max. height range (m) | trials | Slope: max. slope (deg) | trials |",
+                  "| --- | --- | --- | --- | --- |"]
         for r in terrain_rows(records):
-            lines.append(f"| {LABELS.get(r['controller'], r['controller'])} | {r['trials']} | "
-                         f"{fmt(r['uneven'])} | {fmt(r['slope'], 1)} |")
+            lines.append(f"| {LABELS.get(r['controller'], r['controller'])} | {fmt(r['uneven'])} | "
+                         f"{r['trials_uneven']} | {fmt(r['slope'], 1)} | {r['trials_slope']} |")
     else:
         biased = experiment == "biased_payload"
         head = "| Method | Payload | Trials | SR | RMSE v_x (m/s) |" + (" RMSE v_y (m/s) | g_y mean |" if biased
                                                                     else " mean calf τ_ff (N m) |")
         lines += [head, "| --- " * (head.count("|") - 1) + "|"]
         for r in payload_rows(records):
+            if r["success_rate"] is None:
+                continue  # no trial of this mass ran (listed below as failed to run)
             cells = [LABELS.get(r["controller"], r["controller"]), f"{r['kg']:g} kg", str(r["trials"]),
                      f"{r['success_rate']:.1f}", fmt(r["rmse_vx"])]
             cells += [fmt(r["rmse_vy"]), fmt(r["gravity_y"], 3)] if biased else [fmt(r["calf_tau_ff"], 1)]
@@ -306,7 +318,8 @@ def plot_payload(records: list[dict], path: Path, title: str) -> bool:
     for c in _controllers(records):
         rs = [r for r in rows if r["controller"] == c]
         kg = [r["kg"] for r in rs]
-        axes[0].plot(kg, [r["success_rate"] for r in rs], "o-", label=LABELS.get(c, c))
+        axes[0].plot(kg, [np.nan if r["success_rate"] is None else r["success_rate"] for r in rs], "o-",
+                     label=LABELS.get(c, c))
         axes[1].plot(kg, [r["calf_tau_ff"][0] if r["calf_tau_ff"] else np.nan for r in rs], "o-",
                      label=LABELS.get(c, c))
         axes[2].errorbar(kg, [r["rmse_vx"][0] if r["rmse_vx"] else np.nan for r in rs],
