@@ -263,6 +263,15 @@ def _late_window(s: analysis.TrialSeries, rec: dict, length_s: float,
     return t1 - length_s, t1
 
 
+def _save(fig, path: Path) -> bool:
+    """Lay out, write the PNG, free the figure; True (the plot was written)."""
+    plt = _plt()
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return True
+
+
 def plot_decoupling(out: Path, tracking: list[dict], payload: list[dict], path: Path,
                     length_s: float = 1.2) -> bool:
     """The paper's decoupling figure: FR calf q, action and q_ref (Ours, Baseline) and
@@ -303,10 +312,7 @@ def plot_decoupling(out: Path, tracking: list[dict], payload: list[dict], path: 
     ax.set_ylabel("N m")
     ax.set_xlabel("time in the window (s)")
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return True
+    return _save(fig, path)
 
 
 def plot_payload(records: list[dict], path: Path, title: str) -> bool:
@@ -331,10 +337,7 @@ def plot_payload(records: list[dict], path: Path, title: str) -> bool:
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=8)
     fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return True
+    return _save(fig, path)
 
 
 def plot_gait(out: Path, records: list[dict], kg: float, path: Path, length_s: float = 2.0) -> bool:
@@ -355,10 +358,7 @@ def plot_gait(out: Path, records: list[dict], kg: float, path: Path, length_s: f
         ax.set_title(f"{LABELS.get(c, c)}: foot contacts with {kg:g} kg (nominal: trot, 0.4 s cycle, duty 0.5)",
                      fontsize=9)
     axes[-1, 0].set_xlabel("sim time (s)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return True
+    return _save(fig, path)
 
 
 def plot_projected_gravity(out: Path, records: list[dict], kg: float, path: Path) -> bool:
@@ -384,10 +384,7 @@ def plot_projected_gravity(out: Path, records: list[dict], kg: float, path: Path
     ax.axvline(0, color="k", lw=0.5)
     ax.set_aspect("equal", adjustable="datalim")
     ax.legend(fontsize=8, markerscale=3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return True
+    return _save(fig, path)
 
 
 def plot_terrain_velocity(out: Path, records: list[dict], path: Path,
@@ -436,10 +433,7 @@ def plot_push(records: list[dict], path: Path) -> bool:
     ax.set_xlabel("push direction (x, y)")
     ax.set_ylabel("max. force held 5 s (N)")
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return True
+    return _save(fig, path)
 
 
 def write_experiment_report(out: Path, experiment: str) -> list[Path]:
