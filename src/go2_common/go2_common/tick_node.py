@@ -127,12 +127,11 @@ class TickNode(Node):
                     tick_sub.handler(taken[0])
         return handled
 
-    def spin_others(self, executor: Executor, period_s: float = 0.1) -> None:
+    def spin_others(self, executor: Executor, period_s: float = 0.02) -> None:
         """Serve services, parameters and non-tick subscriptions: one ready callback per ``period_s``.
 
-        One ``spin_once`` costs 0.5-1 ms of Python (it rebuilds the wait set of every
-        service, parameter service and subscription of the node), so it runs at most
-        every ``period_s``: 10 Hz, fine for /cmd_vel, services and parameters.
+        One ``spin_once`` costs ~0.2-0.5 ms of Python even when nothing is ready, so
+        it runs at most every ``period_s`` (50 Hz: fine for /cmd_vel and services).
         """
         now = time.monotonic()
         if now - self._last_other_spin < period_s:
