@@ -14,13 +14,18 @@ import math
 import numpy as np
 
 
-def normalize_quaternion(quat_wxyz) -> np.ndarray:
-    """Unit quaternion (w, x, y, z); raises ``ValueError`` on a zero or non-finite one."""
+def _unit_wxyz(quat_wxyz) -> tuple[float, float, float, float]:
+    """The normalised (w, x, y, z) as floats; raises ``ValueError`` on a zero or non-finite one."""
     w, x, y, z = (float(v) for v in quat_wxyz)
     n = math.sqrt(w * w + x * x + y * y + z * z)
     if not math.isfinite(n) or n < 1e-9:
         raise ValueError(f"invalid quaternion (w, x, y, z): {quat_wxyz!r}")
-    return np.array([w / n, x / n, y / n, z / n])
+    return w / n, x / n, y / n, z / n
+
+
+def normalize_quaternion(quat_wxyz) -> np.ndarray:
+    """Unit quaternion (w, x, y, z); raises ``ValueError`` on a zero or non-finite one."""
+    return np.array(_unit_wxyz(quat_wxyz))
 
 
 def rotation_and_unit_quaternion(quat_wxyz) -> tuple[np.ndarray, np.ndarray]:
@@ -29,11 +34,7 @@ def rotation_and_unit_quaternion(quat_wxyz) -> tuple[np.ndarray, np.ndarray]:
     Raises:
         ValueError: zero or non-finite quaternion.
     """
-    w, x, y, z = (float(v) for v in quat_wxyz)
-    n = math.sqrt(w * w + x * x + y * y + z * z)
-    if not math.isfinite(n) or n < 1e-9:
-        raise ValueError(f"invalid quaternion (w, x, y, z): {quat_wxyz!r}")
-    w, x, y, z = w / n, x / n, y / n, z / n
+    w, x, y, z = _unit_wxyz(quat_wxyz)
     rot = np.array(
         [
             [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)],
@@ -74,11 +75,7 @@ def quaternion_to_rpy(quat_wxyz) -> np.ndarray:
     Raises:
         ValueError: zero or non-finite quaternion.
     """
-    w, x, y, z = (float(v) for v in quat_wxyz)
-    n = math.sqrt(w * w + x * x + y * y + z * z)
-    if not math.isfinite(n) or n < 1e-9:
-        raise ValueError(f"invalid quaternion (w, x, y, z): {quat_wxyz!r}")
-    w, x, y, z = w / n, x / n, y / n, z / n
+    w, x, y, z = _unit_wxyz(quat_wxyz)
     r20 = 2.0 * (x * z - w * y)
     roll = math.atan2(2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y))
     pitch = math.asin(max(-1.0, min(1.0, -r20)))
