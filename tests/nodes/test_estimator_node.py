@@ -8,11 +8,14 @@ asks for the default standing pose, until it falls silent.
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import pytest
 
 rclpy = pytest.importorskip("rclpy", reason="needs the ROS environment (run via scripts/test.py)")
 
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
@@ -31,9 +34,13 @@ pytestmark = pytest.mark.dds
 
 
 class MpcStandIn(TickNode):
-    def __init__(self, silent_after_s: float):
+    def __init__(self, silent_after_s: float, deaf_for_wall_s: float = 0.0):
         super().__init__("mpc_stand_in")
         self.silent_after_s = silent_after_s
+        #: Ignore /lowstate for this long (wall) after the first one: an MPC still loading.
+        self.deaf_for_wall_s = deaf_for_wall_s
+        self._first_state_wall = None
+        self.diagnostics: dict[str, str] = {}
         self.statuses: list[tuple[float, str]] = []
         self.truth = []
         self.estimates = {}
@@ -43,10 +50,15 @@ class MpcStandIn(TickNode):
         self.create_tick_subscription(Odometry, "/sim/ground_truth", self._on_truth, STREAM_QOS)
         self.create_tick_subscription(EstimatedState, "/state_estimate", self._on_estimate, CONTROL_QOS)
         self.create_subscription(String, "/controller/status", self._on_status, LATCHED_QOS)
+        self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 10)
 
     def _on_state(self, raw):
         state = decode_lowstate(raw)
         self.sim_time = state.stamp
+        if self._first_state_wall is None:
+            self._first_state_wall = time.monotonic()
+        if time.monotonic() - self._first_state_wall < self.deaf_for_wall_s:
+            return
         if state.stamp >= self.silent_after_s:
             return
         self._pub.publish(cv.mpc_output_to_msg(MpcOutputData(
@@ -64,6 +76,11 @@ class MpcStandIn(TickNode):
 
     def _on_status(self, msg):
         self.statuses.append((self.sim_time, msg.data))
+
+    def _on_diagnostics(self, msg):
+        for status in msg.status:
+            if status.name == "state_estimator":
+                self.diagnostics = {kv.key: kv.value for kv in status.values}
 
 
 def test_stand_up_hold_then_damping_on_stale_mpc(tmp_path):
@@ -112,3 +129,29 @@ def test_stand_up_hold_then_damping_on_stale_mpc(tmp_path):
     assert len(est_err) > 2000
     assert np.sqrt(np.mean(np.square(est_err))) < 0.05
     assert max(h_err) < 0.01
+
+
+def test_lockstep_start_waits_for_a_late_mpc_instead_of_stalling(tmp_path):
+    """An MPC that answers only 3 s (wall) after the first /lowstate -- a node still
+    loading -- must delay the start, not make the LLC go on without it: with a 0.05 s
+    input timeout that would time out at tick 0 and then on every later tick the MPC
+    has not answered (the start-up stall seen on a loaded machine)."""
+    rclpy.init()
+    bridge = NodeProcess("sim_bridge_node", "sim_bridge_node", {"lockstep_timeout_s": 30.0},
+                         tmp_path / "bridge.log")
+    llc = NodeProcess("state_estimator_node", "state_estimator_node",
+                      {"llc.controller": "mpc_pd", "input_timeout_s": 0.05},
+                      tmp_path / "estimator.log")
+    mpc = MpcStandIn(silent_after_s=1e9, deaf_for_wall_s=3.0)
+    executor = SingleThreadedExecutor()
+    executor.add_node(mpc)
+    try:
+        started = spin_until(mpc, lambda: int(mpc.diagnostics.get("ticks", "0")) > 500,
+                             timeout=120.0, executor=executor)
+        assert started, f"estimator log:\n{llc.log()[-3000:]}"
+    finally:
+        llc.stop()
+        bridge.stop()
+        mpc.destroy_node()
+        rclpy.shutdown()
+    assert mpc.diagnostics["input_timeouts"] == "0", (mpc.diagnostics, llc.log()[-2000:])

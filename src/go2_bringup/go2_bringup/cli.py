@@ -75,7 +75,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scenario", action="append", default=[], metavar="SPEC",
                    help="flat; push:fx=..,fy=..,t=..,dur=..; payload:kg=..,y=..; uneven:h=..,seed=..; "
                         "slope:deg=..; friction:mu=.. (join with + or repeat the option)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0,
+                   help="seed of the bridge's sensor noise (and of uneven terrain without its own)")
+    p.add_argument("--sensor-noise", action="store_true",
+                   help="Gaussian noise on joint encoders, gyro and accelerometer (the bridge's "
+                        "*_noise_std parameters), drawn from --seed; off: exact readings")
     p.add_argument("--record", metavar="DIR", default=None, help="record a rosbag2 (mcap) to DIR")
     p.add_argument("--record-topics", metavar="T1,T2", default=None,
                    help="with --record: only these topics (default: every topic); the recorder is "
@@ -109,7 +113,7 @@ def _node_specs(args, controller: str) -> list[NodeSpec]:
                               {**common, "use_sim_time": True, "policy_path": str(policy),
                                "cmd_vel": list(args.cmd_vel)}))
     bridge_params = {**common, "duration_s": float(args.duration), "scenario": scenario_spec,
-                     "seed": args.seed}
+                     "seed": args.seed, "sensor_noise": bool(args.sensor_noise)}
     if args.render:
         bridge_params["render_path"] = str(Path(args.render).resolve())
     specs.append(NodeSpec("bridge", "sim_bridge_node", "sim_bridge_node",

@@ -10,10 +10,18 @@ RIHS01 type hash, and that flushes regularly.
 on an existing node, so it can run inside another process (bringup) or in
 ``ros2 bag record``.  ``start()`` subscribes, ``stop()`` closes the bag (also as a
 context manager); the node must be spun by its owner (any executor: writes are
-locked).  ``stop()`` must run before the process exits, e.g. from a SIGINT/SIGTERM
+locked), or, with ``start(lean=True)``, by ``spin_once`` (see below).  ``stop()`` must run before the process exits, e.g. from a SIGINT/SIGTERM
 handler -- without it the bag is left as after a kill (see below).
 
 Behaviour, and what differs from rosbag2:
+
+* ``spin_once`` (lean mode, what ``ros2 bag record`` uses): rclpy's executor costs
+  0.2-0.5 ms of Python per message (each ``spin_once`` rebuilds its wait set), which
+  at the stack's ~1500 messages/s made the recorder one of its busiest processes.
+  ``spin_once`` waits on an rcl wait set holding only the recorder's subscriptions,
+  takes every ready message and runs discovery and flushing on its own schedule.
+  With ``use_sim_time`` the node's ``/clock`` subscription needs the executor, so
+  there the executor spins instead (rclpy's wait-set binding missing: likewise).
 
 * Subscriptions use ``raw=True``: rclpy hands over the CDR bytes, which are written
   unchanged (no deserialization cost).  QoS is adapted to the publishers (reliable only
@@ -49,6 +57,14 @@ from pathlib import Path
 from typing import Callable, Iterable
 
 from . import interfaces
+
+try:  # rclpy's C binding of rcl wait sets (Jazzy); optional, see spin_once
+    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+
+    _HAVE_WAITSET = hasattr(_rclpy, "WaitSet")
+except ImportError:  # pragma: no cover - depends on the rclpy build
+    _rclpy = None
+    _HAVE_WAITSET = False
 
 STORAGE_IDS = ("mcap", "sqlite3")
 
@@ -224,6 +240,12 @@ class BagRecorder:
         self._dropped = 0
         self._lock = threading.Lock()
         self._stopped = False
+        self._lean = False
+        self._waitset = None
+        self._waitset_size = -1
+        self._raw_types: dict[str, type] = {}
+        self._writers: dict[str, Callable[[bytes], None]] = {}
+        self._next_discovery = self._next_flush = 0.0
 
     @staticmethod
     def _absolute(name: str) -> str:
@@ -231,7 +253,9 @@ class BagRecorder:
 
     # -- lifecycle
 
-    def start(self) -> "BagRecorder":
+    def start(self, lean: bool = False) -> "BagRecorder":
+        """Open the bag and subscribe.  ``lean``: the caller serves the recorder with
+        ``spin_once`` (no timers; discovery and flushing happen there)."""
         from rclpy.clock import Clock, ClockType
 
         sim = self._uses_sim_time()
@@ -242,6 +266,12 @@ class BagRecorder:
                          "timestamps": "receive time, node clock ("
                                        + ("sim time /clock" if sim else "system time") + ")"})
         self._writer.open()
+        self._lean = lean
+        if lean:
+            self.discover()
+            self._next_discovery = time.monotonic() + self.discovery_period
+            self._next_flush = time.monotonic() + self.flush_period
+            return self
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         if self.discovery:
             self._timers.append(self.node.create_timer(self.discovery_period, self.discover,
@@ -267,6 +297,63 @@ class BagRecorder:
     def flush(self) -> None:
         if self._writer is not None:
             self._writer.flush()
+
+    def spin_once(self, timeout_s: float, executor=None) -> int:
+        """Lean mode: wait up to ``timeout_s`` for recorded messages, write them, return
+        how many; also rediscover topics and flush when due.
+
+        ``executor`` (one that has the node) is spun instead of the lean wait where
+        that is needed: with ``use_sim_time`` (the node's /clock subscription) or
+        without rclpy's wait-set binding."""
+        if not self._lean:
+            raise RuntimeError("spin_once needs start(lean=True)")
+        now = time.monotonic()
+        if self.discovery and now >= self._next_discovery:
+            self._next_discovery = now + self.discovery_period
+            self.discover()
+        if now >= self._next_flush:
+            self._next_flush = now + self.flush_period
+            self.flush()
+        if not _HAVE_WAITSET or self._uses_sim_time():
+            if executor is None:
+                raise ValueError("spin_once needs the node's executor here "
+                                 "(use_sim_time, or no rclpy wait-set binding)")
+            executor.spin_once(timeout_sec=timeout_s)
+            return 0
+        with self._lock:
+            subs = list(self._subscriptions.items())
+        if not subs:
+            time.sleep(timeout_s)
+            return 0
+        return self._wait_and_take(subs, timeout_s)
+
+    def _wait_and_take(self, subs, timeout_s: float) -> int:
+        import contextlib  # noqa: PLC0415
+
+        if self._waitset is None or self._waitset_size != len(subs):
+            with self.node.context.handle:
+                self._waitset = _rclpy.WaitSet(len(subs), 0, 0, 0, 0, 0, self.node.context.handle)
+            self._waitset_size = len(subs)
+        waitset = self._waitset
+        taken_count = 0
+        with contextlib.ExitStack() as stack:
+            waitset.clear_entities()
+            for _topic, sub in subs:
+                stack.enter_context(sub.handle)
+                waitset.add_subscription(sub.handle)
+            waitset.wait(max(0, int(timeout_s * 1e9)))
+            ready = waitset.get_ready_entities("subscription")
+            for topic, sub in subs:
+                if sub.handle.pointer not in ready:
+                    continue
+                write = self._writers[topic]
+                while True:
+                    taken = sub.handle.take_message(self._raw_types[topic], True)
+                    if taken is None:
+                        break
+                    write(taken[0])
+                    taken_count += 1
+        return taken_count
 
     @property
     def stats(self) -> RecorderStats:
@@ -344,6 +431,8 @@ class BagRecorder:
                 return
             writer.write(_topic, stamp, data)
 
+        self._raw_types[topic] = cls
+        self._writers[topic] = callback
         self._subscriptions[topic] = self.node.create_subscription(cls, topic, callback, qos,
                                                                    raw=True)
         self._log(f"Subscribed to topic '{topic}'")

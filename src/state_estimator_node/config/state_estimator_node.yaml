@@ -7,6 +7,7 @@ state_estimator:
     policy_latency_ticks: 1
     policy_period_ticks: 10
     input_timeout_s: 2.0
+    first_tick_timeout_s: 60.0
     odom_every_ticks: 10
     kalman:
       dt: 0.002

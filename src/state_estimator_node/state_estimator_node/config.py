@@ -282,6 +282,12 @@ class TimingConfig:
     policy_period_ticks: int = 10
     #: Lockstep: wall time to wait for a tick's due inputs before going on without them, s.
     input_timeout_s: float = 2.0
+    #: Lockstep, tick 0 only: how long to wait for the first answers of the MPC and the
+    #: policy, s.  The stack starts at tick 0 once every node answered it (the bridge
+    #: republishes tick 0 meanwhile); a node that is still loading (TorchScript,
+    #: pinocchio; 10+ s on a loaded 2-core machine) must not make the run start
+    #: without it, which would then stall tick by tick on ``input_timeout_s``.
+    first_tick_timeout_s: float = 60.0
     #: Publish /odom every this many ticks (10 = 50 Hz; /state_estimate is every tick).
     odom_every_ticks: int = 10
 
@@ -292,3 +298,5 @@ class TimingConfig:
             raise ValueError("odom_every_ticks must be >= 1")
         if self.policy_period_ticks < 1 or not self.input_timeout_s > 0:
             raise ValueError("policy_period_ticks must be >= 1 and input_timeout_s > 0")
+        if not self.first_tick_timeout_s > 0:
+            raise ValueError("first_tick_timeout_s must be > 0")

@@ -13,7 +13,8 @@ The 500 Hz topics travel as raw CDR (``go2_common.fast_cdr``): /lowstate,
 encoded with it (a message that does not decode is counted in ``undecodable``).
 
 Every /lowstate tick k gets exactly one /lowcmd of tick k.  In ``lockstep`` mode
-the node first waits (up to ``input_timeout_s`` wall) for the inputs due at k:
+the node first waits (up to ``input_timeout_s`` wall; at tick 0, when every node
+must answer for the first time, ``first_tick_timeout_s``) for the inputs due at k:
 the MPC output of tick ``k - mpc_latency_ticks`` and, for the policy
 controllers, the action of the last policy tick ``<= k - policy_latency_ticks``
 (policy ticks are multiples of ``policy_period_ticks``), and uses exactly those: an
@@ -234,12 +235,13 @@ class StateEstimatorNode(TickNode):
             if time.monotonic() - self._last_diag >= 1.0:
                 self._last_diag = time.monotonic()
                 self._publish_diagnostics()
-            if self._pending is not None and \
-                    time.monotonic() - self._pending_since > self.timing.input_timeout_s:
+            timeout = (self.timing.first_tick_timeout_s if self._last_tick < 0
+                       else self.timing.input_timeout_s)
+            if self._pending is not None and time.monotonic() - self._pending_since > timeout:
                 self.stats["input_timeouts"] += 1
                 mpc_due, policy_due = self._due(self._pending.tick)
                 self.get_logger().warn(
-                    f"tick {self._pending.tick}: inputs not there after {self.timing.input_timeout_s} s "
+                    f"tick {self._pending.tick}: inputs not there after {timeout} s "
                     f"(MPC output {mpc_due}: {'ok' if self._mpc_tick >= mpc_due else 'missing'}, "
                     f"policy action {policy_due}: {'ok' if self._policy_tick >= policy_due else 'missing'}); "
                     "going on without them", throttle_duration_sec=1.0)

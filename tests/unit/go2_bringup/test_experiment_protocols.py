@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import pytest
 
 from go2_bringup.experiments import protocols as P
@@ -64,7 +66,17 @@ def test_payload_chain_has_one_stage_per_mass_with_all_trials():
 def test_bringup_arguments_of_a_trial():
     spec = P.chains_for("payload", ["baseline"], 1, 0)[0][0][0]
     assert spec.bringup_args() == ["--controller", "baseline", "--duration", "12.5", "--seed", "0",
-                                   "--cmd-vel", "0.3", "0", "0", "--scenario", "payload:kg=2.5,y=0,t=2.5"]
+                                   "--cmd-vel", "0.3", "0", "0", "--sensor-noise",
+                                   "--scenario", "payload:kg=2.5,y=0,t=2.5"]
+
+
+def test_repeats_of_a_condition_differ_in_seed_and_have_noise():
+    # Lockstep runs are deterministic: repeats differ only through the noise seed.
+    specs = [chain[0][0] for chain in P.chains_for("tracking", ["ours"], 3, seed=2)]
+    assert [s.seed for s in specs] == [2000, 2001, 2002]
+    assert all(s.sensor_noise and "--sensor-noise" in s.bringup_args() for s in specs)
+    quiet = dataclasses.replace(specs[0], sensor_noise=False)
+    assert "--sensor-noise" not in quiet.bringup_args()
 
 
 def test_terrain_success_needs_half_the_commanded_distance():

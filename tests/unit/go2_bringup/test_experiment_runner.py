@@ -8,6 +8,7 @@ checked end to end by tests/closed_loop/test_experiments_reduced.py.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import threading
 
@@ -40,13 +41,18 @@ def test_a_chain_stops_after_the_first_failed_stage(tmp_path):
     assert slots <= {0, 1, 2}
 
 
+def _write_record(out, spec, status, spec_dict=None):
+    path = runner.TrialPaths.of(out, spec).record
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps({"trial_id": spec.trial_id, "status": status, "fell": False,
+                                "spec": spec_dict or dataclasses.asdict(spec)}))
+
+
 def test_finished_trials_are_reused_and_errors_rerun(tmp_path):
     chain = P.chains_for("tracking", ["ours"], trials=2, seed=0)
     done, errored = chain[0][0][0], chain[1][0][0]
     for spec, status in ((done, "ok"), (errored, "error")):
-        path = runner.TrialPaths.of(tmp_path, spec).record
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps({"trial_id": spec.trial_id, "status": status, "fell": False}))
+        _write_record(tmp_path, spec, status)
     calls, seen = [], []
 
     def trial_fn(spec, out, slot):
@@ -57,6 +63,20 @@ def test_finished_trials_are_reused_and_errors_rerun(tmp_path):
                       on_done=lambda spec, rec, reused: seen.append((spec.trial_id, reused)))
     assert calls == [errored.trial_id]
     assert sorted(seen) == sorted([(done.trial_id, True), (errored.trial_id, False)])
+
+
+def test_a_record_of_another_spec_is_stale_and_rerun(tmp_path):
+    spec = P.chains_for("tracking", ["ours"], trials=1, seed=0)[0][0][0]
+    # Written before sensor noise was part of the spec: same trial id, other run.
+    old = {k: v for k, v in dataclasses.asdict(spec).items() if k != "sensor_noise"}
+    _write_record(tmp_path, spec, "ok", spec_dict=old)
+    assert not runner.reusable(runner.load_record(runner.TrialPaths.of(tmp_path, spec).record), spec)
+    calls = []
+    runner.run_chains([[[spec]]], tmp_path, jobs=1,
+                      trial_fn=lambda s, out, slot: calls.append(s.trial_id) or {"status": "ok", "fell": False})
+    assert calls == [spec.trial_id]
+    _write_record(tmp_path, spec, "ok")
+    assert runner.reusable(runner.load_record(runner.TrialPaths.of(tmp_path, spec).record), spec)
 
 
 def test_an_exception_in_a_trial_is_recorded_as_an_error(tmp_path):

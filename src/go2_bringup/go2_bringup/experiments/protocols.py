@@ -77,6 +77,11 @@ class TrialSpec:
     cmd_vel: tuple[float, float, float]
     duration_s: float  #: sim time, s
     scenario: tuple[str, ...]  #: ``--scenario`` items
+    #: The bridge's sensor noise (``bringup.py --sensor-noise``), seeded by ``seed``.
+    #: On: a lockstep run is deterministic, so without noise every repeat of a
+    #: condition would be the same run; with it the repeats differ as runs on a
+    #: robot would, and mean +- std over them means something.
+    sensor_noise: bool = True
 
     @property
     def trial_id(self) -> str:
@@ -88,6 +93,8 @@ class TrialSpec:
     def bringup_args(self) -> list[str]:
         args = ["--controller", self.controller, "--duration", f"{self.duration_s:g}",
                 "--seed", str(self.seed), "--cmd-vel", *(f"{v:g}" for v in self.cmd_vel)]
+        if self.sensor_noise:
+            args.append("--sensor-noise")
         for item in self.scenario:
             args += ["--scenario", item]
         return args

@@ -11,7 +11,8 @@ Layout under ``--out`` (default ``results/``), per trial id
 * ``bags/<id>/``        the trial's rosbag2 (mcap), every topic;
 * ``logs/<id>.log``     the bringup output.
 
-A rerun skips trials whose record has ``status: ok`` and reruns ``error`` ones.
+A rerun skips trials whose record has ``status: ok`` and the same spec, and reruns
+``error`` ones and those whose spec changed.
 Each parallel job gets its own ``ROS_DOMAIN_ID`` (``DOMAIN_ID_BASE`` + job slot)
 so that runs side by side never see each other's topics.
 """
@@ -151,6 +152,16 @@ def run_trial(spec: P.TrialSpec, out: Path, slot: int, *, bringup: Path, record_
     return record
 
 
+def reusable(record: dict | None, spec: P.TrialSpec) -> bool:
+    """Whether a record on disk is a finished run of exactly ``spec``.
+
+    A record of another spec under the same trial id (e.g. from before a protocol
+    change such as turning sensor noise on) is stale: the trial is run again."""
+    if not record or record.get("status") != "ok":
+        return False
+    return record.get("spec") == json.loads(json.dumps(dataclasses.asdict(spec)))
+
+
 @dataclasses.dataclass
 class ChainState:
     chain: P.Chain
@@ -172,7 +183,7 @@ def run_chains(chains: list[P.Chain], out: Path, *, jobs: int = 1,
     """Run every chain's stages in order with up to ``jobs`` trials at once.
 
     ``trial_fn(spec, out, slot)`` runs one trial and returns its record; records
-    already on disk with ``status: ok`` are reused (``on_done(spec, rec, True)``).
+    already on disk with ``status: ok`` and the same spec are reused (``on_done(spec, rec, True)``).
     A chain stops after a stage that did not pass (``protocols.stage_passed``);
     ``on_skip_levels(n)`` is told how many trials that left unrun."""
     states = [ChainState(c) for c in chains if c]
@@ -196,7 +207,7 @@ def run_chains(chains: list[P.Chain], out: Path, *, jobs: int = 1,
                 todo = []
                 for spec in state.current():
                     existing = load_record(TrialPaths.of(out, spec).record)
-                    if existing and existing.get("status") == "ok":
+                    if reusable(existing, spec):
                         state.results[spec.trial_id] = existing
                         records.append(existing)
                         if on_done:

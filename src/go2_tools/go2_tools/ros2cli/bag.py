@@ -120,6 +120,7 @@ class _StopFlag:
 
 def cmd_record(args) -> int:
     import rclpy
+    from rclpy.executors import SingleThreadedExecutor
 
     topics = [absolute_topic(t) for t in args.topics]
     if not (args.all or topics or args.regex):
@@ -150,12 +151,14 @@ def cmd_record(args) -> int:
             while time.monotonic() < end:
                 rclpy.spin_once(node, timeout_sec=0.05)
         logger.info("Listening for topics...")
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
         try:
-            recorder.start()
+            recorder.start(lean=True)
             logger.info(f"Recording to '{output}' ({args.storage})...")
             deadline = None if args.duration is None else time.monotonic() + args.duration
             while stop.signal is None and (deadline is None or time.monotonic() < deadline):
-                rclpy.spin_once(node, timeout_sec=0.1)
+                recorder.spin_once(0.05, executor)
         finally:
             stats = recorder.stop()
         note = f" ({stats.dropped} received before /clock, not written)" if stats.dropped else ""
