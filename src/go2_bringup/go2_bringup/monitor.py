@@ -11,6 +11,7 @@ fully decoded only every ``SAMPLE_EVERY_TICKS`` ticks (100 Hz; RMSEs over 100 Hz
 from __future__ import annotations
 
 import math
+import re
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist
@@ -125,11 +126,32 @@ class RunMonitor(TickNode):
                 self.estimator_stats = {kv.key: _number(kv.value) for kv in status.values}
 
     def _on_status(self, msg: String) -> None:
-        state, _, reason = msg.data.partition(":")
-        state = state.strip()
-        self.record.controller_states.append((round(self.last_sim_time, 4), state, reason.strip()))
+        state, t = parse_status(msg.data, self.last_sim_time)
+        reason = msg.data.partition(":")[2].strip()
+        self.record.controller_states.append((round(t, 4), state, reason))
         if state == LOCOMOTION_STATE and self.record.locomotion_start_s is None:
-            self.record.locomotion_start_s = self.last_sim_time
+            self.record.locomotion_start_s = t
+
+
+_STATUS_TIME = re.compile(r"\(t=([-+0-9.eE]+) s\)\s*$")
+
+
+def parse_status(text: str, fallback_t: float) -> tuple[str, float]:
+    """(state, sim time) of a /controller/status text ``"STATE: reason (t=12.345 s)"``.
+
+    The estimator stamps each transition with the sim time of its tick; a status
+    without that stamp gets ``fallback_t`` (the monitor's newest ground-truth time,
+    which trails the transition by up to the monitor's lag)."""
+    state = text.partition(":")[0].strip()
+    match = _STATUS_TIME.search(text)
+    if match:
+        try:
+            t = float(match.group(1))
+            if math.isfinite(t):
+                return state, t
+        except ValueError:
+            pass
+    return state, fallback_t
 
 
 def _number(text: str):

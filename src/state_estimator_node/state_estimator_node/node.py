@@ -4,7 +4,7 @@ Topics:
   subscribes /lowstate (go2_msgs/LowState), /ccmpc/output (go2_msgs/MpcOutput),
              /policy/action (go2_msgs/PolicyAction)
   publishes  /lowcmd (go2_msgs/LowCmd), /state_estimate (go2_msgs/EstimatedState),
-             /odom (nav_msgs/Odometry, every ``odom_every_ticks``), /controller/status (std_msgs/String "STATE: reason",
+             /odom (nav_msgs/Odometry, every ``odom_every_ticks``), /controller/status (std_msgs/String "STATE: reason (t=SIM_TIME s)",
              latched, one per transition), /diagnostics (diagnostic_msgs/DiagnosticArray,
              status "state_estimator": the counters of ``stats``, once per wall second)
 
@@ -213,7 +213,7 @@ class StateEstimatorNode(TickNode):
         for tr in self.core.safety.pop_transitions():
             text = f"{tr.to_state}: {tr.reason}"
             self.get_logger().info(f"t={tr.time:.3f} s {tr.from_state} -> {text}")
-            self._publish_status(text)
+            self._publish_status(f"{text} (t={tr.time:.3f} s)")
         for rej in self.core.safety.pop_rejections():
             self.get_logger().warn(f"rejected input: {rej.reason}", throttle_duration_sec=1.0)
 
