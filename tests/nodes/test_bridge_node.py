@@ -188,7 +188,11 @@ def test_push_and_payload_services(tmp_path, ros_context):
         before = client.truth[-1].linear_velocity_world[0]
         future = push.call_async(ApplyPush.Request(force=Vector3(x=60.0), duration_s=0.2))
         assert spin_until(client, future.done, 10.0, executor) and future.result().success
-        assert spin_until(client, lambda: len(client.truth) > n_before + 150, 20.0, executor)
+        # The bridge serves services between ticks, up to spin_others' period (0.1 s wall)
+        # late, while the sim runs on: the push starts at some tick before the answer, so
+        # watch 0.3 s of sim time (150 samples at 500 Hz) from the answer on.
+        n_answered = len(client.truth)
+        assert spin_until(client, lambda: len(client.truth) > n_answered + 150, 20.0, executor)
         peak = max(t.linear_velocity_world[0] for t in client.truth[n_before:])
         # F t / m = 60 * 0.2 / 20.2 = 0.59 m/s on a free body; the stance feet resist, so less.
         assert peak - before > 0.1

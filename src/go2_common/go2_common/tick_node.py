@@ -127,11 +127,16 @@ class TickNode(Node):
                     tick_sub.handler(taken[0])
         return handled
 
-    def spin_others(self, executor: Executor, period_s: float = 0.02) -> None:
+    def spin_others(self, executor: Executor, period_s: float = 0.1) -> None:
         """Serve services, parameters and non-tick subscriptions: one ready callback per ``period_s``.
 
-        One ``spin_once`` costs ~0.2-0.5 ms of Python even when nothing is ready, so
-        it runs at most every ``period_s`` (50 Hz: fine for /cmd_vel and services).
+        One ``spin_once`` rebuilds the executor's wait set from every entity of the
+        node (services, parameter services, the QoS event handlers of each publisher
+        and subscription): 1-2 ms of Python per call measured with cProfile in the
+        bridge, even when nothing is ready.  At 50 Hz that was 8 % of a core per node;
+        so it runs at most every ``period_s`` (10 Hz).  A service call or a /cmd_vel
+        change thus takes effect up to ~0.1 s (wall) later -- a few such periods when
+        several callbacks are ready at once, as rclpy serves one per call.
         """
         now = time.monotonic()
         if now - self._last_other_spin < period_s:
