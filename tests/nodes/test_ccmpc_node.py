@@ -131,3 +131,28 @@ def test_outputs_per_tick_forces_and_bad_input(tmp_path):
     assert all(o.status in (MPC_STATUS_FALLBACK_STATIC, MPC_STATUS_FALLBACK_PREVIOUS) for o in bad)
     assert all(np.all(np.isfinite(o.tau_ff)) for o in bad)
     assert client.outputs[259].command_clamped and not client.outputs[150].command_clamped
+
+
+def test_realtime_skips_a_backlog_to_the_newest_tick(tmp_path):
+    """40 ticks arrive faster than the MPC can solve them (~1 ms each): in realtime mode it
+    must solve the newest tick waiting, not work through the queue in order -- which is
+    what it did before, falling further behind each tick on a loaded machine."""
+    rclpy.init()
+    node = NodeProcess("ccmpc_node", "ccmpc_node", {"mode": "realtime"}, tmp_path / "ccmpc.log")
+    client = MpcClient()
+    executor = SingleThreadedExecutor()
+    executor.add_node(client)
+    try:
+        assert spin_until(client, lambda: (client.send(0) or True) and 0 in client.outputs, 30.0,
+                          executor), node.log()[-3000:]
+        burst = range(1, 41)
+        for tick in burst:
+            client.send(tick)
+        assert spin_until(client, lambda: burst[-1] in client.outputs, 10.0, executor), node.log()[-2000:]
+    finally:
+        node.stop()
+        client.destroy_node()
+        rclpy.shutdown()
+    solved = [t for t in burst if t in client.outputs]
+    assert len(solved) < len(burst) // 2, solved
+    assert "skipped_ticks" in node.log() and "'skipped_ticks': 0," not in node.log(), node.log()[-1000:]

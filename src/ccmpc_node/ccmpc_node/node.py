@@ -10,9 +10,12 @@ Topics:
 with ``go2_common.fast_cdr`` (a message that does not decode is counted in ``undecodable``).
 
 The MPC solves for tick k once it has both the estimate and the LowState of k.
-In ``lockstep`` mode every tick is solved in order; in ``realtime`` mode a
-backlog is skipped to the newest tick (each skipped tick counts as a deadline
-miss).  The controller itself never raises: failures give fallback outputs with
+In ``lockstep`` mode every tick is solved in order, as soon as its inputs are
+there; in ``realtime`` mode the node first takes every message that is waiting
+and then solves only the newest complete tick, so that a backlog (a cycle that
+ran over its 2 ms) is skipped instead of worked through in order, which would
+leave the MPC further behind with each tick (each skipped tick counts as a
+deadline miss).  The controller itself never raises: failures give fallback outputs with
 their status (go2_msgs/MpcOutput.STATUS_*).
 """
 
@@ -92,14 +95,16 @@ class CcmpcNode(TickNode):
             return
         self._q_by_tick[state.tick] = state.q
         self._prune(self._q_by_tick)
-        self._solve_ready()
+        if self.node_cfg.mode == "lockstep":
+            self._solve_ready()
 
     def _on_estimate(self, est: EstimatedStateData) -> None:
         if not self._fresh(est.tick):
             return
         self._estimates[est.tick] = est
         self._prune(self._estimates)
-        self._solve_ready()
+        if self.node_cfg.mode == "lockstep":
+            self._solve_ready()
 
     @staticmethod
     def _prune(buffer: dict) -> None:
@@ -136,7 +141,9 @@ class CcmpcNode(TickNode):
 
     def run(self, executor) -> None:
         while rclpy.ok():
-            self.spin_ticks(0.05, executor)
+            taken = self.spin_ticks(0.05, executor)
+            if taken and self.node_cfg.mode == "realtime":
+                self._solve_ready()  # after the whole queue was taken: the newest tick only
             self.spin_others(executor)
 
 

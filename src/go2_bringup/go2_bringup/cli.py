@@ -29,6 +29,10 @@ CONTROLLERS = ("ours", "baseline", "baseline_dr", "mpc_pd")
 #: Node name (as in ``ros2 node list``) of each process, for the start-up wait.
 NODE_NAMES = {"bridge": "sim_bridge", "estimator": "state_estimator", "ccmpc": "ccmpc",
               "policy": "policy"}
+#: The topic each node starts publishing once its set-up (model, MPC, policy) is done:
+#: a node counts as up when it has a publisher there, not merely a name in the graph.
+READY_TOPICS = {"bridge": "/lowstate", "estimator": "/lowcmd", "ccmpc": "/ccmpc/output",
+                "policy": "/policy/action"}
 #: After a fall the run goes on this long (sim time) so the recording shows it, s.
 AFTER_FALL_S = 1.0
 #: Realtime mode: niceness per process.  The 500 Hz loop that must answer every tick
@@ -37,6 +41,13 @@ AFTER_FALL_S = 1.0
 #: recorder only observe, so they yield.  Lockstep needs none of this.
 REALTIME_NICE = {"bridge": -10, "estimator": -10, "ccmpc": -5, "policy": -5, "recorder": 5}
 MONITOR_NICE_REALTIME = 5
+#: Realtime mode with ``--sched fifo``: SCHED_FIFO priority per node, in the same
+#: order (go2_common.realtime); the monitor and the recorder stay normal processes.
+#: The bridge stands in for the robot, whose motor loop nothing may delay.  The MPC
+#: is above the policy: its ~1 ms cycle repeats every 2 ms tick, while the 50 Hz
+#: policy has 20 ms; the other way round the policy's inference made 32 % of the
+#: MPC outputs late (20 s run, ours), against 1.9 % in this order.
+REALTIME_FIFO = {"bridge": 80, "estimator": 70, "ccmpc": 60, "policy": 50}
 
 
 def _repo_root() -> Path:
@@ -87,6 +98,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--render", metavar="FILE.mp4", default=None, help="offscreen video of the run")
     p.add_argument("--summary", metavar="FILE.json", default=None, help="write the run summary")
     p.add_argument("--setup-only", action="store_true", help="only set up the environment")
+    p.add_argument("--sched", choices=("fifo", "nice"), default="fifo",
+                   help="realtime mode: fifo (default) runs the bridge, estimator/LLC, MPC and "
+                        "policy under SCHED_FIFO once started (needs root or CAP_SYS_NICE, else "
+                        "they fall back to normal priority with a warning); nice only sets "
+                        "niceness. Lockstep ignores it")
     p.add_argument("--start-timeout", type=float, default=60.0,
                    help="wall seconds to wait for each node to come up")
     return p
@@ -121,6 +137,8 @@ def _node_specs(args, controller: str) -> list[NodeSpec]:
     if args.mode == "realtime":
         for spec in specs:
             spec.nice = REALTIME_NICE.get(spec.name, 0)
+            if args.sched == "fifo":
+                spec.rt_priority = REALTIME_FIFO.get(spec.name)
     return specs
 
 
@@ -138,17 +156,22 @@ def _render_problem(backend: str) -> str | None:
 
 def _wait_for_nodes(monitor: RunMonitor, executor, names: list[str], group: ProcessGroup,
                     timeout: float) -> None:
+    """Wait until every process in ``names`` (NODE_NAMES keys) is up: its node is in
+    the graph and it publishes its READY_TOPICS topic."""
     deadline = time.monotonic() + timeout
     missing = set(names)
     while missing:
         monitor.spin_others(executor, period_s=0.0)
         monitor.spin_ticks(0.05, executor)
-        missing -= set(monitor.get_node_names())
+        graph = set(monitor.get_node_names())
+        missing = {n for n in missing
+                   if NODE_NAMES[n] not in graph or monitor.count_publishers(READY_TOPICS[n]) < 1}
         crashed = group.crashed()
         if crashed:
             raise LaunchError(f"node(s) exited during start-up: {crashed}")
         if time.monotonic() > deadline:
-            raise LaunchError(f"node(s) not up after {timeout:.0f} s: {sorted(missing)}")
+            raise LaunchError(f"node(s) not up after {timeout:.0f} s: "
+                              f"{sorted(NODE_NAMES[n] for n in missing)}")
 
 
 def main(argv: list[str]) -> int:
@@ -195,12 +218,18 @@ def main(argv: list[str]) -> int:
                       if args.record_topics else ["-a"])
             group.start_command("recorder", ["ros2", "bag", "record", *topics, "-o", bag], env=env,
                                 nice=REALTIME_NICE["recorder"] if args.mode == "realtime" else 0)
-        for spec in specs:
-            group.start(spec, env=env)
+        # Realtime: the bridge's clock runs from its start on, so it starts last, once
+        # the controller nodes are up (their set-up would otherwise eat into the run,
+        # and under SCHED_FIFO the running bridge would slow that set-up down).
+        # Lockstep: all at once; the stack waits at tick 0 until every node answered.
+        waves = ([[s for s in specs if s.name != "bridge"], [s for s in specs if s.name == "bridge"]]
+                 if args.mode == "realtime" else [specs])
+        for wave in waves:
+            for spec in wave:
+                group.start(spec, env=env)
+            _wait_for_nodes(monitor, executor, [s.name for s in wave], group, args.start_timeout)
         if args.mode == "realtime":
             os.nice(MONITOR_NICE_REALTIME)  # after the children: they do not inherit it
-        _wait_for_nodes(monitor, executor, [NODE_NAMES[s.name] for s in specs], group,
-                        args.start_timeout)
         wall_start = time.monotonic()
         code = _run(monitor, executor, group, args.duration)
     except LaunchError as exc:
@@ -220,6 +249,7 @@ def main(argv: list[str]) -> int:
                         command=tuple(args.cmd_vel), sim_duration_s=monitor.last_sim_time,
                         wall_s=wall, bridge_stats=monitor.bridge_stats, bag=bag,
                         estimator_stats=monitor.estimator_stats)
+    summary["scheduling"] = args.sched if args.mode == "realtime" else None
     summary["cpu_s"] = {name: round(value, 2) for name, value in cpu.items()}
     summary["cpu_s"]["bringup_monitor"] = round(time.process_time() - cpu_start, 2)
     monitor.destroy_node()

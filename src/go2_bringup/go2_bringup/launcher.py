@@ -18,6 +18,8 @@ import time
 from pathlib import Path
 from typing import TextIO
 
+from go2_common.realtime import RT_PRIORITY_ENV
+
 
 class LaunchError(RuntimeError):
     """A node could not be started (missing executable, bad parameter file)."""
@@ -57,6 +59,9 @@ class NodeSpec:
     #: Scheduling niceness of the process (-20 highest .. 19 lowest; < 0 needs root or
     #: CAP_SYS_NICE, else it is left at 0 with a warning).
     nice: int = 0
+    #: SCHED_FIFO priority (1..99) the node switches to once initialised, passed as
+    #: ``GO2_RT_PRIORITY`` (see ``go2_common.realtime``); None: normal scheduling.
+    rt_priority: int | None = None
 
 
 def find_executable(package: str, executable: str) -> Path:
@@ -104,6 +109,10 @@ class ProcessGroup:
         self._cpu_seen: dict[str, float] = {}
 
     def start(self, spec: NodeSpec, env: dict | None = None) -> None:
+        env = dict(os.environ if env is None else env)
+        env.pop(RT_PRIORITY_ENV, None)
+        if spec.rt_priority is not None:
+            env[RT_PRIORITY_ENV] = str(spec.rt_priority)
         self.start_command(spec.name, node_command(spec), env, nice=spec.nice)
 
     def start_command(self, name: str, cmd: list[str], env: dict | None = None, nice: int = 0) -> None:

@@ -67,7 +67,10 @@ def run_tick_node(node_factory, args=None) -> None:
 
     With ``GO2_PROFILE_DIR`` set, the loop runs under cProfile and the profile is
     written to ``$GO2_PROFILE_DIR/<node name>.prof`` at exit (``python -m pstats``).
+    With ``GO2_RT_PRIORITY`` set, the process goes to SCHED_FIFO once the node is
+    built (``go2_common.realtime``).
     """
+    from go2_common import realtime  # noqa: PLC0415
     import signal  # noqa: PLC0415
 
     import rclpy  # noqa: PLC0415
@@ -85,6 +88,8 @@ def run_tick_node(node_factory, args=None) -> None:
         node = node_factory()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
+        logger = node.get_logger()
+        realtime.apply_from_env(logger.info, logger.warn)
         if os.environ.get("GO2_PROFILE_DIR"):
             import cProfile  # noqa: PLC0415
 

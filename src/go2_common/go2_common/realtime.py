@@ -1,0 +1,89 @@
+"""Real-time (SCHED_FIFO) scheduling of a node process, as on a robot's control computer.
+
+Why: in ``--mode realtime`` every 500 Hz hop (bridge -> estimator/LLC -> bridge)
+must happen within its 2 ms tick.  Under the default scheduler (CFS), even with
+negative niceness, a woken control process waits behind whatever else holds
+the CPU for a scheduler slice (several ms on a busy 2-core machine); with
+SCHED_FIFO it preempts every normal process at once.  Real robot stacks run
+their control loops this way (ros2_control, legged_control: SCHED_FIFO on a
+PREEMPT_RT kernel).
+
+``GO2_RT_PRIORITY=<1..99>`` in a node's environment (``bringup.py --mode
+realtime`` sets it per node) makes ``apply_from_env`` switch *every thread* of
+the process -- the interpreter's and the DDS threads that deliver its messages
+-- to SCHED_FIFO at that priority.  It is called once the node is initialised,
+so that loading (imports, TorchScript, pinocchio) still runs at normal
+priority and cannot starve the rest of the start-up.  Linux only; needs root or
+CAP_SYS_NICE (else: a warning, and the node runs at normal priority).  The
+kernel's RT throttling (``/proc/sys/kernel/sched_rt_runtime_us``, 95 % by
+default) keeps a runaway FIFO thread from locking the machine up.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Callable
+
+#: Environment variable holding the SCHED_FIFO priority of a node process.
+RT_PRIORITY_ENV = "GO2_RT_PRIORITY"
+
+
+class RealtimeError(ValueError):
+    """A malformed ``GO2_RT_PRIORITY``."""
+
+
+def parse_priority(text: str | None) -> int | None:
+    """The priority in ``text`` (None or empty: no real-time scheduling); 1..99 or RealtimeError."""
+    if text is None or not text.strip():
+        return None
+    try:
+        priority = int(text)
+    except ValueError:
+        raise RealtimeError(f"{RT_PRIORITY_ENV}={text!r} is not an integer") from None
+    if not 1 <= priority <= 99:
+        raise RealtimeError(f"{RT_PRIORITY_ENV}={priority} is outside SCHED_FIFO's 1..99")
+    return priority
+
+
+def set_fifo_all_threads(priority: int) -> int:
+    """Put every thread of this process under SCHED_FIFO at ``priority``; return how many.
+
+    Raises PermissionError (no root / CAP_SYS_NICE) or OSError (no such policy)."""
+    count = 0
+    for tid in sorted(int(t) for t in os.listdir("/proc/self/task")):
+        try:
+            os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority))
+        except ProcessLookupError:
+            continue  # a thread that ended meanwhile
+        count += 1
+    return count
+
+
+def apply_from_env(log: Callable[[str], None], warn: Callable[[str], None],
+                   environ: dict | None = None) -> int | None:
+    """Apply ``GO2_RT_PRIORITY`` if set; return the priority applied, or None.
+
+    Never raises: a bad value or a missing privilege is reported with ``warn`` and
+    the process stays at normal priority."""
+    environ = os.environ if environ is None else environ
+    try:
+        priority = parse_priority(environ.get(RT_PRIORITY_ENV))
+    except RealtimeError as exc:
+        warn(f"{exc}; running at normal priority")
+        return None
+    if priority is None:
+        return None
+    if not hasattr(os, "sched_setscheduler"):
+        warn(f"{RT_PRIORITY_ENV}: SCHED_FIFO is not available on this OS; running at normal priority")
+        return None
+    try:
+        threads = set_fifo_all_threads(priority)
+    except PermissionError:
+        warn(f"{RT_PRIORITY_ENV}={priority}: SCHED_FIFO needs root or CAP_SYS_NICE; "
+             "running at normal priority")
+        return None
+    except OSError as exc:
+        warn(f"{RT_PRIORITY_ENV}={priority}: cannot set SCHED_FIFO ({exc}); running at normal priority")
+        return None
+    log(f"SCHED_FIFO priority {priority} on {threads} threads")
+    return priority

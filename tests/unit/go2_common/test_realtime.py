@@ -1,0 +1,55 @@
+"""SCHED_FIFO scheduling from GO2_RT_PRIORITY (go2_common.realtime)."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+from go2_common import realtime
+
+
+def test_priority_parsing():
+    assert realtime.parse_priority(None) is None
+    assert realtime.parse_priority("  ") is None
+    assert realtime.parse_priority("70") == 70
+    for bad in ("0", "100", "-5", "high", "7.5"):
+        with pytest.raises(realtime.RealtimeError):
+            realtime.parse_priority(bad)
+
+
+def test_a_bad_value_is_a_warning_not_a_crash():
+    warnings, infos = [], []
+    assert realtime.apply_from_env(infos.append, warnings.append, {realtime.RT_PRIORITY_ENV: "120"}) is None
+    assert len(warnings) == 1 and "1..99" in warnings[0] and not infos
+    assert realtime.apply_from_env(infos.append, warnings.append, {}) is None
+    assert len(warnings) == 1 and not infos  # unset: nothing to do, nothing said
+
+
+@pytest.mark.skipif(not hasattr(os, "sched_setscheduler"), reason="Linux only")
+def test_every_thread_of_the_process_goes_to_fifo():
+    # In a child process (this one must stay a normal process): start a thread first,
+    # as rclpy's DDS threads are there before the node applies its priority.
+    child = textwrap.dedent("""
+        import os, threading, time
+        from go2_common import realtime
+        stop = threading.Event()
+        worker = threading.Thread(target=stop.wait); worker.start()
+        out = []
+        applied = realtime.apply_from_env(out.append, out.append, {"GO2_RT_PRIORITY": "7"})
+        policies = {int(t): os.sched_getscheduler(int(t)) for t in os.listdir("/proc/self/task")}
+        prios = {t: os.sched_getparam(t).sched_priority for t in policies}
+        stop.set(); worker.join()
+        print(applied, len(policies), sorted(set(policies.values())), sorted(set(prios.values())), out)
+    """)
+    result = subprocess.run([sys.executable, "-c", child], capture_output=True, text=True,
+                            env=dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path)), timeout=60)
+    assert result.returncode == 0, result.stderr
+    if "needs root" in result.stdout:
+        pytest.skip("no privilege for SCHED_FIFO here: " + result.stdout)
+    applied, threads, policies, prios = result.stdout.split(" ", 4)[:4]
+    assert applied == "7" and int(threads) == 2
+    assert policies == f"[{os.SCHED_FIFO}]" and prios == "[7]", result.stdout
