@@ -35,19 +35,22 @@ READY_TOPICS = {"bridge": "/lowstate", "estimator": "/lowcmd", "ccmpc": "/ccmpc/
                 "policy": "/policy/action"}
 #: After a fall the run goes on this long (sim time) so the recording shows it, s.
 AFTER_FALL_S = 1.0
-#: Realtime mode: niceness per process.  The 500 Hz loop that must answer every tick
-#: within 2 ms (bridge physics, estimator + LLC) first, then the MPC (two ticks of
-#: latency budget) and the policy (50 Hz); the bringup's own monitor and the bag
-#: recorder only observe, so they yield.  Lockstep needs none of this.
-REALTIME_NICE = {"bridge": -10, "estimator": -10, "ccmpc": -5, "policy": -5, "recorder": 5}
-MONITOR_NICE_REALTIME = 5
-#: Realtime mode with ``--sched fifo``: SCHED_FIFO priority per node, in the same
-#: order (go2_common.realtime); the monitor and the recorder stay normal processes.
-#: The bridge stands in for the robot, whose motor loop nothing may delay.  The MPC
-#: is above the policy: its ~1 ms cycle repeats every 2 ms tick, while the 50 Hz
-#: policy has 20 ms; the other way round the policy's inference made 32 % of the
-#: MPC outputs late (20 s run, ours), against 1.9 % in this order.
-REALTIME_FIFO = {"bridge": 80, "estimator": 70, "ccmpc": 60, "policy": 50}
+#: ``--sched nice`` / ``fifo``: niceness per process.  The 500 Hz loop that must answer
+#: every tick within 2 ms (bridge physics, estimator + LLC) first, then the MPC (two
+#: ticks of latency budget) and the policy (50 Hz); the bringup's own monitor and the
+#: bag recorder only observe, so they yield.
+PROCESS_NICE = {"bridge": -10, "estimator": -10, "ccmpc": -5, "policy": -5, "recorder": 5}
+MONITOR_NICE = 5
+#: ``--sched fifo``: SCHED_FIFO priority per node, in the same order
+#: (go2_common.realtime); the monitor and the recorder stay normal processes.  The
+#: bridge stands in for the robot, whose motor loop nothing may delay.  The MPC is
+#: above the policy: its ~1 ms cycle repeats every 2 ms tick, while the 50 Hz policy
+#: has 20 ms; the other way round the policy's inference made 32 % of the MPC outputs
+#: late (20 s realtime run, ours), against 1.9 % in this order.  Lockstep runs are
+#: the same either way (deterministic), only faster: the critical path bridge ->
+#: estimator -> bridge no longer waits behind the MPC and the monitor (real-time
+#: factor 0.87 -> 1.21, 20 s, ours, on the 2-core development VM).
+FIFO_PRIORITY = {"bridge": 80, "estimator": 70, "ccmpc": 60, "policy": 50}
 
 
 def _repo_root() -> Path:
@@ -98,11 +101,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--render", metavar="FILE.mp4", default=None, help="offscreen video of the run")
     p.add_argument("--summary", metavar="FILE.json", default=None, help="write the run summary")
     p.add_argument("--setup-only", action="store_true", help="only set up the environment")
-    p.add_argument("--sched", choices=("fifo", "nice"), default="fifo",
-                   help="realtime mode: fifo (default) runs the bridge, estimator/LLC, MPC and "
-                        "policy under SCHED_FIFO once started (needs root or CAP_SYS_NICE, else "
-                        "they fall back to normal priority with a warning); nice only sets "
-                        "niceness. Lockstep ignores it")
+    p.add_argument("--sched", choices=("fifo", "nice", "none"), default=None,
+                   help="process scheduling: fifo runs the bridge, estimator/LLC, MPC and policy "
+                        "under SCHED_FIFO once started (needs root or CAP_SYS_NICE, else they fall "
+                        "back to normal priority with a warning); nice only sets niceness; none: "
+                        "neither. Default: fifo where permitted (root or an RTPRIO rlimit), "
+                        "else none")
     p.add_argument("--start-timeout", type=float, default=60.0,
                    help="wall seconds to wait for each node to come up")
     return p
@@ -134,12 +138,28 @@ def _node_specs(args, controller: str) -> list[NodeSpec]:
         bridge_params["render_path"] = str(Path(args.render).resolve())
     specs.append(NodeSpec("bridge", "sim_bridge_node", "sim_bridge_node",
                           _config_file("sim_bridge_node"), bridge_params))
-    if args.mode == "realtime":
-        for spec in specs:
-            spec.nice = REALTIME_NICE.get(spec.name, 0)
-            if args.sched == "fifo":
-                spec.rt_priority = REALTIME_FIFO.get(spec.name)
+    for spec in specs:
+        if scheduling(args) in ("fifo", "nice"):
+            spec.nice = PROCESS_NICE.get(spec.name, 0)
+        if scheduling(args) == "fifo":
+            spec.rt_priority = FIFO_PRIORITY.get(spec.name)
     return specs
+
+
+def fifo_allowed() -> bool:
+    """Whether this process may give its children SCHED_FIFO (root or an RTPRIO limit)."""
+    if not hasattr(os, "sched_setscheduler"):
+        return False
+    import resource  # noqa: PLC0415
+
+    return os.geteuid() == 0 or resource.getrlimit(resource.RLIMIT_RTPRIO)[0] > 0
+
+
+def scheduling(args) -> str:
+    """``--sched``, or its default: fifo where permitted, else none."""
+    if args.sched is None:
+        args.sched = "fifo" if fifo_allowed() else "none"
+    return args.sched
 
 
 def _render_problem(backend: str) -> str | None:
@@ -193,7 +213,7 @@ def main(argv: list[str]) -> int:
         if problem:
             print(f"bringup: --render: {problem}", file=sys.stderr)
             return 2
-    print(f"bringup: controller {controller}, {args.mode}, {args.duration:g} s, "
+    print(f"bringup: controller {controller}, {args.mode} (scheduling {scheduling(args)}), {args.duration:g} s, "
           f"cmd_vel {tuple(args.cmd_vel)}, {scenario.describe()}; logs in {run_dir / 'logs'}")
     try:
         specs = _node_specs(args, controller)
@@ -217,7 +237,7 @@ def main(argv: list[str]) -> int:
             topics = ([t.strip() for t in args.record_topics.split(",") if t.strip()]
                       if args.record_topics else ["-a"])
             group.start_command("recorder", ["ros2", "bag", "record", *topics, "-o", bag], env=env,
-                                nice=REALTIME_NICE["recorder"] if args.mode == "realtime" else 0)
+                                nice=PROCESS_NICE["recorder"] if scheduling(args) != "none" else 0)
         # Realtime: the bridge's clock runs from its start on, so it starts last, once
         # the controller nodes are up (their set-up would otherwise eat into the run,
         # and under SCHED_FIFO the running bridge would slow that set-up down).
@@ -228,8 +248,8 @@ def main(argv: list[str]) -> int:
             for spec in wave:
                 group.start(spec, env=env)
             _wait_for_nodes(monitor, executor, [s.name for s in wave], group, args.start_timeout)
-        if args.mode == "realtime":
-            os.nice(MONITOR_NICE_REALTIME)  # after the children: they do not inherit it
+        if scheduling(args) != "none":
+            os.nice(MONITOR_NICE)  # after the children: they do not inherit it
         wall_start = time.monotonic()
         code = _run(monitor, executor, group, args.duration)
     except LaunchError as exc:
@@ -249,7 +269,7 @@ def main(argv: list[str]) -> int:
                         command=tuple(args.cmd_vel), sim_duration_s=monitor.last_sim_time,
                         wall_s=wall, bridge_stats=monitor.bridge_stats, bag=bag,
                         estimator_stats=monitor.estimator_stats)
-    summary["scheduling"] = args.sched if args.mode == "realtime" else None
+    summary["scheduling"] = scheduling(args)
     summary["cpu_s"] = {name: round(value, 2) for name, value in cpu.items()}
     summary["cpu_s"]["bringup_monitor"] = round(time.process_time() - cpu_start, 2)
     monitor.destroy_node()

@@ -1,0 +1,108 @@
+#!/usr/bin/env python3
+"""Benchmark the full stack: ``python3 scripts/bench_stack.py [--runs 3] [--duration 20]``.
+
+Runs ``bringup.py`` (controller ``ours`` by default, flat, 0.5 m/s) ``--runs`` times
+in each configuration asked for (``--configs``, default: lockstep and realtime, each
+with ``none`` and ``fifo`` scheduling) and prints, per run and then as median / max
+over the runs of a configuration:
+
+* lockstep: the real-time factor (sim time / wall time of the run);
+* realtime: the deadline misses, in % of the bridge's ticks -- ``/lowcmd`` late (the
+  LLC did not answer a tick before the bridge stepped), MPC output late (the LLC's
+  tick k had no MPC output of tick k - 2 yet), policy action late, and bridge
+  overruns (a physics step that began after its wall-clock deadline) -- plus whether
+  the robot fell and its vx RMSE.
+
+Targets (issue 6): lockstep real-time factor >= 0.5 (aim >= 1.0); realtime MPC and
+LLC misses <= 1 % over a 20 s run.  Each run's summary JSON is kept under
+``--out`` (default ``runs/bench_stack/``).  The runs use the machine alone: other
+load changes the realtime figures a lot (lockstep results do not change, only
+their speed).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import subprocess
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import project_env  # noqa: E402
+
+CONFIGS = ("lockstep:none", "lockstep:fifo", "realtime:none", "realtime:fifo")
+#: Columns of a realtime run: (label, key of deadline_misses_detail).
+MISS_COLUMNS = (("LLC late %", "lowcmd_late_pct"), ("MPC late %", "mpc_late_pct"),
+                ("policy late %", "policy_late_pct"), ("bridge overruns %", "bridge_overruns_pct"))
+
+
+def _run(root: Path, out: Path, mode: str, sched: str, index: int, args) -> dict:
+    summary = out / f"{mode}_{sched}_{index}.json"
+    summary.unlink(missing_ok=True)
+    cmd = [sys.executable, str(root / "scripts" / "bringup.py"), "--controller", args.controller,
+           "--mode", mode, "--sched", sched, "--duration", f"{args.duration:g}",
+           "--summary", str(summary)]
+    log = out / f"{mode}_{sched}_{index}.log"
+    with open(log, "w") as handle:
+        code = subprocess.run(cmd, stdout=handle, stderr=subprocess.STDOUT).returncode
+    if not summary.exists():
+        return {"error": f"bringup exit {code}, no summary (log: {log})"}
+    data = json.loads(summary.read_text())
+    detail = data.get("deadline_misses_detail") or {}
+    ticks = detail.get("ticks") or 0
+    if ticks and "policy_late" in detail:
+        detail["policy_late_pct"] = round(100.0 * detail["policy_late"] / ticks, 3)
+    return {"fell": data.get("fell"), "rmse_vx": data.get("rmse_vx"), "rtf": data.get("rtf"),
+            "cpu_s_total": round(sum((data.get("cpu_s") or {}).values()), 1), **detail}
+
+
+def _fmt(value) -> str:
+    if value is None:
+        return "-"
+    return f"{value:.3f}" if isinstance(value, float) else str(value)
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=3, help="runs per configuration")
+    parser.add_argument("--duration", type=float, default=20.0, help="sim seconds per run")
+    parser.add_argument("--controller", default="ours")
+    parser.add_argument("--configs", default=",".join(CONFIGS),
+                        help=f"comma-separated MODE:SCHED items (default {','.join(CONFIGS)})")
+    parser.add_argument("--out", default=None, help="folder for the summaries and logs")
+    args = parser.parse_args()
+    project_env.ensure_environment()
+    configs = [c.strip() for c in args.configs.split(",") if c.strip()]
+    for config in configs:
+        mode, _, sched = config.partition(":")
+        if mode not in ("lockstep", "realtime") or sched not in ("none", "nice", "fifo"):
+            parser.error(f"bad configuration {config!r}: MODE lockstep|realtime, SCHED none|nice|fifo")
+    if args.runs < 1 or args.duration <= 0:
+        parser.error("--runs must be >= 1 and --duration > 0")
+    root = Path(__file__).resolve().parent.parent
+    out = Path(args.out) if args.out else root / "runs" / "bench_stack"
+    out.mkdir(parents=True, exist_ok=True)
+    results: dict[str, list[dict]] = {}
+    for config in configs:
+        mode, _, sched = config.partition(":")
+        for index in range(args.runs):
+            result = _run(root, out, mode, sched, index, args)
+            results.setdefault(config, []).append(result)
+            print(json.dumps({"config": config, "run": index, **result}), flush=True)
+    print(f"\n{args.controller}, {args.duration:g} s per run, {args.runs} runs: median / max")
+    header = ["config", "falls", "vx RMSE", "RTF"] + [label for label, _ in MISS_COLUMNS]
+    print(" | ".join(header))
+    for config, runs in results.items():
+        ok = [r for r in runs if "error" not in r]
+        row = [config, f"{sum(bool(r.get('fell')) for r in ok)}/{len(runs)}"]
+        for key in ["rmse_vx", "rtf"] + [key for _, key in MISS_COLUMNS]:
+            values = [r[key] for r in ok if isinstance(r.get(key), (int, float))]
+            row.append(f"{_fmt(statistics.median(values))} / {_fmt(max(values))}" if values else "-")
+        print(" | ".join(row))
+    return 0 if all("error" not in r for runs in results.values() for r in runs) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
