@@ -42,7 +42,7 @@ AFTER_FALL_S = 1.0
 PROCESS_NICE = {"bridge": -10, "estimator": -10, "ccmpc": -5, "policy": -5, "recorder": 5}
 MONITOR_NICE = 5
 #: ``--sched fifo``: SCHED_FIFO priority per node, in the same order
-#: (go2_common.realtime); the monitor and the recorder stay normal processes.  The
+#: (go2_common.realtime); the monitor stays a normal process.  The
 #: bridge stands in for the robot, whose motor loop nothing may delay.  The MPC is
 #: above the policy: its ~1 ms cycle repeats every 2 ms tick, while the 50 Hz policy
 #: has 20 ms; the other way round the policy's inference made 32 % of the MPC outputs
@@ -51,6 +51,10 @@ MONITOR_NICE = 5
 #: estimator -> bridge no longer waits behind the MPC and the monitor (real-time
 #: factor 0.87 -> 1.21, 20 s, ours, on the 2-core development VM).
 FIFO_PRIORITY = {"bridge": 80, "estimator": 70, "ccmpc": 60, "policy": 50}
+#: ... and the bag recorder and this process's monitor below them all but above
+#: normal processes: as normal processes beside a FIFO stack that keeps both cores
+#: busy they fell behind and lost messages (1-3 % of the 500 Hz ones in a bag).
+RECORDER_FIFO_PRIORITY = 40
 
 
 def _repo_root() -> Path:
@@ -146,6 +150,17 @@ def _node_specs(args, controller: str) -> list[NodeSpec]:
     return specs
 
 
+def _monitor_fifo() -> None:
+    """This process (the monitor and its DDS threads) to SCHED_FIFO, after the children
+    were started (they must not inherit it)."""
+    from go2_common.realtime import set_fifo_process  # noqa: PLC0415
+
+    try:
+        set_fifo_process(os.getpid(), RECORDER_FIFO_PRIORITY)
+    except OSError as exc:  # PermissionError included: stay a normal process
+        print(f"bringup: monitor stays at normal priority ({exc})", file=sys.stderr)
+
+
 def fifo_allowed() -> bool:
     """Whether this process may give its children SCHED_FIFO (root or an RTPRIO limit)."""
     if not hasattr(os, "sched_setscheduler"):
@@ -237,7 +252,8 @@ def main(argv: list[str]) -> int:
             topics = ([t.strip() for t in args.record_topics.split(",") if t.strip()]
                       if args.record_topics else ["-a"])
             group.start_command("recorder", ["ros2", "bag", "record", *topics, "-o", bag], env=env,
-                                nice=PROCESS_NICE["recorder"] if scheduling(args) != "none" else 0)
+                                nice=PROCESS_NICE["recorder"] if scheduling(args) == "nice" else 0,
+                                rt_priority=RECORDER_FIFO_PRIORITY if scheduling(args) == "fifo" else None)
         # Realtime: the bridge's clock runs from its start on, so it starts last, once
         # the controller nodes are up (their set-up would otherwise eat into the run,
         # and under SCHED_FIFO the running bridge would slow that set-up down).
@@ -248,8 +264,10 @@ def main(argv: list[str]) -> int:
             for spec in wave:
                 group.start(spec, env=env)
             _wait_for_nodes(monitor, executor, [s.name for s in wave], group, args.start_timeout)
-        if scheduling(args) != "none":
+        if scheduling(args) == "nice":
             os.nice(MONITOR_NICE)  # after the children: they do not inherit it
+        elif scheduling(args) == "fifo":
+            _monitor_fifo()
         wall_start = time.monotonic()
         code = _run(monitor, executor, group, args.duration)
     except LaunchError as exc:

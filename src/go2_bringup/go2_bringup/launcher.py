@@ -18,7 +18,7 @@ import time
 from pathlib import Path
 from typing import TextIO
 
-from go2_common.realtime import RT_PRIORITY_ENV
+from go2_common.realtime import RT_PRIORITY_ENV, set_fifo_process
 
 
 class LaunchError(RuntimeError):
@@ -115,14 +115,25 @@ class ProcessGroup:
             env[RT_PRIORITY_ENV] = str(spec.rt_priority)
         self.start_command(spec.name, node_command(spec), env, nice=spec.nice)
 
-    def start_command(self, name: str, cmd: list[str], env: dict | None = None, nice: int = 0) -> None:
-        """Run ``cmd`` as process ``name`` (log prefix), in its own process group."""
+    def start_command(self, name: str, cmd: list[str], env: dict | None = None, nice: int = 0,
+                      rt_priority: int | None = None) -> None:
+        """Run ``cmd`` as process ``name`` (log prefix), in its own process group.
+
+        ``rt_priority``: SCHED_FIFO from the start, set from here (for a process that
+        does not apply ``GO2_RT_PRIORITY`` itself, e.g. the bag recorder)."""
         proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                                 bufsize=1, env=env, start_new_session=True,
                                 stdin=subprocess.DEVNULL, preexec_fn=PARENT_DEATH_SIGNAL)
         self.procs[name] = proc
         if nice:
             self._set_nice(name, proc.pid, nice)
+        if rt_priority is not None:
+            try:
+                set_fifo_process(proc.pid, rt_priority)
+            except (PermissionError, OSError) as exc:
+                with self._lock:
+                    self._out.write(f"[launcher] cannot give {name} SCHED_FIFO {rt_priority} "
+                                    f"({exc}); it runs at normal priority\n")
         log_file = None
         if self._log_dir is not None:
             self._log_dir.mkdir(parents=True, exist_ok=True)

@@ -49,12 +49,18 @@ def set_fifo_all_threads(priority: int) -> int:
     """Put every thread of this process under SCHED_FIFO at ``priority``; return how many.
 
     Raises PermissionError (no root / CAP_SYS_NICE) or OSError (no such policy)."""
+    return set_fifo_process(os.getpid(), priority)
+
+
+def set_fifo_process(pid: int, priority: int) -> int:
+    """SCHED_FIFO at ``priority`` for every thread of process ``pid`` (threads it starts
+    later inherit it); return how many.  PermissionError / OSError as above."""
     count = 0
-    for tid in sorted(int(t) for t in os.listdir("/proc/self/task")):
+    for tid in sorted(int(t) for t in os.listdir(f"/proc/{pid}/task")):
         try:
             os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority))
         except ProcessLookupError:
-            continue  # a thread that ended meanwhile
+            continue
         count += 1
     return count
 

@@ -15,6 +15,10 @@ handler -- without it the bag is left as after a kill (see below).
 
 Behaviour, and what differs from rosbag2:
 
+* Queue depth: 1000 messages per topic (2 s of a 500 Hz topic), so that a recorder
+  that is briefly starved of CPU -- it runs below the control nodes -- catches up
+  instead of losing messages (a reliable KEEP_LAST reader drops the oldest when full;
+  at depth 100 a lockstep run under SCHED_FIFO lost 1-3 % of /lowstate).
 * ``spin_once`` (lean mode, what ``ros2 bag record`` uses): rclpy's executor costs
   0.2-0.5 ms of Python per message (each ``spin_once`` rebuilds its wait set), which
   at the stack's ~1500 messages/s made the recorder one of its busiest processes.
@@ -212,7 +216,7 @@ class BagRecorder:
                  all_topics: bool = False, storage: str = "mcap", regex: str | None = None,
                  exclude_regex: str | None = None, exclude_topics: Iterable[str] = (),
                  include_hidden_topics: bool = False, discovery_period: float = 0.1,
-                 discovery: bool = True, flush_period: float = 0.5, qos_depth: int = 100,
+                 discovery: bool = True, flush_period: float = 0.5, qos_depth: int = 1000,
                  compression_mode: str = "none", compression_format: str = "zstd",
                  log: Callable[[str], None] | None = None) -> None:
         self.node = node
