@@ -51,9 +51,12 @@ MONITOR_NICE = 5
 #: estimator -> bridge no longer waits behind the MPC and the monitor (real-time
 #: factor 0.87 -> 1.21, 20 s, ours, on the 2-core development VM).
 FIFO_PRIORITY = {"bridge": 80, "estimator": 70, "ccmpc": 60, "policy": 50}
-#: ... and the bag recorder and this process's monitor below them all but above
-#: normal processes: as normal processes beside a FIFO stack that keeps both cores
-#: busy they fell behind and lost messages (1-3 % of the 500 Hz ones in a bag).
+#: ... and the bag recorder below them all but above normal processes: as a normal
+#: process beside a FIFO stack that keeps both cores busy (lockstep) it fell behind
+#: and lost messages (1-3 % of the 500 Hz ones in a bag).  In lockstep the monitor
+#: runs there too; in realtime the paced stack leaves it enough CPU as a normal
+#: process, and every FIFO task counts towards the kernel's RT throttling (95 % of
+#: the CPU), which, once hit, stalls the MPC for tens of ms (seen: "MPC output stale").
 RECORDER_FIFO_PRIORITY = 40
 
 
@@ -264,10 +267,10 @@ def main(argv: list[str]) -> int:
             for spec in wave:
                 group.start(spec, env=env)
             _wait_for_nodes(monitor, executor, [s.name for s in wave], group, args.start_timeout)
-        if scheduling(args) == "nice":
-            os.nice(MONITOR_NICE)  # after the children: they do not inherit it
-        elif scheduling(args) == "fifo":
+        if scheduling(args) == "fifo" and args.mode == "lockstep":
             _monitor_fifo()
+        elif scheduling(args) != "none":
+            os.nice(MONITOR_NICE)  # after the children: they do not inherit it
         wall_start = time.monotonic()
         code = _run(monitor, executor, group, args.duration)
     except LaunchError as exc:

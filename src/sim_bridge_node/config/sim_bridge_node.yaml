@@ -14,5 +14,5 @@ sim_bridge:
     realtime_factor: 1.0
     duration_s: 0.0           # sim s; 0 = run until shut down
     ground_truth_every: 5     # ticks between /sim/ground_truth messages (5 = 100 Hz, what the monitor samples)
-    clock_every: 1            # ticks between /clock messages (1 = 500 Hz)
+    clock_every: 5            # ticks between /clock messages (5 = 100 Hz: ROS time in 10 ms steps; every node receives /clock, so 500 Hz cost ~5 % of a core)
     render_path: ""           # mp4 path; needs MUJOCO_GL=osmesa
