@@ -50,6 +50,9 @@ class CcmpcNode(TickNode):
         self._pub = self.create_publisher(MpcOutput, "/ccmpc/output", CONTROL_QOS)
         self.create_decoded_subscription(EstimatedState, "/state_estimate", decode_estimated_state,
                                          self._on_estimate, CONTROL_QOS)
+        # Both inputs wake the node.  (Waking on the estimate alone, with /lowstate passive,
+        # made lockstep 4x slower: under SCHED_FIFO the LowState of tick k often reached
+        # this node after its estimate, and the solve of k then waited for the next wake.)
         self.create_decoded_subscription(LowState, "/lowstate", decode_lowstate, self._on_lowstate,
                                          CONTROL_QOS)
         self.create_subscription(Twist, "/cmd_vel", self._on_cmd_vel, COMMAND_QOS)

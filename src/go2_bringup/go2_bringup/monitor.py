@@ -64,14 +64,15 @@ class RunMonitor(TickNode):
                                       raw=True)
         # The rates are counted from these, so a monitor that falls behind on a busy
         # machine must catch up rather than lose messages: a deep queue (2 s at 500 Hz).
+        # Passive (tick_node): drained whenever ground truth (100 Hz) wakes the monitor,
+        # instead of ~1500 wake-ups a second.
         counted = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                              history=HistoryPolicy.KEEP_LAST, durability=DurabilityPolicy.VOLATILE)
-        self.create_tick_subscription(MpcOutput, "/ccmpc/output", self._on_mpc, counted, raw=True)
-        self.create_tick_subscription(LowCmd, "/lowcmd", self._on_lowcmd, counted, raw=True)
-        self.create_tick_subscription(PolicyAction, "/policy/action", self._on_policy, counted,
-                                      raw=True)
-        self.create_tick_subscription(EstimatedState, "/state_estimate", self._on_estimate, counted,
-                                      raw=True)
+        for msg_type, topic, handler in ((MpcOutput, "/ccmpc/output", self._on_mpc),
+                                         (LowCmd, "/lowcmd", self._on_lowcmd),
+                                         (PolicyAction, "/policy/action", self._on_policy),
+                                         (EstimatedState, "/state_estimate", self._on_estimate)):
+            self.create_tick_subscription(msg_type, topic, handler, counted, raw=True, wakes=False)
         self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 10)
         self.create_subscription(String, "/controller/status", self._on_status, LATCHED_QOS)
 

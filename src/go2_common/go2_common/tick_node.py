@@ -36,10 +36,12 @@ except ImportError:  # pragma: no cover - depends on the rclpy build
 
 
 class _TickSubscription:
-    __slots__ = ("subscription", "msg_type", "raw", "handler")
+    __slots__ = ("subscription", "msg_type", "raw", "handler", "wakes")
 
-    def __init__(self, subscription, msg_type, raw: bool, handler: Callable[[Any], None]) -> None:
+    def __init__(self, subscription, msg_type, raw: bool, handler: Callable[[Any], None],
+                 wakes: bool) -> None:
         self.subscription, self.msg_type, self.raw, self.handler = subscription, msg_type, raw, handler
+        self.wakes = wakes
 
 
 class TickNode(Node):
@@ -56,16 +58,23 @@ class TickNode(Node):
         self.undecodable: collections.Counter = collections.Counter()
 
     def create_tick_subscription(self, msg_type, topic: str, handler: Callable[[Any], None], qos,
-                                 raw: bool = False):
-        """Subscribe ``topic``; ``handler`` gets the message (bytes when ``raw``) in ``spin_ticks``."""
+                                 raw: bool = False, wakes: bool = True):
+        """Subscribe ``topic``; ``handler`` gets the message (bytes when ``raw``) in ``spin_ticks``.
+
+        ``wakes=False``: a *passive* subscription -- not in the wait set, its queue is
+        drained (before the waking ones' messages are handled) whenever ``spin_ticks``
+        returns from its wait.  For a topic whose messages come before the one that
+        triggers the work (the MPC's /lowstate before /state_estimate of the same
+        tick): one wake-up per tick instead of two, each ~0.1 ms of Python.  Its
+        queue must hold what arrives between two wake-ups."""
         sub = self.create_subscription(msg_type, topic, handler, qos, raw=raw)
-        self._tick_subs.append(_TickSubscription(sub, msg_type, raw, handler))
+        self._tick_subs.append(_TickSubscription(sub, msg_type, raw, handler, wakes))
         self._tick_sub_ids.add(id(sub))
         self._waitset = None  # rebuilt with the new size on the next wait
         return sub
 
     def create_decoded_subscription(self, msg_type, topic: str, decode: Callable[[bytes], Any],
-                                    handler: Callable[[Any], None], qos):
+                                    handler: Callable[[Any], None], qos, wakes: bool = True):
         """A raw tick subscription whose bytes ``decode`` (e.g. ``fast_cdr.decode_lowstate``)
         turns into a record for ``handler``.  A message that does not decode (``ValueError``,
         which ``fast_cdr.CdrLayoutError`` is) is counted in ``undecodable`` and logged."""
@@ -80,7 +89,7 @@ class TickNode(Node):
                 return
             handler(record)
 
-        return self.create_tick_subscription(msg_type, topic, on_raw, qos, raw=True)
+        return self.create_tick_subscription(msg_type, topic, on_raw, qos, raw=True, wakes=wakes)
 
     @property
     def subscriptions(self):
@@ -101,31 +110,39 @@ class TickNode(Node):
                 raise ValueError("spin_ticks needs the executor when the lean wait path is missing")
             executor.spin_once(timeout_sec=timeout_s)
             return 1
+        waking = [t for t in self._tick_subs if t.wakes]
+        passive = [t for t in self._tick_subs if not t.wakes]
+        if not waking:
+            raise ValueError("spin_ticks needs at least one waking tick subscription")
         if self._waitset is None:
             with self.context.handle:
-                self._waitset = _rclpy.WaitSet(len(self._tick_subs), 0, 0, 0, 0, 0, self.context.handle)
+                self._waitset = _rclpy.WaitSet(len(waking), 0, 0, 0, 0, 0, self.context.handle)
         waitset = self._waitset
         with contextlib.ExitStack() as stack:
             waitset.clear_entities()
             for tick_sub in self._tick_subs:
                 stack.enter_context(tick_sub.subscription.handle)
+            for tick_sub in waking:
                 waitset.add_subscription(tick_sub.subscription.handle)
             waitset.wait(max(0, int(timeout_s * 1e9)))
             ready = waitset.get_ready_entities("subscription")
-            handled = 0
-            if not ready:
-                return 0
-            for tick_sub in self._tick_subs:
-                handle = tick_sub.subscription.handle
-                if handle.pointer not in ready:
-                    continue
-                while True:
-                    taken = handle.take_message(tick_sub.msg_type, tick_sub.raw)
-                    if taken is None:
-                        break
-                    handled += 1
-                    tick_sub.handler(taken[0])
+            # Passive queues first: their messages come before the waking ones'.
+            handled = sum(self._drain(t) for t in passive)
+            for tick_sub in waking:
+                if tick_sub.subscription.handle.pointer in ready:
+                    handled += self._drain(tick_sub)
         return handled
+
+    @staticmethod
+    def _drain(tick_sub: _TickSubscription) -> int:
+        """Take and handle every queued message of ``tick_sub``; return how many."""
+        handle, count = tick_sub.subscription.handle, 0
+        while True:
+            taken = handle.take_message(tick_sub.msg_type, tick_sub.raw)
+            if taken is None:
+                return count
+            count += 1
+            tick_sub.handler(taken[0])
 
     def spin_others(self, executor: Executor, period_s: float = 0.1) -> None:
         """Serve services, parameters and non-tick subscriptions: one ready callback per ``period_s``.

@@ -88,6 +88,8 @@ class PolicyNode(TickNode):
                                          CONTROL_QOS)
         # 500 Hz MPC outputs, of which one in policy_period_ticks is used: kept raw (the tick
         # read after the header and length checks of decode_mpc_output) and decoded when used.
+        # Both inputs wake the node: with /ccmpc/output passive (tick_node), lockstep ran
+        # 3x slower (the MPC output of k - 2 often comes after the LowState of k).
         self.create_decoded_subscription(MpcOutput, "/ccmpc/output", _peek_mpc_output, self._on_mpc,
                                          CONTROL_QOS)
         self.create_subscription(Twist, "/cmd_vel", self._on_cmd_vel, COMMAND_QOS)
