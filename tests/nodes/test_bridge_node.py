@@ -108,6 +108,27 @@ def test_lockstep_waits_for_the_command_of_each_tick(tmp_path, ros_context):
     assert [s.tick for s in client.states] == [0]
 
 
+def test_lockstep_gives_up_when_the_stack_stops_answering(tmp_path, ros_context):
+    # Answer ticks 0..49, then fall silent: after 5 timeouts of 0.2 s in a row the bridge
+    # must exit with code 3 (not crawl on at one tick per timeout).
+    params = {"initial_pose": "standing", "lockstep_timeout_s": 0.2,
+              "lockstep_max_consecutive_timeouts": 5}
+    bridge = NodeProcess("sim_bridge_node", "sim_bridge_node", params, tmp_path / "bridge.log")
+    client = BridgeClient(lambda s: stand_command() if s.tick < 50 else None)
+    executor = SingleThreadedExecutor()
+    executor.add_node(client)
+    try:
+        assert spin_until(client, lambda: bridge.proc.poll() is not None, 30.0, executor), \
+            bridge.log()[-2000:]
+    finally:
+        code = bridge.stop()
+        client.destroy_node()
+    assert code == 3, bridge.log()[-2000:]
+    assert "stopped answering" in bridge.log()
+    # Ticks 0..49 answered, then 5 stepped on the held command, then the exit.
+    assert [s.tick for s in client.states] == list(range(50 + 5))
+
+
 def test_stand_hold_through_ros_and_lockstep_determinism(tmp_path, ros_context):
     # The bridge stops after 3.2 s (1600 ticks); ground truth is a stream (the test may
     # join a little late or drop a sample under load), so compare the ticks both runs saw.

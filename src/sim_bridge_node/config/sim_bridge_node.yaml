@@ -11,6 +11,7 @@ sim_bridge:
     command_timeout_s: 0.1    # sim s without /lowcmd -> damping (0: never)
     damping_kd: 5.0
     lockstep_timeout_s: 2.0   # wall s to wait for a tick's /lowcmd before stepping anyway
+    lockstep_max_consecutive_timeouts: 10   # that many in a row: the stack stopped answering, exit 3 (0: never)
     realtime_factor: 1.0
     duration_s: 0.0           # sim s; 0 = run until shut down
     ground_truth_every: 5     # ticks between /sim/ground_truth messages (5 = 100 Hz, what the monitor samples)

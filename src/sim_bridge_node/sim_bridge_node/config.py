@@ -45,6 +45,11 @@ class BridgeConfig:
     #: Lockstep: wall time to wait for the /lowcmd of a tick before reporting the
     #: timeout and stepping with the held command, s.
     lockstep_timeout_s: float = 2.0
+    #: Lockstep: after this many ticks in a row without their /lowcmd the stack is taken
+    #: to have stopped answering (a node hung or gone): the bridge logs it and exits
+    #: with code 3, so a run fails in seconds instead of crawling on at one tick per
+    #: ``lockstep_timeout_s`` (0: never give up).
+    lockstep_max_consecutive_timeouts: int = 10
     #: Lockstep: before the first /lowcmd arrives the bridge republishes tick 0 at this
     #: wall period (discovery), s; it never steps before a controller answers.
     startup_republish_s: float = 0.5
@@ -74,6 +79,8 @@ class BridgeConfig:
         for name in ("command_timeout_s", "duration_s"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name} must be >= 0 (0 = off), got {getattr(self, name)}")
+        if self.lockstep_max_consecutive_timeouts < 0:
+            raise ValueError("lockstep_max_consecutive_timeouts must be >= 0 (0 = never)")
         if self.ground_truth_every < 1:
             raise ValueError("ground_truth_every must be >= 1")
         if self.clock_every < 1:

@@ -38,6 +38,9 @@ from go2_msgs.msg import LowCmd, LowState
 from go2_msgs.srv import ApplyPush, SetFriction, SetPayload
 from nav_msgs.msg import Odometry
 from sim_bridge_node.config import BridgeConfig, simulator_config
+
+#: Exit code of a lockstep run given up because the stack stopped answering.
+STALLED_EXIT_CODE = 3
 from sim_bridge_node.simulator import Go2Simulator, scenario_events
 
 #: Keep at most this many future/unused commands (a misbehaving publisher cannot grow memory).
@@ -70,6 +73,7 @@ class SimBridgeNode(TickNode):
         self._latest_command_tick = -1
         self.stats = {"lockstep_timeouts": 0, "late_commands": 0, "overruns": 0,
                       "stale_commands_dropped": 0}
+        self._timeouts_in_a_row = 0
         self._video = None
         if self.cfg.render_path:
             from sim_bridge_node.video import FollowCameraVideo  # noqa: PLC0415 (needs GL)
@@ -238,12 +242,20 @@ class SimBridgeNode(TickNode):
             remaining = deadline - time.monotonic()
             if remaining <= 0:
                 self.stats["lockstep_timeouts"] += 1
+                self._timeouts_in_a_row += 1
                 self.get_logger().warn(
                     f"no /lowcmd for tick {tick} within {self.cfg.lockstep_timeout_s} s; stepping "
                     f"with the held command (timeouts: {self.stats['lockstep_timeouts']})",
                     throttle_duration_sec=1.0)
+                limit = self.cfg.lockstep_max_consecutive_timeouts
+                if limit and self._timeouts_in_a_row >= limit:
+                    self.get_logger().error(
+                        f"{self._timeouts_in_a_row} ticks in a row without their /lowcmd: the stack "
+                        f"stopped answering (a node hung or exited); stopping the simulation")
+                    raise SystemExit(STALLED_EXIT_CODE)
                 return
             self.spin_ticks(min(remaining, 0.1), executor)
+        self._timeouts_in_a_row = 0
 
     def _realtime_wait(self, executor, deadline: float) -> None:
         now = time.monotonic()
