@@ -108,6 +108,18 @@ def test_lockstep_waits_for_the_command_of_each_tick(tmp_path, ros_context):
     assert [s.tick for s in client.states] == [0]
 
 
+def test_a_repeated_answer_is_a_duplicate_not_a_stale_command(tmp_path, ros_context):
+    # Every tick answered twice (as the LLC answers a republished tick 0 again): the
+    # second copy often arrives after the bridge stepped.  That must not count as a
+    # stale command, which the experiment runner takes for a disturbed run.
+    client, _ = _run(tmp_path, lambda s: [stand_command(), stand_command()],
+                     {"initial_pose": "standing"},
+                     until=lambda c: int(c.diagnostics.get("tick", 0)) > 1000, timeout=60.0)
+    diag = client.diagnostics
+    assert diag["stale_commands_dropped"] == "0", diag
+    assert int(diag["duplicate_commands"]) > 0, diag
+
+
 def test_lockstep_gives_up_when_the_stack_stops_answering(tmp_path, ros_context):
     # Answer ticks 0..49, then fall silent: after 5 timeouts of 0.2 s in a row the bridge
     # must exit with code 3 (not crawl on at one tick per timeout).

@@ -17,6 +17,7 @@ command, counting late commands and overruns.
 
 from __future__ import annotations
 
+import collections
 import math
 import time
 
@@ -72,7 +73,10 @@ class SimBridgeNode(TickNode):
         self._commands: dict[int, object] = {}  # tick -> MotorCommand
         self._latest_command_tick = -1
         self.stats = {"lockstep_timeouts": 0, "late_commands": 0, "overruns": 0,
-                      "stale_commands_dropped": 0}
+                      "stale_commands_dropped": 0, "duplicate_commands": 0}
+        #: Ticks whose command was applied, newest last (to tell a repeated answer from a
+        #: late one: the LLC answers tick 0 again when a republished tick 0 reaches it).
+        self._applied_ticks: collections.deque[int] = collections.deque(maxlen=64)
         self._timeouts_in_a_row = 0
         self._video = None
         if self.cfg.render_path:
@@ -87,6 +91,9 @@ class SimBridgeNode(TickNode):
 
     def _on_lowcmd(self, cmd) -> None:
         if cmd.tick < self.sim.tick:
+            if cmd.tick in self._applied_ticks:
+                self.stats["duplicate_commands"] += 1  # answered already: harmless
+                return
             # In lockstep an answer to an old tick is useless; in realtime it is late.
             self.stats["stale_commands_dropped"] += 1
             return
@@ -208,6 +215,7 @@ class SimBridgeNode(TickNode):
                 cmd = self._take_latest_command()
             if cmd is not None:
                 self._apply_command(cmd)
+                self._applied_ticks.append(cmd.tick)
             self._step()
             self.spin_others(executor)
             now = time.monotonic()
