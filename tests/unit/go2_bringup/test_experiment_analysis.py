@@ -104,3 +104,13 @@ def test_mean_std_ignores_missing_values():
     assert R.mean_std([1.0, None, 3.0, float("nan")]) == (2.0, 1.0)
     assert R.mean_std([None]) is None
     assert R.fmt(None) == "/"
+
+
+def test_tracking_rows_count_the_trials_that_ran():
+    recs = [_rec("tracking", "ours", "flat", None, 0, False, rmse_vx=0.050, rmse_vy=0.06, rmse_wz=0.10),
+            _rec("tracking", "ours", "flat", None, 1, False, rmse_vx=0.054, rmse_vy=0.06, rmse_wz=0.10),
+            {**_rec("tracking", "ours", "flat", None, 2, False), "status": "error", "error": "stalled"}]
+    (row,) = R.tracking_rows(recs)
+    assert row["trials"] == 2 and row["errors"] == 1 and row["falls"] == 0
+    # mean 0.052, population std 0.002, shown with three digits
+    assert "| Ours | 2 | 0 | 0.052 ± 0.002 |" in R.markdown_table("tracking", recs)

@@ -98,7 +98,7 @@ def tracking_rows(records: list[dict]) -> list[dict]:
     for c in _controllers(records):
         rs = [r for r in records if r["spec"]["controller"] == c]
         ok = _ok(rs)
-        rows.append({"controller": c, "trials": len(rs), "errors": len(rs) - len(ok),
+        rows.append({"controller": c, "trials": len(ok), "errors": len(rs) - len(ok),
                      "falls": sum(bool(r["fell"]) for r in ok),
                      "rmse_vx": mean_std(r["rmse_vx"] for r in ok),
                      "rmse_vy": mean_std(r["rmse_vy"] for r in ok),
@@ -116,7 +116,7 @@ def push_rows(records: list[dict]) -> list[dict]:
                 continue
             ok = _ok(rs)
             forces = [r.get("max_force_n") for r in ok]
-            rows.append({"direction": d, "controller": c, "trials": len(rs), "errors": len(rs) - len(ok),
+            rows.append({"direction": d, "controller": c, "trials": len(ok), "errors": len(rs) - len(ok),
                          "max_force": mean_std(forces),
                          "max_force_min": min((f for f in forces if f is not None), default=None),
                          "rmse": mean_std(r.get("planar_rmse") for r in ok)})
@@ -193,8 +193,9 @@ def markdown_table(experiment: str, records: list[dict]) -> str:
         lines += ["| Method | Trials | Falls | RMSE v_x (m/s) | RMSE v_y (m/s) | RMSE ω_z (rad/s) |",
                   "| --- | --- | --- | --- | --- | --- |"]
         for r in tracking_rows(records):
+            # Three digits: repeats differ only by sensor noise, by a few mm/s.
             lines.append(f"| {LABELS.get(r['controller'], r['controller'])} | {r['trials']} | {r['falls']} | "
-                         f"{fmt(r['rmse_vx'])} | {fmt(r['rmse_vy'])} | {fmt(r['rmse_wz'])} |")
+                         f"{fmt(r['rmse_vx'], 3)} | {fmt(r['rmse_vy'], 3)} | {fmt(r['rmse_wz'], 3)} |")
     elif experiment == "push":
         lines += ["| Direction (x, y) | Method | Trials | Max. force (N) | RMSE (m/s) |",
                   "| --- | --- | --- | --- | --- |"]
