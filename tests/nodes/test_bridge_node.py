@@ -196,7 +196,8 @@ def test_command_timeout_puts_the_motors_in_damping(tmp_path, ros_context):
     # Answer 200 ticks, then go silent: after lockstep timeouts (0.05 s wall each) the
     # bridge steps with the held command and, after command_timeout_s of sim time, damps.
     client, _ = _run(tmp_path, lambda s: stand_command() if s.tick < 200 else None,
-                     {"initial_pose": "standing", "lockstep_timeout_s": 0.02, "command_timeout_s": 0.1},
+                     {"initial_pose": "standing", "lockstep_timeout_s": 0.02, "command_timeout_s": 0.1,
+                      "lockstep_max_consecutive_timeouts": 0},
                      until=lambda c: c.diagnostics.get("damping") == "1", timeout=60.0)
     assert int(client.diagnostics["command_timeouts"]) >= 1
     assert int(client.diagnostics["lockstep_timeouts"]) >= 50

@@ -51,13 +51,19 @@ MONITOR_NICE = 5
 #: estimator -> bridge no longer waits behind the MPC and the monitor (real-time
 #: factor 0.87 -> 1.21, 20 s, ours, on the 2-core development VM).
 FIFO_PRIORITY = {"bridge": 80, "estimator": 70, "ccmpc": 60, "policy": 50}
-#: ... and the bag recorder below them all but above normal processes: as a normal
-#: process beside a FIFO stack that keeps both cores busy (lockstep) it fell behind
-#: and lost messages (1-3 % of the 500 Hz ones in a bag).  In lockstep the monitor
-#: runs there too; in realtime the paced stack leaves it enough CPU as a normal
-#: process, and every FIFO task counts towards the kernel's RT throttling (95 % of
-#: the CPU), which, once hit, stalls the MPC for tens of ms (seen: "MPC output stale").
+#: Realtime: the bag recorder runs below them all but above normal processes (as a
+#: normal process it fell behind); the monitor stays a normal process, as every FIFO
+#: task counts towards the kernel's RT throttling (95 % of the CPU), which, once hit,
+#: stalled the MPC for tens of ms (seen: "MPC output stale").
 RECORDER_FIFO_PRIORITY = 40
+#: Lockstep: the observers (recorder, monitor) run *above* the stack instead.  A
+#: lockstep stack under SCHED_FIFO keeps both cores busy, and an observer below it
+#: fell up to ~0.5 s behind, so that a publisher's reliable 20-message history
+#: overwrote samples it had not taken yet (a reduced trial counted 450 MPC outputs a
+#: second instead of 500) and the end of a run was lost when the bridge exited.
+#: Their work is small; above the stack they never lag, and lockstep results do not
+#: depend on timing.
+OBSERVER_FIFO_PRIORITY_LOCKSTEP = 85
 
 
 def _repo_root() -> Path:
@@ -159,7 +165,7 @@ def _monitor_fifo() -> None:
     from go2_common.realtime import set_fifo_process  # noqa: PLC0415
 
     try:
-        set_fifo_process(os.getpid(), RECORDER_FIFO_PRIORITY)
+        set_fifo_process(os.getpid(), OBSERVER_FIFO_PRIORITY_LOCKSTEP)
     except OSError as exc:  # PermissionError included: stay a normal process
         print(f"bringup: monitor stays at normal priority ({exc})", file=sys.stderr)
 
@@ -256,7 +262,9 @@ def main(argv: list[str]) -> int:
                       if args.record_topics else ["-a"])
             group.start_command("recorder", ["ros2", "bag", "record", *topics, "-o", bag], env=env,
                                 nice=PROCESS_NICE["recorder"] if scheduling(args) == "nice" else 0,
-                                rt_priority=RECORDER_FIFO_PRIORITY if scheduling(args) == "fifo" else None)
+                                rt_priority=(None if scheduling(args) != "fifo" else
+                                             OBSERVER_FIFO_PRIORITY_LOCKSTEP if args.mode == "lockstep"
+                                             else RECORDER_FIFO_PRIORITY))
         # Realtime: the bridge's clock runs from its start on, so it starts last, once
         # the controller nodes are up (their set-up would otherwise eat into the run,
         # and under SCHED_FIFO the running bridge would slow that set-up down).
