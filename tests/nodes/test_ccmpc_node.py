@@ -7,6 +7,8 @@ tick), then garbage, and reads /ccmpc/output.
 
 from __future__ import annotations
 
+import contextlib
+
 import numpy as np
 import pytest
 
@@ -84,9 +86,11 @@ class MpcClient(TickNode):
         self._cmd.publish(msg)
 
 
-def test_outputs_per_tick_forces_and_bad_input(tmp_path):
+@contextlib.contextmanager
+def _mpc_node(tmp_path, params: dict):
+    """The ccmpc node (own process) and a client that has had the output of tick 0."""
     rclpy.init()
-    node = NodeProcess("ccmpc_node", "ccmpc_node", {}, tmp_path / "ccmpc.log")
+    node = NodeProcess("ccmpc_node", "ccmpc_node", params, tmp_path / "ccmpc.log")
     client = MpcClient()
     executor = SingleThreadedExecutor()
     executor.add_node(client)
@@ -94,6 +98,15 @@ def test_outputs_per_tick_forces_and_bad_input(tmp_path):
         # Discovery: resend tick 0 until the first output comes back.
         assert spin_until(client, lambda: (client.send(0) or True) and 0 in client.outputs, 30.0,
                           executor), node.log()[-3000:]
+        yield node, client, executor
+    finally:
+        node.stop()
+        client.destroy_node()
+        rclpy.shutdown()
+
+
+def test_outputs_per_tick_forces_and_bad_input(tmp_path):
+    with _mpc_node(tmp_path, {}) as (node, client, executor):
         for tick in range(1, 200):
             client.send(tick)
             assert spin_until(client, lambda: tick in client.outputs, 10.0, executor), node.log()[-2000:]
@@ -107,10 +120,6 @@ def test_outputs_per_tick_forces_and_bad_input(tmp_path):
             client.send(tick)
             assert spin_until(client, lambda: tick in client.outputs, 10.0, executor)
         assert node.proc.poll() is None, node.log()[-2000:]
-    finally:
-        node.stop()
-        client.destroy_node()
-        rclpy.shutdown()
 
     # The monitor's partial read of the raw message agrees with the full decoding.
     for fast, full in client.status_reads:
@@ -137,22 +146,11 @@ def test_realtime_skips_a_backlog_to_the_newest_tick(tmp_path):
     """40 ticks arrive faster than the MPC can solve them (~1 ms each): in realtime mode it
     must solve the newest tick waiting, not work through the queue in order -- which is
     what it did before, falling further behind each tick on a loaded machine."""
-    rclpy.init()
-    node = NodeProcess("ccmpc_node", "ccmpc_node", {"mode": "realtime"}, tmp_path / "ccmpc.log")
-    client = MpcClient()
-    executor = SingleThreadedExecutor()
-    executor.add_node(client)
-    try:
-        assert spin_until(client, lambda: (client.send(0) or True) and 0 in client.outputs, 30.0,
-                          executor), node.log()[-3000:]
-        burst = range(1, 41)
+    burst = range(1, 41)
+    with _mpc_node(tmp_path, {"mode": "realtime"}) as (node, client, executor):
         for tick in burst:
             client.send(tick)
         assert spin_until(client, lambda: burst[-1] in client.outputs, 10.0, executor), node.log()[-2000:]
-    finally:
-        node.stop()
-        client.destroy_node()
-        rclpy.shutdown()
     solved = [t for t in burst if t in client.outputs]
     assert len(solved) < len(burst) // 2, solved
     assert "skipped_ticks" in node.log() and "'skipped_ticks': 0," not in node.log(), node.log()[-1000:]
