@@ -130,7 +130,7 @@ class ProcessGroup:
         if rt_priority is not None:
             try:
                 set_fifo_process(proc.pid, rt_priority)
-            except (PermissionError, OSError) as exc:
+            except OSError as exc:  # PermissionError included
                 with self._lock:
                     self._out.write(f"[launcher] cannot give {name} SCHED_FIFO {rt_priority} "
                                     f"({exc}); it runs at normal priority\n")

@@ -45,16 +45,11 @@ def parse_priority(text: str | None) -> int | None:
     return priority
 
 
-def set_fifo_all_threads(priority: int) -> int:
-    """Put every thread of this process under SCHED_FIFO at ``priority``; return how many.
-
-    Raises PermissionError (no root / CAP_SYS_NICE) or OSError (no such policy)."""
-    return set_fifo_process(os.getpid(), priority)
-
-
 def set_fifo_process(pid: int, priority: int) -> int:
     """SCHED_FIFO at ``priority`` for every thread of process ``pid`` (threads it starts
-    later inherit it); return how many.  PermissionError / OSError as above."""
+    later inherit it); return how many.
+
+    Raises PermissionError (no root / CAP_SYS_NICE) or OSError (no such policy)."""
     count = 0
     for tid in sorted(int(t) for t in os.listdir(f"/proc/{pid}/task")):
         try:
@@ -83,7 +78,7 @@ def apply_from_env(log: Callable[[str], None], warn: Callable[[str], None],
         warn(f"{RT_PRIORITY_ENV}: SCHED_FIFO is not available on this OS; running at normal priority")
         return None
     try:
-        threads = set_fifo_all_threads(priority)
+        threads = set_fifo_process(os.getpid(), priority)
     except PermissionError:
         warn(f"{RT_PRIORITY_ENV}={priority}: SCHED_FIFO needs root or CAP_SYS_NICE; "
              "running at normal priority")

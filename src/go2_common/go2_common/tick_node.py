@@ -52,6 +52,8 @@ class TickNode(Node):
         self._tick_subs: list[_TickSubscription] = []
         self._tick_sub_ids: set[int] = set()
         self._waitset = None
+        self._waking: list[_TickSubscription] = []
+        self._passive: list[_TickSubscription] = []
         self.lean_wait = _HAVE_WAITSET
         self._last_other_spin = 0.0
         #: Messages that could not be decoded, per topic (create_decoded_subscription).
@@ -110,13 +112,14 @@ class TickNode(Node):
                 raise ValueError("spin_ticks needs the executor when the lean wait path is missing")
             executor.spin_once(timeout_sec=timeout_s)
             return 1
-        waking = [t for t in self._tick_subs if t.wakes]
-        passive = [t for t in self._tick_subs if not t.wakes]
-        if not waking:
-            raise ValueError("spin_ticks needs at least one waking tick subscription")
-        if self._waitset is None:
+        if self._waitset is None:  # (re)built after a subscription was added
+            self._waking = [t for t in self._tick_subs if t.wakes]
+            self._passive = [t for t in self._tick_subs if not t.wakes]
+            if not self._waking:
+                raise ValueError("spin_ticks needs at least one waking tick subscription")
             with self.context.handle:
-                self._waitset = _rclpy.WaitSet(len(waking), 0, 0, 0, 0, 0, self.context.handle)
+                self._waitset = _rclpy.WaitSet(len(self._waking), 0, 0, 0, 0, 0, self.context.handle)
+        waking, passive = self._waking, self._passive
         waitset = self._waitset
         with contextlib.ExitStack() as stack:
             waitset.clear_entities()

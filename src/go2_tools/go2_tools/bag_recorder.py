@@ -53,6 +53,7 @@ Behaviour, and what differs from rosbag2:
 
 from __future__ import annotations
 
+import contextlib
 import re
 import threading
 import time
@@ -247,8 +248,6 @@ class BagRecorder:
         self._lean = False
         self._waitset = None
         self._waitset_size = -1
-        self._raw_types: dict[str, type] = {}
-        self._writers: dict[str, Callable[[bytes], None]] = {}
         self._next_discovery = self._next_flush = 0.0
 
     @staticmethod
@@ -332,8 +331,6 @@ class BagRecorder:
         return self._wait_and_take(subs, timeout_s)
 
     def _wait_and_take(self, subs, timeout_s: float) -> int:
-        import contextlib  # noqa: PLC0415
-
         if self._waitset is None or self._waitset_size != len(subs):
             with self.node.context.handle:
                 self._waitset = _rclpy.WaitSet(len(subs), 0, 0, 0, 0, 0, self.node.context.handle)
@@ -347,15 +344,14 @@ class BagRecorder:
                 waitset.add_subscription(sub.handle)
             waitset.wait(max(0, int(timeout_s * 1e9)))
             ready = waitset.get_ready_entities("subscription")
-            for topic, sub in subs:
+            for _topic, sub in subs:
                 if sub.handle.pointer not in ready:
                     continue
-                write = self._writers[topic]
                 while True:
-                    taken = sub.handle.take_message(self._raw_types[topic], True)
+                    taken = sub.handle.take_message(sub.msg_type, True)
                     if taken is None:
                         break
-                    write(taken[0])
+                    sub.callback(taken[0])
                     taken_count += 1
         return taken_count
 
@@ -435,8 +431,6 @@ class BagRecorder:
                 return
             writer.write(_topic, stamp, data)
 
-        self._raw_types[topic] = cls
-        self._writers[topic] = callback
         self._subscriptions[topic] = self.node.create_subscription(cls, topic, callback, qos,
                                                                    raw=True)
         self._log(f"Subscribed to topic '{topic}'")

@@ -39,10 +39,10 @@ from go2_msgs.msg import LowCmd, LowState
 from go2_msgs.srv import ApplyPush, SetFriction, SetPayload
 from nav_msgs.msg import Odometry
 from sim_bridge_node.config import BridgeConfig, simulator_config
+from sim_bridge_node.simulator import Go2Simulator, scenario_events
 
 #: Exit code of a lockstep run given up because the stack stopped answering.
 STALLED_EXIT_CODE = 3
-from sim_bridge_node.simulator import Go2Simulator, scenario_events
 
 #: Keep at most this many future/unused commands (a misbehaving publisher cannot grow memory).
 _MAX_PENDING_COMMANDS = 64
