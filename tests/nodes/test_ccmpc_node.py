@@ -151,6 +151,9 @@ def test_realtime_skips_a_backlog_to_the_newest_tick(tmp_path):
         for tick in burst:
             client.send(tick)
         assert spin_until(client, lambda: burst[-1] in client.outputs, 10.0, executor), node.log()[-2000:]
+    # How many are skipped depends on how fast this process publishes against how fast the
+    # node solves (idle: 9-12 of 40 solved; on a loaded CI machine 20, the sender being slow),
+    # so the test asks only that some were skipped and the newest one solved.
     solved = [t for t in burst if t in client.outputs]
-    assert len(solved) < len(burst) // 2, solved
+    assert len(solved) < len(burst) and solved[-1] == burst[-1], solved
     assert "skipped_ticks" in node.log() and "'skipped_ticks': 0," not in node.log(), node.log()[-1000:]
