@@ -69,7 +69,7 @@ def _records(rng: np.random.Generator) -> dict:
             linear_velocity_world=n(size=3), linear_velocity_body=n(size=3),
             angular_velocity_body=n(size=3), angular_velocity_world=n(size=3),
             foot_positions_world=n(size=(4, 3)), contact_probability=rng.uniform(0, 1, 4),
-            covariance_diagonal=rng.uniform(0, 1e-3, 18)),
+            covariance_diagonal=rng.uniform(0, 1e-3, 18), joint_positions=n(size=12)),
         "PolicyAction": PolicyActionData(tick=123450, stamp=246.9, action=n(size=12),
                                          inference_time_ms=0.6),
     }

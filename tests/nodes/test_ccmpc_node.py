@@ -1,8 +1,8 @@
 """ccmpc_node over real DDS: one output per tick, forces that carry the robot, bad input survived.
 
-The test feeds the node what the bridge and the estimator would send for a
-robot standing still at the default pose (LowState + EstimatedState of each
-tick), then garbage, and reads /ccmpc/output.
+The test feeds the node what the estimator would send for a robot standing still
+at the default pose (the EstimatedState of each tick, with its measured joint
+angles), then garbage, and reads /ccmpc/output.
 """
 
 from __future__ import annotations
@@ -21,13 +21,13 @@ from rclpy.serialization import deserialize_message  # noqa: E402
 from go2_common import constants as C  # noqa: E402
 from go2_common import conversions as cv  # noqa: E402
 from go2_common import leg_kinematics as lk  # noqa: E402
-from go2_common.fast_cdr import encode_lowstate, read_mpc_output_status  # noqa: E402
+from go2_common.fast_cdr import read_mpc_output_status  # noqa: E402
 from go2_common.ros_support import COMMAND_QOS, CONTROL_QOS  # noqa: E402
 from go2_common.tick_node import TickNode  # noqa: E402
 from go2_common.types import (MPC_STATUS_FALLBACK_PREVIOUS, MPC_STATUS_FALLBACK_STATIC,  # noqa: E402
                               MPC_STATUS_SOLVED, MPC_STATUS_SOLVED_INACCURATE,
-                              EstimatedStateData, LowStateData)
-from go2_msgs.msg import EstimatedState, LowState, MpcOutput  # noqa: E402
+                              EstimatedStateData)
+from go2_msgs.msg import EstimatedState, MpcOutput  # noqa: E402
 
 from harness import NodeProcess, spin_until  # noqa: E402
 
@@ -37,31 +37,27 @@ TOTAL_MASS = 15.206408  # kg, sum of the MJCF body masses
 HEIGHT = 0.30  # m, the MPC's desired height (CcmpcConfig.mpc.desired_height)
 
 
-def _inputs(tick: int, nan: bool = False) -> tuple[LowStateData, EstimatedStateData]:
+def _estimate(tick: int, nan: bool = False) -> EstimatedStateData:
     """A robot standing still at HEIGHT with the feet under the hips (on the ground)."""
     stamp = tick * C.CONTROL_DT
     feet_base = lk.foot_positions_base(C.DEFAULT_JOINT_POSITIONS).copy()
     feet_base[:, 2] = -HEIGHT + C.FOOT_RADIUS
     q = lk.inverse_kinematics(feet_base, clamp=True)
-    low = LowStateData(tick=tick, stamp=stamp, q=q, dq=np.zeros(12), quaternion=[1.0, 0, 0, 0],
-                       gyroscope=np.zeros(3), accelerometer=[0.0, 0.0, 9.81],
-                       foot_force=np.full(4, TOTAL_MASS * 9.81 / 4), tau_est=np.zeros(12),
-                       ddq=np.zeros(12), rpy=np.zeros(3))
     position = np.array([0.0, 0.0, np.nan if nan else HEIGHT])
     est = EstimatedStateData(tick=tick, stamp=stamp, position=position,
                              quaternion=np.array([1.0, 0, 0, 0]), rpy=np.zeros(3),
                              linear_velocity_world=np.zeros(3), linear_velocity_body=np.zeros(3),
                              angular_velocity_body=np.zeros(3), angular_velocity_world=np.zeros(3),
                              foot_positions_world=feet_base + position,
-                             contact_probability=np.ones(4), covariance_diagonal=np.full(18, 1e-4))
-    return low, est
+                             contact_probability=np.ones(4), covariance_diagonal=np.full(18, 1e-4),
+                             joint_positions=q)
+    return est
 
 
 class MpcClient(TickNode):
     def __init__(self):
         super().__init__("ccmpc_test_client")
         self.outputs: dict[int, MpcOutput] = {}
-        self._low = self.create_publisher(LowState, "/lowstate", CONTROL_QOS)
         self._est = self.create_publisher(EstimatedState, "/state_estimate", CONTROL_QOS)
         self._cmd = self.create_publisher(Twist, "/cmd_vel", COMMAND_QOS)
         self.create_tick_subscription(MpcOutput, "/ccmpc/output", self._on_output, CONTROL_QOS,
@@ -76,9 +72,7 @@ class MpcClient(TickNode):
                                    msg.command_clamped)))
 
     def send(self, tick: int, nan: bool = False) -> None:
-        low, est = _inputs(tick, nan)
-        self._low.publish(encode_lowstate(low))
-        self._est.publish(cv.estimated_state_to_msg(est))
+        self._est.publish(cv.estimated_state_to_msg(_estimate(tick, nan)))
 
     def command(self, vx: float, vy: float, wz: float) -> None:
         msg = Twist()

@@ -1,21 +1,22 @@
 """ROS 2 node of the chance-constrained MPC (500 Hz).
 
 Topics:
-  subscribes /state_estimate (go2_msgs/EstimatedState), /lowstate (go2_msgs/LowState,
-             for the measured joint positions of the same tick), /cmd_vel
-             (geometry_msgs/Twist, reliable volatile QoS; clamped to the dataset grid with a warning)
+  subscribes /state_estimate (go2_msgs/EstimatedState, which carries the measured joint
+             positions of its tick), /cmd_vel (geometry_msgs/Twist, reliable volatile QoS;
+             clamped to the dataset grid with a warning)
   publishes  /ccmpc/output (go2_msgs/MpcOutput): one per estimate tick k, tagged k
 
-/state_estimate and /lowstate are read as raw CDR and /ccmpc/output written as raw CDR
-with ``go2_common.fast_cdr`` (a message that does not decode is counted in ``undecodable``).
+/state_estimate is read as raw CDR and /ccmpc/output written as raw CDR with
+``go2_common.fast_cdr`` (a message that does not decode is counted in ``undecodable``).
 
-The MPC solves for tick k once it has both the estimate and the LowState of k.
-In ``lockstep`` mode every tick is solved in order, as soon as its inputs are
-there; in ``realtime`` mode the node first takes every message that is waiting
-and then solves only the newest complete tick, so that a backlog (a cycle that
-ran over its 2 ms) is skipped instead of worked through in order, which would
-leave the MPC further behind with each tick (each skipped tick counts as a
-deadline miss).  The controller itself never raises: failures give fallback outputs with
+The MPC solves tick k from the estimate of k alone.  (It used to take the joint
+angles from /lowstate as well: a second 500 Hz wake-up per tick, and the solve of k
+waited for whichever of the two messages came last.)  In ``lockstep`` mode every
+estimate is solved in order, as it arrives; in ``realtime`` mode the node first takes
+every message that is waiting and then solves only the newest tick, so that a
+backlog (a cycle that ran over its 2 ms) is skipped instead of worked through in
+order, which would leave the MPC further behind with each tick (each skipped tick
+counts as a deadline miss).  The controller itself never raises: failures give fallback outputs with
 their status (go2_msgs/MpcOutput.STATUS_*).
 """
 
@@ -26,17 +27,17 @@ import rclpy
 from geometry_msgs.msg import Twist
 
 from go2_common import conversions as cv
-from go2_common.fast_cdr import decode_estimated_state, decode_lowstate, encode_mpc_output
+from go2_common.fast_cdr import decode_estimated_state, encode_mpc_output
 from go2_common.kinematics import Go2Model
 from go2_common.ros_support import COMMAND_QOS, CONTROL_QOS, declare_config, run_tick_node
 from go2_common.tick_node import TickNode
 from go2_common.types import EstimatedStateData
-from go2_msgs.msg import EstimatedState, LowState, MpcOutput
+from go2_msgs.msg import EstimatedState, MpcOutput
 from ccmpc_node.config import CcmpcConfig
 from ccmpc_node.node_config import CcmpcNodeConfig
 from ccmpc_node.controller import BaseState, CcmpcController
 
-#: Keep this many ticks of unmatched LowStates / estimates (a few are in flight at most).
+#: Keep this many unsolved estimates (realtime: a backlog is skipped; lockstep: one at most).
 _MAX_BUFFER = 50
 
 
@@ -50,13 +51,7 @@ class CcmpcNode(TickNode):
         self._pub = self.create_publisher(MpcOutput, "/ccmpc/output", CONTROL_QOS)
         self.create_decoded_subscription(EstimatedState, "/state_estimate", decode_estimated_state,
                                          self._on_estimate, CONTROL_QOS)
-        # Both inputs wake the node.  (Waking on the estimate alone, with /lowstate passive,
-        # made lockstep 4x slower: under SCHED_FIFO the LowState of tick k often reached
-        # this node after its estimate, and the solve of k then waited for the next wake.)
-        self.create_decoded_subscription(LowState, "/lowstate", decode_lowstate, self._on_lowstate,
-                                         CONTROL_QOS)
         self.create_subscription(Twist, "/cmd_vel", self._on_cmd_vel, COMMAND_QOS)
-        self._q_by_tick: dict[int, np.ndarray] = {}
         self._estimates: dict[int, object] = {}
         self._last_solved = -1
         self.stats = {"solved": 0, "fallbacks": 0, "skipped_ticks": 0, "undecodable": self.undecodable}
@@ -89,17 +84,8 @@ class CcmpcNode(TickNode):
             self.get_logger().warn("ticks restarted; resetting the MPC")
             self.controller.reset()
             self._last_solved = -1
-            self._q_by_tick.clear()
             self._estimates.clear()
         return tick > self._last_solved
-
-    def _on_lowstate(self, state) -> None:
-        if not self._fresh(state.tick):
-            return
-        self._q_by_tick[state.tick] = state.q
-        self._prune(self._q_by_tick)
-        if self.node_cfg.mode == "lockstep":
-            self._solve_ready()
 
     def _on_estimate(self, est: EstimatedStateData) -> None:
         if not self._fresh(est.tick):
@@ -117,7 +103,7 @@ class CcmpcNode(TickNode):
     # ------------------------------------------------------------------ solve
 
     def _solve_ready(self) -> None:
-        ready = sorted(t for t in self._estimates if t in self._q_by_tick)
+        ready = sorted(self._estimates)
         if not ready:
             return
         if self.node_cfg.mode == "realtime" and len(ready) > 1:
@@ -127,10 +113,8 @@ class CcmpcNode(TickNode):
             ready = ready[-1:]
         for tick in ready:
             est = self._estimates.pop(tick)
-            q = self._q_by_tick.pop(tick)
-            for old in [t for t in self._q_by_tick if t < tick]:
-                self._q_by_tick.pop(old)
-            out = self.controller.step(BaseState.from_estimate(est), q, self.command, est.stamp)
+            out = self.controller.step(BaseState.from_estimate(est), est.joint_positions, self.command,
+                                       est.stamp)
             self._last_solved = tick
             record = out.to_record(tick, est.stamp)
             record.solve_time_ms = 1e3 * out.cycle_time_s  # end-to-end: state in -> tau_ff out

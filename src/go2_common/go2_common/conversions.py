@@ -248,6 +248,7 @@ def estimated_state_to_msg(data: EstimatedStateData,
     msg.foot_positions = np.asarray(data.foot_positions_world, float).reshape(12)
     msg.contact_probability = np.asarray(data.contact_probability, float).reshape(4)
     msg.covariance_diagonal = np.asarray(data.covariance_diagonal, float).reshape(18)
+    msg.joint_positions = np.asarray(data.joint_positions, float).reshape(12)
     return msg
 
 
@@ -266,6 +267,7 @@ def estimated_state_from_msg(msg: EstimatedState) -> EstimatedStateData:
         foot_positions_world=np.array(msg.foot_positions, dtype=float).reshape(4, 3),
         contact_probability=np.array(msg.contact_probability, dtype=float),
         covariance_diagonal=np.array(msg.covariance_diagonal, dtype=float),
+        joint_positions=np.array(msg.joint_positions, dtype=float),
     )
 
 

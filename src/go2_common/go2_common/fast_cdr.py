@@ -265,12 +265,12 @@ def encode_mpc_output(data: MpcOutputData, frame_id: str = "odom") -> bytes:
 
 #: float64 of EstimatedState after its tick: pose 7 (position, orientation x, y, z, w),
 #: rpy 3, four Vector3 (linear world, linear body, angular body, angular world),
-#: foot_positions 12, contact_probability 4, covariance_diagonal 18.
-_EST_FLOATS = 7 + 3 + 4 * 3 + 12 + 4 + 18
+#: foot_positions 12, contact_probability 4, covariance_diagonal 18, joint_positions 12.
+_EST_FLOATS = 7 + 3 + 4 * 3 + 12 + 4 + 18 + 12
 _EST_BODY_BYTES = 8 + 8 * _EST_FLOATS
 _EST_POS, _EST_QUAT_XYZW, _EST_RPY = slice(0, 3), slice(3, 7), slice(7, 10)
 _EST_V_WORLD, _EST_V_BODY, _EST_W_BODY, _EST_W_WORLD = (slice(10 + 3 * i, 13 + 3 * i) for i in range(4))
-_EST_FEET, _EST_CONTACT, _EST_COV = slice(22, 34), slice(34, 38), slice(38, 56)
+_EST_FEET, _EST_CONTACT, _EST_COV, _EST_Q = slice(22, 34), slice(34, 38), slice(38, 56), slice(56, 68)
 
 
 def decode_estimated_state(buf: bytes) -> EstimatedStateData:
@@ -285,7 +285,7 @@ def decode_estimated_state(buf: bytes) -> EstimatedStateData:
         linear_velocity_world=f[_EST_V_WORLD], linear_velocity_body=f[_EST_V_BODY],
         angular_velocity_body=f[_EST_W_BODY], angular_velocity_world=f[_EST_W_WORLD],
         foot_positions_world=f[_EST_FEET].reshape(4, 3), contact_probability=f[_EST_CONTACT],
-        covariance_diagonal=f[_EST_COV])
+        covariance_diagonal=f[_EST_COV], joint_positions=f[_EST_Q])
 
 
 def encode_estimated_state(data: EstimatedStateData, frame_id: str = "odom") -> bytes:
@@ -302,6 +302,7 @@ def encode_estimated_state(data: EstimatedStateData, frame_id: str = "odom") -> 
     f[_EST_FEET] = _f64(data.foot_positions_world, 12)
     f[_EST_CONTACT] = _f64(data.contact_probability, 4)
     f[_EST_COV] = _f64(data.covariance_diagonal, 18)
+    f[_EST_Q] = _f64(data.joint_positions, 12)
     return _message(data.stamp, frame_id, data.tick, f)
 
 

@@ -145,6 +145,7 @@ class EstimatedStateData:
     foot_positions_world: np.ndarray  #: (4, 3) foot centres, world, m
     contact_probability: np.ndarray  #: (4,) 0..1
     covariance_diagonal: np.ndarray  #: (18,) KF covariance diagonal (p 3, v 3, feet 12)
+    joint_positions: np.ndarray  #: (12,) measured motor q of the LowState used, rad, motor order
 
 
 @dataclasses.dataclass

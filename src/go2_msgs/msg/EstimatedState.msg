@@ -12,3 +12,6 @@ geometry_msgs/Vector3 angular_velocity_world  # base angular velocity, world fra
 float64[12] foot_positions               # foot centres, world frame, m, leg order (x, y, z per leg)
 float64[4] contact_probability           # estimated contact probability per leg, 0..1
 float64[18] covariance_diagonal          # KF covariance diagonal: position (3), velocity (3), feet (12)
+float64[12] joint_positions              # measured motor q of the LowState used, rad, motor order
+                                         # FR, FL, RR, RL (hip, thigh, calf): the CCMPC needs the
+                                         # joint angles of the same tick and so reads one topic, not two

@@ -120,6 +120,7 @@ class StateEstimator:
             v_rel,
             contact,
             w_feet,
+            joint_positions=lowstate.q,
         )
 
     def update_from_kinematics(
@@ -133,6 +134,7 @@ class StateEstimator:
         foot_velocities_base_: np.ndarray,
         contact: np.ndarray,
         foot_angular_velocities_base_: np.ndarray | None = None,
+        joint_positions: np.ndarray | None = None,
     ) -> EstimatorOutput:
         """One tick from IMU data and foot kinematics relative to the base (base frame).
 
@@ -152,6 +154,9 @@ class StateEstimator:
                 added to the velocity measurement and moves the foot in the prediction
                 (exact for a stance foot; a swing foot's state follows its kinematics
                 anyway, through its inflated process noise).
+            joint_positions: (12,) measured motor q, rad, passed through to the estimate
+                (``EstimatedStateData.joint_positions``, which the CCMPC reads); NaN when
+                not given.
         """
         cfg = self.kalman_config
         rot, quat = rotation_and_unit_quaternion(quaternion)
@@ -186,7 +191,8 @@ class StateEstimator:
             updated = self.filter.step(dt, accel_world, p_rel_world, v_meas, contact, clip=False,
                                        foot_velocity_world=u_foot)
         self._last_tick = int(tick)
-        est = self._output(tick, stamp, rot, quat, omega, contact, contact_list, p_rel_world)
+        q = np.full(12, np.nan) if joint_positions is None else np.array(joint_positions, dtype=float).reshape(12)
+        est = self._output(tick, stamp, rot, quat, omega, contact, contact_list, p_rel_world, q)
         # A skipped update (non-finite covariance) or a non-finite state: re-initialise next tick.
         finite = updated and bool(np.isfinite(self.filter.x).all())
         self.diverged = not finite
@@ -203,7 +209,7 @@ class StateEstimator:
         self.filter.reset(base, np.zeros(3), base + p_rel_world)
         self._needs_reset = False
 
-    def _output(self, tick, stamp, rot, quat, omega, contact, contact_list, p_rel_world) -> EstimatorOutput:
+    def _output(self, tick, stamp, rot, quat, omega, contact, contact_list, p_rel_world, q) -> EstimatorOutput:
         cfg = self.kalman_config
         x = self.filter.x.copy()
         pos = x[0:3]
@@ -230,6 +236,7 @@ class StateEstimator:
             foot_positions_world=feet,
             contact_probability=contact,
             covariance_diagonal=np.diagonal(self.filter.P).copy(),
+            joint_positions=q,
             projected_gravity=-rot[2, :],
             base_height=height,
         )

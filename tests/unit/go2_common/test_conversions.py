@@ -76,7 +76,8 @@ def test_policy_action_and_estimate_roundtrip():
                              angular_velocity_world=RNG.normal(size=3),
                              foot_positions_world=RNG.normal(size=(4, 3)),
                              contact_probability=np.array([1, 0, 0.5, 1.0]),
-                             covariance_diagonal=RNG.uniform(size=18))
+                             covariance_diagonal=RNG.uniform(size=18),
+                             joint_positions=RNG.normal(size=12))
     _assert_records_close(est, cv.estimated_state_from_msg(cv.estimated_state_to_msg(est)), atol=1e-12)
 
 

@@ -52,7 +52,7 @@ def _estimate(tick=424242, stamp=3.002) -> EstimatedStateData:
         linear_velocity_world=RNG.normal(size=3), linear_velocity_body=RNG.normal(size=3),
         angular_velocity_body=RNG.normal(size=3), angular_velocity_world=RNG.normal(size=3),
         foot_positions_world=RNG.normal(size=(4, 3)), contact_probability=RNG.uniform(0, 1, 4),
-        covariance_diagonal=RNG.uniform(0, 1e-2, 18))
+        covariance_diagonal=RNG.uniform(0, 1e-2, 18), joint_positions=RNG.normal(size=12))
 
 
 def _policy(tick=1230, stamp=2.46) -> PolicyActionData:

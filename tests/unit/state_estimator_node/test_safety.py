@@ -62,6 +62,7 @@ def estimate(k, height=0.33):
         foot_positions_world=np.zeros((4, 3)),
         contact_probability=np.ones(4),
         covariance_diagonal=np.zeros(18),
+        joint_positions=np.zeros(12),
         projected_gravity=np.array([0.0, 0.0, -1.0]),
         base_height=height,
     )
