@@ -205,6 +205,9 @@ def test_initialisation_from_kinematics_and_outputs():
     np.testing.assert_allclose(out.contact_probability, 1.0)
     assert out.covariance_diagonal.shape == (18,)
     assert (out.tick, out.stamp, out.time) == (5, 0.01, 0.01)
+    # The measured joint angles pass through (the CCMPC reads them from the estimate), as a copy.
+    np.testing.assert_array_equal(out.joint_positions, q)
+    assert out.joint_positions is not q
     # Standing still for 0.5 s (not rotating: rigid feet and a turning base would disagree).
     low.gyroscope = [0.0, 0.0, 0.0]
     for k in range(6, 256):
@@ -300,6 +303,7 @@ def test_rolling_feet_are_modelled(rolling):
                                          contact, s["omega_rel"] if rolling else None)
         v_err.append(out.linear_velocity_world - traj.v)
         p_err.append(out.position - s["p"])
+    assert np.isnan(out.joint_positions).all()  # none given: unknown, not zeros
     # Last second (the filter starts at rest, 0.5 m/s off: a fixed position offset remains).
     v_err, drift = np.array(v_err[-500:]), p_err[-1] - p_err[-500]
     if rolling:
