@@ -11,7 +11,10 @@ over the runs of a configuration:
   LLC did not answer a tick before the bridge stepped), MPC output late (the LLC's
   tick k had no MPC output of tick k - 2 yet), policy action late, and bridge
   overruns (a physics step that began after its wall-clock deadline) -- plus whether
-  the robot fell and its vx RMSE.
+  the robot fell and its vx RMSE;
+* both: the CPU time the hypervisor took from this VM during the run ("steal", in %
+  of the machine's CPU time, from /proc/stat; Linux only): realtime figures on a
+  shared VM swing with it.
 
 Targets (issue 6): lockstep real-time factor >= 0.5 (aim >= 1.0); realtime MPC and
 LLC misses <= 1 % over a 20 s run.  Each run's summary JSON is kept under
@@ -38,6 +41,22 @@ MISS_COLUMNS = (("LLC late %", "lowcmd_late_pct"), ("MPC late %", "mpc_late_pct"
                 ("policy late %", "policy_late_pct"), ("bridge overruns %", "bridge_overruns_pct"))
 
 
+def _cpu_times() -> tuple[int, int] | None:
+    """(steal, total) jiffies of all CPUs from /proc/stat, or None where there is none."""
+    try:
+        fields = Path("/proc/stat").read_text().splitlines()[0].split()
+    except OSError:
+        return None
+    values = [int(v) for v in fields[1:9]]  # user nice system idle iowait irq softirq steal
+    return values[7], sum(values)
+
+
+def _steal_pct(before: tuple[int, int] | None, after: tuple[int, int] | None) -> float | None:
+    if before is None or after is None or after[1] <= before[1]:
+        return None
+    return round(100.0 * (after[0] - before[0]) / (after[1] - before[1]), 2)
+
+
 def _run(root: Path, out: Path, mode: str, sched: str, index: int, args) -> dict:
     summary = out / f"{mode}_{sched}_{index}.json"
     summary.unlink(missing_ok=True)
@@ -45,17 +64,20 @@ def _run(root: Path, out: Path, mode: str, sched: str, index: int, args) -> dict
            "--mode", mode, "--sched", sched, "--duration", f"{args.duration:g}",
            "--summary", str(summary)]
     log = out / f"{mode}_{sched}_{index}.log"
+    cpu_before = _cpu_times()
     with open(log, "w") as handle:
         code = subprocess.run(cmd, stdout=handle, stderr=subprocess.STDOUT).returncode
+    steal = _steal_pct(cpu_before, _cpu_times())
     if not summary.exists():
-        return {"error": f"bringup exit {code}, no summary (log: {log})"}
+        return {"error": f"bringup exit {code}, no summary (log: {log})", "steal_pct": steal}
     data = json.loads(summary.read_text())
     detail = data.get("deadline_misses_detail") or {}
     ticks = detail.get("ticks") or 0
     if ticks and "policy_late" in detail:
         detail["policy_late_pct"] = round(100.0 * detail["policy_late"] / ticks, 3)
     return {"fell": data.get("fell"), "rmse_vx": data.get("rmse_vx"), "rtf": data.get("rtf"),
-            "cpu_s_total": round(sum((data.get("cpu_s") or {}).values()), 1), **detail}
+            "cpu_s_total": round(sum((data.get("cpu_s") or {}).values()), 1), "steal_pct": steal,
+            **detail}
 
 
 def _fmt(value) -> str:
@@ -92,13 +114,14 @@ def main() -> int:
             results.setdefault(config, []).append(result)
             print(json.dumps({"config": config, "run": index, **result}), flush=True)
     print(f"\n{args.controller}, {args.duration:g} s per run, {args.runs} runs: median / max")
-    header = ["config", "falls", "vx RMSE", "RTF"] + [label for label, _ in MISS_COLUMNS]
+    header = ["config", "falls", "vx RMSE", "RTF"] + [label for label, _ in MISS_COLUMNS] + ["steal %"]
     print(" | ".join(header))
     for config, runs in results.items():
         ok = [r for r in runs if "error" not in r]
         row = [config, f"{sum(bool(r.get('fell')) for r in ok)}/{len(runs)}"]
-        for key in ["rmse_vx", "rtf"] + [key for _, key in MISS_COLUMNS]:
-            values = [r[key] for r in ok if isinstance(r.get(key), (int, float))]
+        for key in ["rmse_vx", "rtf"] + [key for _, key in MISS_COLUMNS] + ["steal_pct"]:
+            values = [r[key] for r in (runs if key == "steal_pct" else ok)
+                      if isinstance(r.get(key), (int, float))]
             row.append(f"{_fmt(statistics.median(values))} / {_fmt(max(values))}" if values else "-")
         print(" | ".join(row))
     return 0 if all("error" not in r for runs in results.values() for r in runs) else 1
