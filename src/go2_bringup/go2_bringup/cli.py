@@ -152,9 +152,9 @@ def _node_specs(args, controller: str) -> list[NodeSpec]:
     specs.append(NodeSpec("bridge", "sim_bridge_node", "sim_bridge_node",
                           _config_file("sim_bridge_node"), bridge_params))
     for spec in specs:
-        if scheduling(args) in ("fifo", "nice"):
+        if args.sched in ("fifo", "nice"):
             spec.nice = PROCESS_NICE.get(spec.name, 0)
-        if scheduling(args) == "fifo":
+        if args.sched == "fifo":
             spec.rt_priority = FIFO_PRIORITY.get(spec.name)
     return specs
 
@@ -179,11 +179,9 @@ def fifo_allowed() -> bool:
     return os.geteuid() == 0 or resource.getrlimit(resource.RLIMIT_RTPRIO)[0] > 0
 
 
-def scheduling(args) -> str:
-    """``--sched``, or its default: fifo where permitted, else none."""
-    if args.sched is None:
-        args.sched = "fifo" if fifo_allowed() else "none"
-    return args.sched
+def default_scheduling() -> str:
+    """The default of ``--sched``: fifo where permitted, else none."""
+    return "fifo" if fifo_allowed() else "none"
 
 
 def _render_problem(backend: str) -> str | None:
@@ -220,6 +218,7 @@ def _wait_for_nodes(monitor: RunMonitor, executor, names: list[str], group: Proc
 
 def main(argv: list[str]) -> int:
     args = build_parser().parse_args(argv)
+    args.sched = args.sched or default_scheduling()
     try:
         scenario = parse_scenario(args.scenario or ["flat"])
     except ScenarioError as exc:
@@ -237,7 +236,7 @@ def main(argv: list[str]) -> int:
         if problem:
             print(f"bringup: --render: {problem}", file=sys.stderr)
             return 2
-    print(f"bringup: controller {controller}, {args.mode} (scheduling {scheduling(args)}), {args.duration:g} s, "
+    print(f"bringup: controller {controller}, {args.mode} (scheduling {args.sched}), {args.duration:g} s, "
           f"cmd_vel {tuple(args.cmd_vel)}, {scenario.describe()}; logs in {run_dir / 'logs'}")
     try:
         specs = _node_specs(args, controller)
@@ -261,8 +260,8 @@ def main(argv: list[str]) -> int:
             topics = ([t.strip() for t in args.record_topics.split(",") if t.strip()]
                       if args.record_topics else ["-a"])
             group.start_command("recorder", ["ros2", "bag", "record", *topics, "-o", bag], env=env,
-                                nice=PROCESS_NICE["recorder"] if scheduling(args) == "nice" else 0,
-                                rt_priority=(None if scheduling(args) != "fifo" else
+                                nice=PROCESS_NICE["recorder"] if args.sched == "nice" else 0,
+                                rt_priority=(None if args.sched != "fifo" else
                                              OBSERVER_FIFO_PRIORITY_LOCKSTEP if args.mode == "lockstep"
                                              else RECORDER_FIFO_PRIORITY))
         # Realtime: the bridge's clock runs from its start on, so it starts last, once
@@ -275,9 +274,9 @@ def main(argv: list[str]) -> int:
             for spec in wave:
                 group.start(spec, env=env)
             _wait_for_nodes(monitor, executor, [s.name for s in wave], group, args.start_timeout)
-        if scheduling(args) == "fifo" and args.mode == "lockstep":
+        if args.sched == "fifo" and args.mode == "lockstep":
             _monitor_fifo()
-        elif scheduling(args) != "none":
+        elif args.sched != "none":
             os.nice(MONITOR_NICE)  # after the children: they do not inherit it
         wall_start = time.monotonic()
         code = _run(monitor, executor, group, args.duration)
@@ -298,7 +297,7 @@ def main(argv: list[str]) -> int:
                         command=tuple(args.cmd_vel), sim_duration_s=monitor.last_sim_time,
                         wall_s=wall, bridge_stats=monitor.bridge_stats, bag=bag,
                         estimator_stats=monitor.estimator_stats)
-    summary["scheduling"] = scheduling(args)
+    summary["scheduling"] = args.sched
     summary["cpu_s"] = {name: round(value, 2) for name, value in cpu.items()}
     summary["cpu_s"]["bringup_monitor"] = round(time.process_time() - cpu_start, 2)
     monitor.destroy_node()
