@@ -101,6 +101,14 @@ def _mpc_node(tmp_path, params: dict):
 
 def test_outputs_per_tick_forces_and_bad_input(tmp_path):
     with _mpc_node(tmp_path, {}) as (node, client, executor):
+        # The estimate of the tick solved last, again (the estimator resends tick 0 at
+        # start-up): answered again with the same output, not solved a second time.
+        def answers_to_0():
+            return [full for _, full in client.status_reads if full[0] == 0]
+        before = len(answers_to_0())
+        client.send(0)
+        assert spin_until(client, lambda: len(answers_to_0()) > before, 10.0, executor), node.log()[-2000:]
+        assert len(set(answers_to_0())) == 1, answers_to_0()  # same solve time, iterations, status
         for tick in range(1, 200):
             client.send(tick)
             assert spin_until(client, lambda: tick in client.outputs, 10.0, executor), node.log()[-2000:]

@@ -97,8 +97,15 @@ def test_lockstep_one_action_per_policy_tick_waits_for_mpc_never_nan(tmp_path, r
     try:
         assert _spin(feeder, executor, feeder.connected, 30.0), node.log()[-3000:]
         feeder.pub_cmd.publish(Twist())
-        # Tick 0: nothing to wait for (no MPC output exists yet): published at once.
+        # Tick 0 needs no MPC output, but it is answered only once one has reached the node
+        # (its /ccmpc/output subscription is matched): not while the bridge repeats tick 0 ...
         feeder.state(0)
+        _spin(feeder, executor, lambda: bool(feeder.actions), 0.5)
+        feeder.state(0)
+        _spin(feeder, executor, lambda: bool(feeder.actions), 0.5)
+        assert _ticks(feeder) == []
+        # ... but as soon as the MPC's answer to tick 0 arrives.
+        feeder.mpc(0)
         assert _spin(feeder, executor, lambda: _ticks(feeder) == [0], 10.0), node.log()[-3000:]
         # A republished tick 0 (the bridge repeats it until the stack answers) is answered again.
         feeder.state(0)

@@ -16,7 +16,9 @@ estimate is solved in order, as it arrives; in ``realtime`` mode the node first 
 every message that is waiting and then solves only the newest tick, so that a
 backlog (a cycle that ran over its 2 ms) is skipped instead of worked through in
 order, which would leave the MPC further behind with each tick (each skipped tick
-counts as a deadline miss).  The controller itself never raises: failures give fallback outputs with
+counts as a deadline miss).  An estimate of the tick solved last that comes again (the
+estimator resends the one of tick 0 while the stack starts) is answered again with
+the same output, for a subscriber (the policy) that was not matched the first time.  The controller itself never raises: failures give fallback outputs with
 their status (go2_msgs/MpcOutput.STATUS_*).
 """
 
@@ -54,6 +56,7 @@ class CcmpcNode(TickNode):
         self.create_subscription(Twist, "/cmd_vel", self._on_cmd_vel, COMMAND_QOS)
         self._estimates: dict[int, object] = {}
         self._last_solved = -1
+        self._last_output: bytes | None = None  # the last /ccmpc/output, serialized
         self.stats = {"solved": 0, "fallbacks": 0, "skipped_ticks": 0, "undecodable": self.undecodable}
         self.get_logger().info(
             f"{self.node_cfg.mode} CCMPC: {'chance-constrained' if self.controller.cfg.chance.chance_constrained else 'nominal'}, "
@@ -84,11 +87,14 @@ class CcmpcNode(TickNode):
             self.get_logger().warn("ticks restarted; resetting the MPC")
             self.controller.reset()
             self._last_solved = -1
+            self._last_output = None
             self._estimates.clear()
         return tick > self._last_solved
 
     def _on_estimate(self, est: EstimatedStateData) -> None:
         if not self._fresh(est.tick):
+            if est.tick == self._last_solved and self._last_output is not None:
+                self._pub.publish(self._last_output)  # a resent estimate: answer again
             return
         self._estimates[est.tick] = est
         self._prune(self._estimates)
@@ -118,7 +124,8 @@ class CcmpcNode(TickNode):
             self._last_solved = tick
             record = out.to_record(tick, est.stamp)
             record.solve_time_ms = 1e3 * out.cycle_time_s  # end-to-end: state in -> tau_ff out
-            self._pub.publish(encode_mpc_output(record))
+            self._last_output = encode_mpc_output(record)
+            self._pub.publish(self._last_output)
             if out.status.is_fallback:
                 self.stats["fallbacks"] += 1
                 self.get_logger().warn(f"tick {tick}: MPC fallback ({out.status.name}: {out.detail})",

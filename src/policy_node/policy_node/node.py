@@ -20,7 +20,12 @@ node): the node publishes exactly one action per policy tick.  It waits, up to
 with the newest older output (counted as ``late_mpc``).  At k = 0 there is no MPC
 output yet, and an output that is NOT_READY or holds NaN is not usable either: the
 reference is then the default pose with zero contacts and zero phase time left
-(the LLC is still standing up).  A LowState it cannot use (NaN, malformed) gives
+(the LLC is still standing up).  The first tick is nevertheless answered only once
+some MPC output has reached this node (up to ``first_tick_timeout_s``): the stack
+starts when the LLC has the answers to tick 0, and outputs the MPC published before
+this node's subscription was matched are lost to it (volatile QoS) -- before, the
+policy then waited in vain for the output of tick 9 at tick 10, and the run stalled
+for ``input_timeout_s`` (about one lockstep trial in 50).  A LowState it cannot use (NaN, malformed) gives
 the last good action (the default pose before the first): never NaN, and the
 lockstep chain does not stall.  A republished LowState tick (the bridge repeats
 tick 0 until the stack answers) is answered again with the same action.
@@ -96,6 +101,7 @@ class PolicyNode(TickNode):
         self._mpc: dict[int, bytes] = {}  # serialized MpcOutput by tick (see _mpc_record)
         self._pending = None
         self._pending_since = 0.0
+        self._mpc_heard = False  # an MPC output has arrived (the subscription is matched)
         self._last_tick = -1
         self._last_msg: bytes | None = None  # the last /policy/action, serialized
         self._last_timing_log = time.monotonic()
@@ -118,6 +124,7 @@ class PolicyNode(TickNode):
 
     def _on_mpc(self, tick_and_raw: tuple[int, bytes]) -> None:
         tick, raw = tick_and_raw
+        self._mpc_heard = True
         self._mpc[tick] = raw
         while len(self._mpc) > _MAX_MPC_BUFFER:
             self._mpc.pop(min(self._mpc))
@@ -138,6 +145,8 @@ class PolicyNode(TickNode):
             return
         if state.tick <= self._last_tick or state.tick % self.cfg.policy_period_ticks != 0:
             return
+        if self._pending is not None and self._pending.tick == state.tick:
+            return  # the first tick, republished while this node waits: the wait goes on
         self._pending, self._pending_since = state, time.monotonic()
         self._try_process()
 
@@ -159,7 +168,9 @@ class PolicyNode(TickNode):
         due = state.tick - self.cfg.mpc_latency_ticks
         if self.cfg.mode == "lockstep":
             if due < 0:
-                mpc = None  # tick 0: nothing to wait for (default reference)
+                if not self._mpc_heard and not force:
+                    return  # the first tick: wait until the MPC's outputs reach this node
+                mpc = None  # tick 0: default reference
             elif due in self._mpc:
                 mpc = self._mpc_record(due)
             elif not force:
@@ -219,12 +230,17 @@ class PolicyNode(TickNode):
         while rclpy.ok():
             self.spin_ticks(0.05, executor)
             self.spin_others(executor)
-            if self._pending is not None and \
-                    time.monotonic() - self._pending_since > self.cfg.input_timeout_s:
+            first = self._last_tick < 0
+            timeout = self.cfg.first_tick_timeout_s if first else self.cfg.input_timeout_s
+            if self._pending is not None and time.monotonic() - self._pending_since > timeout:
                 due = self._pending.tick - self.cfg.mpc_latency_ticks
+                if first and due < 0:
+                    what = "no MPC output has arrived"
+                else:
+                    what = f"MPC output {due} not there"
                 self.get_logger().warn(
-                    f"tick {self._pending.tick}: MPC output {due} not there after "
-                    f"{self.cfg.input_timeout_s} s; going on with the newest one", throttle_duration_sec=1.0)
+                    f"tick {self._pending.tick}: {what} after {timeout} s; going on with the newest one",
+                    throttle_duration_sec=1.0)
                 self._try_process(force=True)
             self._log_timing()
 

@@ -21,6 +21,9 @@ class PolicyNodeConfig:
     mpc_latency_ticks: int = 1
     #: Lockstep: wall time to wait for the due MPC output before going on with the newest, s.
     input_timeout_s: float = 2.0
+    #: Lockstep, first tick: wall time to wait until an MPC output has reached this node
+    #: (its subscription is matched) before answering anyway, s.
+    first_tick_timeout_s: float = 60.0
     #: Realtime: the newest MPC output may be at most this many ticks older than the due one.
     max_mpc_age_ticks: int = 10
     #: Initial velocity command (vx m/s, vy m/s, wz rad/s, body frame) until /cmd_vel arrives.
@@ -31,5 +34,5 @@ class PolicyNodeConfig:
     def __post_init__(self) -> None:
         if self.policy_period_ticks < 1 or self.mpc_latency_ticks < 1:
             raise ValueError("policy_period_ticks and mpc_latency_ticks must be >= 1")
-        if not self.input_timeout_s > 0 or self.max_mpc_age_ticks < 0:
-            raise ValueError("input_timeout_s must be > 0 and max_mpc_age_ticks >= 0")
+        if not self.input_timeout_s > 0 or not self.first_tick_timeout_s > 0 or self.max_mpc_age_ticks < 0:
+            raise ValueError("input_timeout_s and first_tick_timeout_s must be > 0 and max_mpc_age_ticks >= 0")

@@ -78,7 +78,7 @@ class StateEstimatorNode(TickNode):
         self._early_estimate: bytes | None = None  # EstimatedState of the first tick, resent while it waits
         self._estimated_tick: int | None = None  # tick whose estimate was computed before its command
         self.stats = {"ticks": 0, "input_timeouts": 0, "late_mpc": 0, "late_policy": 0,
-                      "skipped_lowstates": 0,
+                      "skipped_lowstates": 0, "repeated_inputs": 0,
                       "undecodable": self.undecodable}
         self._publish_status(f"{self.core.state}: node started ({self.core.safety.variant}, "
                              f"{self.timing.mode})")
@@ -95,6 +95,7 @@ class StateEstimatorNode(TickNode):
                 self._early_estimate = None
                 self._mpc_inbox.clear()
                 self._policy_inbox.clear()
+                self._mpc_tick = self._policy_tick = -1
             elif state.tick == self._last_tick and self._answered is not None:
                 self._pub_cmd.publish(self._answered)  # a republished tick: answer again
                 return
@@ -129,6 +130,10 @@ class StateEstimatorNode(TickNode):
             self._pub_est.publish(self._early_estimate)
 
     def _on_mpc(self, data: MpcOutputData) -> None:
+        if data.tick == self._mpc_tick:
+            # The MPC answers a resent estimate (tick 0, at start-up) again: nothing new.
+            self.stats["repeated_inputs"] += 1
+            return
         if self.timing.mode == "lockstep":
             self._mpc_inbox.append(data)
         else:
@@ -137,6 +142,10 @@ class StateEstimatorNode(TickNode):
         self._try_process()
 
     def _on_policy(self, data: PolicyActionData) -> None:
+        if data.tick == self._policy_tick:
+            # The policy answers a republished LowState (tick 0, at start-up) again.
+            self.stats["repeated_inputs"] += 1
+            return
         if self.timing.mode == "lockstep" and self._uses_policy:
             self._policy_inbox.append(data)
         else:

@@ -101,3 +101,17 @@ def test_realtime_mode_still_uses_what_has_arrived(node_factory):
     node = node_factory("mpc_pd", mode="realtime")
     node._on_mpc(_mpc(5))
     assert node.core.safety.mpc is not None and node.core.safety.mpc.tick == 5
+
+
+def test_repeated_answers_to_tick_0_are_counted_not_fed(node_factory):
+    """At start-up the bridge repeats LowState 0 and the estimator resends estimate 0, so the
+    MPC and the policy answer tick 0 more than once: the repeats change nothing and are
+    counted (``repeated_inputs``), not rejected as duplicates with a warning."""
+    node = node_factory("ours")
+    order = [("ls", 0), ("mpc", 0), ("mpc", 0), ("pol", 0), ("pol", 0), ("ls", 0), ("mpc", 0), ("ls", 1)]
+    for k in range(2, 5):
+        order += [("mpc", k - 1), ("ls", k)]
+    used = _mpc_tick_at_each_tick(node, order)
+    assert used == {0: (0, 0), 1: (0, 0), 2: (0, 0), 3: (1, 0), 4: (2, 0)}
+    assert node.stats["repeated_inputs"] == 3
+    assert node.core.safety.pop_rejections() == []
