@@ -8,6 +8,7 @@ angles), then garbage, and reads /ccmpc/output.
 from __future__ import annotations
 
 import contextlib
+import re
 
 import numpy as np
 import pytest
@@ -21,7 +22,7 @@ from rclpy.serialization import deserialize_message  # noqa: E402
 from go2_common import constants as C  # noqa: E402
 from go2_common import conversions as cv  # noqa: E402
 from go2_common import leg_kinematics as lk  # noqa: E402
-from go2_common.fast_cdr import read_mpc_output_status  # noqa: E402
+from go2_common.fast_cdr import encode_estimated_state, read_mpc_output_status  # noqa: E402
 from go2_common.ros_support import COMMAND_QOS, CONTROL_QOS  # noqa: E402
 from go2_common.tick_node import TickNode  # noqa: E402
 from go2_common.types import (MPC_STATUS_FALLBACK_PREVIOUS, MPC_STATUS_FALLBACK_STATIC,  # noqa: E402
@@ -70,6 +71,9 @@ class MpcClient(TickNode):
         self.status_reads.append((read_mpc_output_status(raw),
                                   (msg.tick, msg.solve_time_ms, msg.iterations, msg.status,
                                    msg.command_clamped)))
+
+    def publish_raw(self, estimate: bytes) -> None:
+        self._est.publish(estimate)
 
     def send(self, tick: int, nan: bool = False) -> None:
         self._est.publish(cv.estimated_state_to_msg(_estimate(tick, nan)))
@@ -150,12 +154,14 @@ def test_realtime_skips_a_backlog_to_the_newest_tick(tmp_path):
     what it did before, falling further behind each tick on a loaded machine."""
     burst = range(1, 41)
     with _mpc_node(tmp_path, {"mode": "realtime"}) as (node, client, executor):
-        for tick in burst:
-            client.send(tick)
+        # Serialized beforehand, the 40 go out in about a millisecond: well within one solve.
+        # (Converted one by one while sending, a slow sender on a loaded machine let the node
+        # keep up and skip nothing.)
+        raw = [encode_estimated_state(_estimate(tick)) for tick in burst]
+        for message in raw:
+            client.publish_raw(message)
         assert spin_until(client, lambda: burst[-1] in client.outputs, 10.0, executor), node.log()[-2000:]
-    # How many are skipped depends on how fast this process publishes against how fast the
-    # node solves (idle: 9-12 of 40 solved; on a loaded CI machine 20, the sender being slow),
-    # so the test asks only that some were skipped and the newest one solved.
-    solved = [t for t in burst if t in client.outputs]
-    assert len(solved) < len(burst) and solved[-1] == burst[-1], solved
-    assert "skipped_ticks" in node.log() and "'skipped_ticks': 0," not in node.log(), node.log()[-1000:]
+    # Which ticks the client sees says little (its own queue keeps the last 20 outputs); the
+    # node's count does.
+    skipped = re.search(r"'skipped_ticks': (\d+)", node.log())
+    assert skipped and int(skipped.group(1)) > 0, node.log()[-1000:]
