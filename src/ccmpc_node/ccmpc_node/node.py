@@ -18,8 +18,9 @@ backlog (a cycle that ran over its 2 ms) is skipped instead of worked through in
 order, which would leave the MPC further behind with each tick (each skipped tick
 counts as a deadline miss).  An estimate of the tick solved last that comes again (the
 estimator resends the one of tick 0 while the stack starts) is answered again with
-the same output, for a subscriber (the policy) that was not matched the first time.  The controller itself never raises: failures give fallback outputs with
-their status (go2_msgs/MpcOutput.STATUS_*).
+the same output, for a subscriber (the policy) that was not matched the first time.
+The controller itself never raises: failures give fallback outputs with their status
+(go2_msgs/MpcOutput.STATUS_*).
 """
 
 from __future__ import annotations

@@ -25,9 +25,9 @@ some MPC output has reached this node (up to ``first_tick_timeout_s``): the stac
 starts when the LLC has the answers to tick 0, and outputs the MPC published before
 this node's subscription was matched are lost to it (volatile QoS) -- before, the
 policy then waited in vain for the output of tick 9 at tick 10, and the run stalled
-for ``input_timeout_s`` (about one lockstep trial in 50).  A LowState it cannot use (NaN, malformed) gives
-the last good action (the default pose before the first): never NaN, and the
-lockstep chain does not stall.  A republished LowState tick (the bridge repeats
+for ``input_timeout_s`` (about one lockstep trial in 50).  A LowState it cannot use
+(NaN, malformed) gives the last good action (the default pose before the first):
+never NaN, and the lockstep chain does not stall.  A republished LowState tick (the bridge repeats
 tick 0 until the stack answers) is answered again with the same action.
 
 ``realtime``: the node uses the newest MPC output if it is valid and at most
@@ -101,7 +101,6 @@ class PolicyNode(TickNode):
         self._mpc: dict[int, bytes] = {}  # serialized MpcOutput by tick (see _mpc_record)
         self._pending = None
         self._pending_since = 0.0
-        self._mpc_heard = False  # an MPC output has arrived (the subscription is matched)
         self._last_tick = -1
         self._last_msg: bytes | None = None  # the last /policy/action, serialized
         self._last_timing_log = time.monotonic()
@@ -124,7 +123,6 @@ class PolicyNode(TickNode):
 
     def _on_mpc(self, tick_and_raw: tuple[int, bytes]) -> None:
         tick, raw = tick_and_raw
-        self._mpc_heard = True
         self._mpc[tick] = raw
         while len(self._mpc) > _MAX_MPC_BUFFER:
             self._mpc.pop(min(self._mpc))
@@ -168,7 +166,7 @@ class PolicyNode(TickNode):
         due = state.tick - self.cfg.mpc_latency_ticks
         if self.cfg.mode == "lockstep":
             if due < 0:
-                if not self._mpc_heard and not force:
+                if not self._mpc and not force:
                     return  # the first tick: wait until the MPC's outputs reach this node
                 mpc = None  # tick 0: default reference
             elif due in self._mpc:
