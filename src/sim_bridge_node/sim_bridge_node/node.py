@@ -18,7 +18,6 @@ command, counting late commands and overruns.
 from __future__ import annotations
 
 import collections
-import math
 import time
 
 import numpy as np
