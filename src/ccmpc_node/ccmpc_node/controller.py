@@ -50,6 +50,8 @@ from go2_common.constants import (
     NUM_JOINTS,
     NUM_LEGS,
 )
+from go2_common.rotations import (quaternion_to_rotation_matrix, rotation_matrix_to_quaternion,
+                                  rotation_matrix_to_rpy, rpy_to_rotation_matrix)
 from go2_common.types import (
     MPC_STATUS_FALLBACK_PREVIOUS,
     MPC_STATUS_FALLBACK_STATIC,
@@ -64,7 +66,6 @@ from .constraints import project_forces
 from .footholds import FootholdPlanner, swing_trajectory
 from .gait import GaitScheduler, GaitState
 from .qp import NX, MpcQp, QpStatus
-from .rotations import quat_wxyz_to_rotmat, rotmat_to_quat_wxyz, rotmat_to_rpy, rpy_to_rotmat
 from .srbd import HorizonModel
 
 
@@ -373,13 +374,13 @@ class CcmpcController:
         v = np.array(base.lin_vel_world, dtype=float).reshape(3)
         if base.quat_wxyz is not None:
             quat = np.array(base.quat_wxyz, dtype=float).reshape(4)
-            R = quat_wxyz_to_rotmat(quat)
-            rpy = rotmat_to_rpy(R)
+            R = quaternion_to_rotation_matrix(quat)
+            rpy = rotation_matrix_to_rpy(R)
             quat /= math.sqrt(float(quat @ quat))
         elif base.rpy is not None:
             rpy = np.array(base.rpy, dtype=float).reshape(3)
-            R = rpy_to_rotmat(rpy)
-            quat = rotmat_to_quat_wxyz(R)
+            R = rpy_to_rotation_matrix(rpy)
+            quat = rotation_matrix_to_quaternion(R)
         else:
             raise ValueError("base state needs quat_wxyz or rpy")
         if base.ang_vel_world is not None:

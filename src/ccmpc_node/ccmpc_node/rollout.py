@@ -14,10 +14,11 @@ import numpy as np
 
 from go2_common import leg_kinematics as lk
 from go2_common.constants import FOOT_RADIUS, NUM_LEGS
+from go2_common.rotations import rotation_matrix_to_quaternion
 
 from .controller import BaseState, CcmpcController, MpcOutputData
 from .footholds import nominal_foot_xy
-from .rotations import rot_z, rotmat_to_quat_wxyz
+from .rotations import rot_z
 from .srbd import SrbdSimulator, SrbdState
 
 
@@ -76,7 +77,7 @@ class SrbdRollout:
         world-frame velocities)."""
         s = self.state
         return BaseState(position=s.position.copy(), lin_vel_world=s.lin_vel.copy(),
-                         quat_wxyz=rotmat_to_quat_wxyz(s.R), ang_vel_world=s.ang_vel.copy())
+                         quat_wxyz=rotation_matrix_to_quaternion(s.R), ang_vel_world=s.ang_vel.copy())
 
     def control(self) -> MpcOutputData:
         """Run the controller at the current state (no time advance)."""

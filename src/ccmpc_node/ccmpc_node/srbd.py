@@ -30,9 +30,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from go2_common.constants import NUM_LEGS
+from go2_common.rotations import rotation_matrix_to_rpy
 
 from .config import INPUT_DIM, STATE_DIM
-from .rotations import rot_z_batch, rotmat_to_rpy, skew, so3_exp
+from .rotations import rot_z_batch, skew, so3_exp
 
 # State index slices.
 RPY = slice(0, 3)
@@ -205,7 +206,7 @@ class SrbdState:
 
     @property
     def rpy(self) -> np.ndarray:
-        return rotmat_to_rpy(self.R)
+        return rotation_matrix_to_rpy(self.R)
 
 
 class SrbdSimulator:

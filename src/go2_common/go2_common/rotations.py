@@ -1,4 +1,4 @@
-"""Rotations: quaternion (w, x, y, z) <-> rotation matrix, ZYX Euler angles, projected gravity.
+"""Rotations: quaternion (w, x, y, z) <-> rotation matrix <-> ZYX Euler angles, projected gravity.
 
 The IMU quaternion is the rotation world <- base (``v_world = R @ v_body``), order
 **w, x, y, z** (Unitree convention).  Euler angles are ZYX (yaw, pitch, roll
@@ -106,6 +106,42 @@ def projected_gravity_z(quat_wxyz) -> float:
     if not math.isfinite(n2) or n2 < 1e-18:
         raise ValueError(f"invalid quaternion (w, x, y, z): {quat_wxyz!r}")
     return -1.0 + 2.0 * (x * x + y * y) / n2
+
+
+def rpy_to_rotation_matrix(rpy) -> np.ndarray:
+    """ZYX Euler angles (roll, pitch, yaw), rad -> rotation matrix world <- base (3, 3)."""
+    r, p, y = (float(a) for a in rpy)
+    cr, sr = math.cos(r), math.sin(r)
+    cp, sp = math.cos(p), math.sin(p)
+    cy, sy = math.cos(y), math.sin(y)
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
+
+
+def rotation_matrix_to_quaternion(rot: np.ndarray) -> np.ndarray:
+    """Rotation matrix (3, 3) -> unit quaternion (w, x, y, z) with w >= 0 (Shepperd's method:
+    the branch on the largest diagonal term keeps the square root away from zero)."""
+    m = np.asarray(rot, dtype=float)
+    tr = m[0, 0] + m[1, 1] + m[2, 2]
+    if tr > 0.0:
+        s = math.sqrt(tr + 1.0) * 2.0
+        q = np.array([0.25 * s, (m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s])
+    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
+        s = math.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2]) * 2.0
+        q = np.array([(m[2, 1] - m[1, 2]) / s, 0.25 * s, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s])
+    elif m[1, 1] > m[2, 2]:
+        s = math.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2]) * 2.0
+        q = np.array([(m[0, 2] - m[2, 0]) / s, (m[0, 1] + m[1, 0]) / s, 0.25 * s, (m[1, 2] + m[2, 1]) / s])
+    else:
+        s = math.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1]) * 2.0
+        q = np.array([(m[1, 0] - m[0, 1]) / s, (m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s])
+    q /= np.linalg.norm(q)
+    return q if q[0] >= 0.0 else -q
 
 
 def rpy_to_quaternion(rpy) -> np.ndarray:

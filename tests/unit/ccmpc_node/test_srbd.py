@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import expm
 
-from ccmpc_node.rotations import quat_wxyz_to_rotmat, rot_z, rotmat_to_quat_wxyz, rotmat_to_rpy, rpy_to_rotmat
+from ccmpc_node.rotations import rot_z
+from go2_common.rotations import rpy_to_rotation_matrix
 from ccmpc_node.srbd import HorizonModel, SrbdSimulator, SrbdState, continuous_matrices, discretize
 
 
@@ -64,9 +65,6 @@ def test_simulator_free_fall_and_static_support(robot):
     np.testing.assert_allclose(s2.ang_vel, 0.0, atol=1e-12)
 
 
-def test_rotation_helpers_round_trip():
-    rpy = np.array([0.1, -0.2, 2.5])
-    R = rpy_to_rotmat(rpy)
-    np.testing.assert_allclose(rotmat_to_rpy(R), rpy, atol=1e-12)
-    np.testing.assert_allclose(quat_wxyz_to_rotmat(rotmat_to_quat_wxyz(R)), R, atol=1e-12)
-    np.testing.assert_allclose(rot_z(0.7), rpy_to_rotmat([0, 0, 0.7]), atol=1e-15)
+def test_rot_z_is_the_pure_yaw_rotation():
+    np.testing.assert_allclose(rot_z(0.7), rpy_to_rotation_matrix([0, 0, 0.7]), atol=1e-15)
+    np.testing.assert_allclose(rot_z(0.7) @ [1.0, 0.0, 0.0], [np.cos(0.7), np.sin(0.7), 0.0], atol=1e-15)

@@ -1,4 +1,5 @@
-"""quaternion_to_rpy (matrix-free) equals the rotation-matrix path bit for bit."""
+"""Rotation conversions: hand-worked cases, round trips, and quaternion_to_rpy (matrix-free)
+equal to the rotation-matrix path bit for bit."""
 
 from __future__ import annotations
 
@@ -6,7 +7,8 @@ import numpy as np
 import pytest
 
 from go2_common.rotations import (quaternion_to_rotation_matrix, quaternion_to_rpy,
-                                  rotation_matrix_to_rpy, rpy_to_quaternion)
+                                  rotation_matrix_to_quaternion, rotation_matrix_to_rpy,
+                                  rpy_to_quaternion, rpy_to_rotation_matrix)
 
 
 def test_quaternion_to_rpy_is_bit_identical_to_the_matrix_path():
@@ -30,3 +32,33 @@ def test_quaternion_to_rpy_refuses_what_the_matrix_path_refuses(bad):
         quaternion_to_rotation_matrix(bad)
     with pytest.raises(ValueError):
         quaternion_to_rpy(bad)
+
+
+def test_rpy_to_rotation_matrix_hand_worked():
+    # yaw 90 deg: base x -> world y, base y -> world -x.
+    np.testing.assert_allclose(rpy_to_rotation_matrix([0, 0, np.pi / 2]),
+                               [[0, -1, 0], [1, 0, 0], [0, 0, 1]], atol=1e-15)
+    # pitch 90 deg (nose down): base x -> world -z.
+    np.testing.assert_allclose(rpy_to_rotation_matrix([0, np.pi / 2, 0]) @ [1, 0, 0], [0, 0, -1], atol=1e-15)
+    # roll 90 deg: base y -> world z.
+    np.testing.assert_allclose(rpy_to_rotation_matrix([np.pi / 2, 0, 0]) @ [0, 1, 0], [0, 0, 1], atol=1e-15)
+
+
+@pytest.mark.parametrize("rpy", [(0.0, 0.0, np.pi / 2), (0.1, -0.2, 2.5), (np.pi, 0.0, 0.0),
+                                 (0.0, 0.0, np.pi), (np.pi, 0.0, np.pi / 2), (-3.0, 1.2, -2.9)])
+def test_rotation_matrix_to_quaternion_matches_the_euler_formula(rpy):
+    # Covers all four branches of the conversion (trace > 0 and each largest diagonal term).
+    R = rpy_to_rotation_matrix(rpy)
+    q = rotation_matrix_to_quaternion(R)
+    expected = rpy_to_quaternion(rpy)  # an independent formula, up to the sign of q
+    expected = expected if expected[0] >= 0.0 else -expected
+    assert q[0] >= 0.0
+    np.testing.assert_allclose(abs(q @ expected), 1.0, atol=1e-12)
+    np.testing.assert_allclose(quaternion_to_rotation_matrix(q), R, atol=1e-12)
+    np.testing.assert_allclose(rotation_matrix_to_rpy(quaternion_to_rotation_matrix(q)),
+                               rotation_matrix_to_rpy(R), atol=1e-12)
+
+
+def test_rotation_matrix_to_quaternion_of_yaw_90_deg():
+    q = rotation_matrix_to_quaternion([[0, -1, 0], [1, 0, 0], [0, 0, 1]])
+    np.testing.assert_allclose(q, [np.sqrt(0.5), 0, 0, np.sqrt(0.5)], atol=1e-15)
