@@ -20,8 +20,10 @@ def main() -> int:
     if setup_only:
         print("[setup] done: the environment is ready (python3 scripts/test.py runs the tests)")
         return 0
-    from go2_bringup.cli import main as bringup_main  # noqa: PLC0415
-
+    try:
+        from go2_bringup.cli import main as bringup_main  # noqa: PLC0415
+    except KeyboardInterrupt:  # Ctrl-C while importing (before any node was started)
+        return 130
     return bringup_main(sys.argv[1:])
 
 

@@ -244,6 +244,13 @@ def test_unknown_topic_is_an_error():
 # ----------------------------------------------------------------------------- bags
 
 
+def test_record_to_an_unwritable_place_is_a_clear_error(tmp_path):
+    (tmp_path / "file").write_text("not a directory")
+    out = ros2("bag", "record", "-a", "-o", str(tmp_path / "file" / "bag"))
+    assert out.returncode == 1, out.stdout + out.stderr
+    assert "cannot write the bag" in out.stderr and "Traceback" not in out.stdout + out.stderr
+
+
 def _subscribed(proc: Proc, topics) -> bool:
     return all(f"Subscribed to topic '{t}'" in proc.text for t in topics)
 

@@ -13,12 +13,14 @@ import argparse
 import datetime
 import json
 import os
+import signal
 import sys
 import time
 from pathlib import Path
 
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
 
 from go2_common.scenario import ScenarioError, parse_scenario
 from go2_bringup.launcher import LaunchError, NodeSpec, ProcessGroup
@@ -196,13 +198,29 @@ def _render_problem(backend: str) -> str | None:
     return None
 
 
+def _record_problem(bag: Path) -> str | None:
+    """Why ``--record DIR`` cannot be written (None if it can): rosbag2 creates DIR
+    itself and refuses one that exists; its parent must be a writable directory."""
+    if bag.exists():
+        return f"'{bag}' already exists (rosbag2 writes a new directory)"
+    parent = bag.resolve().parent
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        return f"cannot create '{parent}': {exc.strerror or exc}"
+    if not os.access(parent, os.W_OK | os.X_OK):
+        return f"'{parent}' is not writable"
+    return None
+
+
 def _wait_for_nodes(monitor: RunMonitor, executor, names: list[str], group: ProcessGroup,
-                    timeout: float) -> None:
+                    timeout: float, stop: "_StopRequest") -> None:
     """Wait until every process in ``names`` (NODE_NAMES keys) is up: its node is in
     the graph and it publishes its READY_TOPICS topic."""
     deadline = time.monotonic() + timeout
     missing = set(names)
     while missing:
+        stop.check()
         monitor.spin_others(executor, period_s=0.0)
         monitor.spin_ticks(0.05, executor)
         graph = set(monitor.get_node_names())
@@ -217,6 +235,21 @@ def _wait_for_nodes(monitor: RunMonitor, executor, names: list[str], group: Proc
 
 
 def main(argv: list[str]) -> int:
+    """Run ``bringup.py`` with ``argv``; return its exit code (128 + the signal number
+    when SIGINT or SIGTERM stopped it)."""
+    # Signals are ours, not rclpy's: its handler would shut the context down under the
+    # monitor (an RCLError instead of a summary).  Ctrl-C and SIGTERM only set a flag,
+    # which the start-up and run loops check; the stop then runs with the context intact.
+    stop = _StopRequest()
+    previous_handlers = {sig: signal.signal(sig, stop.handle) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        return _bringup(argv, stop)
+    finally:
+        for sig, handler in previous_handlers.items():
+            signal.signal(sig, handler)
+
+
+def _bringup(argv: list[str], stop: "_StopRequest") -> int:
     args = build_parser().parse_args(argv)
     args.sched = args.sched or default_scheduling()
     try:
@@ -227,6 +260,11 @@ def main(argv: list[str]) -> int:
     if args.duration <= 0:
         print("bringup: --duration must be > 0", file=sys.stderr)
         return 2
+    if args.record:
+        problem = _record_problem(Path(args.record))
+        if problem:
+            print(f"bringup: --record: {problem}", file=sys.stderr)
+            return 2
     controller = args.controller or default_controller()
     run_dir = _repo_root() / "runs" / datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
     env = dict(os.environ)
@@ -245,63 +283,54 @@ def main(argv: list[str]) -> int:
         return 2
 
     cpu_start = time.process_time()
-    rclpy.init()
-    monitor = RunMonitor(tuple(args.cmd_vel), scenario)
-    executor = SingleThreadedExecutor()
-    executor.add_node(monitor)
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     group = ProcessGroup(log_dir=run_dir / "logs")
     group.expected_exit.add("bridge")  # it stops by itself after --duration
+    monitor, executor = None, SingleThreadedExecutor()
     code, wall_start, bag = 0, time.monotonic(), None
     try:
+        stop.check()
+        monitor = RunMonitor(tuple(args.cmd_vel), scenario)
+        executor.add_node(monitor)
         if args.record:
-            bag = str(Path(args.record).resolve())
-            # The recorder is its own process (the project's `ros2 bag record`), started
-            # first so that it sees every topic from the first tick on.
-            topics = ([t.strip() for t in args.record_topics.split(",") if t.strip()]
-                      if args.record_topics else ["-a"])
-            group.start_command("recorder", ["ros2", "bag", "record", *topics, "-o", bag], env=env,
-                                nice=PROCESS_NICE["recorder"] if args.sched == "nice" else 0,
-                                rt_priority=(None if args.sched != "fifo" else
-                                             OBSERVER_FIFO_PRIORITY_LOCKSTEP if args.mode == "lockstep"
-                                             else RECORDER_FIFO_PRIORITY))
-        # Realtime: the bridge's clock runs from its start on, so it starts last, once
-        # the controller nodes are up (their set-up would otherwise eat into the run,
-        # and under SCHED_FIFO the running bridge would slow that set-up down).
-        # Lockstep: all at once; the stack waits at tick 0 until every node answered.
-        waves = ([[s for s in specs if s.name != "bridge"], [s for s in specs if s.name == "bridge"]]
-                 if args.mode == "realtime" else [specs])
-        for wave in waves:
-            for spec in wave:
-                group.start(spec, env=env)
-            _wait_for_nodes(monitor, executor, [s.name for s in wave], group, args.start_timeout)
-        if args.sched == "fifo" and args.mode == "lockstep":
-            _monitor_fifo()
-        elif args.sched != "none":
-            os.nice(MONITOR_NICE)  # after the children: they do not inherit it
+            bag = _start_recorder(args, group, env)
+        _start_nodes(args, specs, env, monitor, executor, group, stop)
         wall_start = time.monotonic()
-        code = _run(monitor, executor, group, args.duration)
+        code = _run(monitor, executor, group, stop)
     except LaunchError as exc:
         print(f"bringup: {exc}", file=sys.stderr)
         code = 1
-    except KeyboardInterrupt:
-        print("bringup: interrupted, stopping the nodes", file=sys.stderr)
-        code = 130
+    except _Interrupted as interrupt:
+        print(f"bringup: {interrupt.signal_name}, stopping the nodes", file=sys.stderr)
+        code = 128 + interrupt.signum
     finally:
+        # A second Ctrl-C must not cut the stop short: the nodes log their statistics
+        # and the recorder closes its bag.  stop_all ends within ~11 s in any case.
+        stop.stopping = True
         wall = time.monotonic() - wall_start
         cpu = group.cpu_seconds()  # before stopping: the bridge may have exited already
         group.stop_all()
-        # The last few messages in flight.
-        for _ in range(20):
-            monitor.spin_ticks(0.01, executor)
-    summary = summarize(monitor.record, controller=controller, mode=args.mode,
-                        command=tuple(args.cmd_vel), sim_duration_s=monitor.last_sim_time,
-                        wall_s=wall, bridge_stats=monitor.bridge_stats, bag=bag,
-                        estimator_stats=monitor.estimator_stats)
-    summary["scheduling"] = args.sched
-    summary["cpu_s"] = {name: round(value, 2) for name, value in cpu.items()}
-    summary["cpu_s"]["bringup_monitor"] = round(time.process_time() - cpu_start, 2)
-    monitor.destroy_node()
-    rclpy.shutdown()
+        if monitor is not None:  # the last few messages in flight
+            for _ in range(20):
+                monitor.spin_ticks(0.01, executor)
+    try:
+        if monitor is None:
+            print("bringup: stopped before the run monitor was up; no summary", file=sys.stderr)
+            return code
+        if bag is not None and not (Path(bag) / "metadata.yaml").exists():
+            print(f"bringup: no bag was written to {bag} (see the [recorder] lines above)",
+                  file=sys.stderr)
+            bag = None
+        summary = summarize(monitor.record, controller=controller, mode=args.mode,
+                            command=tuple(args.cmd_vel), sim_duration_s=monitor.last_sim_time,
+                            wall_s=wall, bridge_stats=monitor.bridge_stats, bag=bag,
+                            estimator_stats=monitor.estimator_stats)
+        summary["scheduling"] = args.sched
+        summary["cpu_s"] = {name: round(value, 2) for name, value in cpu.items()}
+        summary["cpu_s"]["bringup_monitor"] = round(time.process_time() - cpu_start, 2)
+        monitor.destroy_node()
+    finally:
+        rclpy.try_shutdown()
     print("\n" + describe(summary))
     if args.summary:
         Path(args.summary).parent.mkdir(parents=True, exist_ok=True)
@@ -310,11 +339,79 @@ def main(argv: list[str]) -> int:
     return code
 
 
-def _run(monitor: RunMonitor, executor, group: ProcessGroup, duration: float) -> int:
+def _start_recorder(args, group: ProcessGroup, env: dict) -> str:
+    """Start the recorder (the project's ``ros2 bag record``) as its own process; return the bag path.
+
+    It starts before the nodes, so that it sees every topic from the first tick on."""
+    bag = str(Path(args.record).resolve())
+    topics = ([t.strip() for t in args.record_topics.split(",") if t.strip()]
+              if args.record_topics else ["-a"])
+    group.start_command("recorder", ["ros2", "bag", "record", *topics, "-o", bag], env=env,
+                        nice=PROCESS_NICE["recorder"] if args.sched == "nice" else 0,
+                        rt_priority=(None if args.sched != "fifo" else
+                                     OBSERVER_FIFO_PRIORITY_LOCKSTEP if args.mode == "lockstep"
+                                     else RECORDER_FIFO_PRIORITY))
+    return bag
+
+
+def _start_nodes(args, specs: list[NodeSpec], env: dict, monitor: RunMonitor, executor,
+                 group: ProcessGroup, stop: "_StopRequest") -> None:
+    """Start the node processes and wait until each is up; then set the monitor's priority.
+
+    Realtime: the bridge's clock runs from its start on, so it starts last, once the
+    controller nodes are up (their set-up would otherwise eat into the run, and under
+    SCHED_FIFO the running bridge would slow that set-up down).  Lockstep: all at
+    once; the stack waits at tick 0 until every node answered."""
+    waves = ([[s for s in specs if s.name != "bridge"], [s for s in specs if s.name == "bridge"]]
+             if args.mode == "realtime" else [specs])
+    for wave in waves:
+        for spec in wave:
+            stop.check()
+            group.start(spec, env=env)
+        _wait_for_nodes(monitor, executor, [s.name for s in wave], group, args.start_timeout, stop)
+    if args.sched == "fifo" and args.mode == "lockstep":
+        _monitor_fifo()
+    elif args.sched != "none":
+        os.nice(MONITOR_NICE)  # after the children: they do not inherit it
+
+
+class _Interrupted(Exception):
+    """SIGINT (Ctrl-C) or SIGTERM arrived: stop the nodes and write the summary."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.signum = signum
+        self.signal_name = "interrupted" if signum == signal.SIGINT else signal.Signals(signum).name
+
+
+class _StopRequest:
+    """SIGINT / SIGTERM handler that records the signal; ``check()`` raises ``_Interrupted``.
+
+    Why not raise from the handler: Python runs it between any two bytecodes of the
+    main thread, also inside callbacks whose exceptions it ignores (e.g. logging's
+    at-fork hook during ``subprocess.Popen``), where the interrupt would be lost."""
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+        self.stopping = False  #: set once the nodes are being stopped
+
+    def handle(self, signum: int, _frame) -> None:
+        if self.signum is not None or self.stopping:
+            print("bringup: still stopping the nodes (a few seconds at most)", file=sys.stderr, flush=True)
+        if self.signum is None:
+            self.signum = signum
+
+    def check(self) -> None:
+        if self.signum is not None and not self.stopping:
+            raise _Interrupted(self.signum)
+
+
+def _run(monitor: RunMonitor, executor, group: ProcessGroup, stop: _StopRequest) -> int:
     """Spin until the bridge finished (``--duration``), a fall, or a crashed node."""
     fall_seen = None
     last_cpu_sample = 0.0
     while True:
+        stop.check()
         monitor.spin_ticks(0.05, executor)
         monitor.spin_others(executor)
         if time.monotonic() - last_cpu_sample > 0.5:

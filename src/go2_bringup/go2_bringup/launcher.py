@@ -190,8 +190,13 @@ class ProcessGroup:
         return self.procs[name].poll() is not None
 
     def stop_all(self, grace_s: float = 5.0) -> None:
-        """SIGINT every node, then SIGTERM, then SIGKILL whatever is left; wait for all."""
-        for sig, wait_s in ((signal.SIGINT, grace_s), (signal.SIGTERM, 3.0), (signal.SIGKILL, 3.0)):
+        """SIGTERM every node, again after ``grace_s``, then SIGKILL whatever is left; wait for all.
+
+        SIGTERM, not SIGINT: a running node takes either as Ctrl-C (it logs its
+        statistics and shuts down; the recorder closes its bag), but one still importing
+        its modules would print a KeyboardInterrupt traceback for SIGINT, while Python's
+        default SIGTERM ends it quietly (it has nothing to save yet)."""
+        for sig, wait_s in ((signal.SIGTERM, grace_s), (signal.SIGTERM, 3.0), (signal.SIGKILL, 3.0)):
             alive = [p for p in self.procs.values() if p.poll() is None]
             if not alive:
                 break

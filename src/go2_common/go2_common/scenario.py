@@ -90,7 +90,9 @@ def _parse_item(item: str) -> tuple[str, dict]:
         try:
             values[key] = _KEYS[kind][key](raw)
         except ValueError:
-            raise ScenarioError(f"{item!r}: {key}={raw!r} is not a {_KEYS[kind][key].__name__}") from None
+            expected = {"int": "an integer", "float": "a number"}.get(_KEYS[kind][key].__name__,
+                                                                    _KEYS[kind][key].__name__)
+            raise ScenarioError(f"{item!r}: {key}={raw!r} is not {expected}") from None
     missing = _REQUIRED.get(kind, set()) - set(values)
     if missing:
         raise ScenarioError(f"{item!r}: missing {', '.join(sorted(missing))}")

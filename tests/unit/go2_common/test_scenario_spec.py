@@ -27,7 +27,8 @@ def test_push_without_duration_is_continuous():
 @pytest.mark.parametrize("spec, fragment", [
     ("hills:h=1", "unknown scenario kind 'hills'"),
     ("push:force=3", "expected key=value with key in"),
-    ("slope:deg=abc", "deg='abc' is not a float"),
+    ("slope:deg=abc", "deg='abc' is not a number"),
+    ("uneven:h=0.05,seed=x", "seed='x' is not an integer"),
     ("slope:deg=60", "within (-45, 45)"),
     ("uneven:seed=1", "missing h"),
     ("flat+slope:deg=5", "only one terrain"),

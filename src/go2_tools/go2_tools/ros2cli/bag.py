@@ -154,7 +154,10 @@ def cmd_record(args) -> int:
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         try:
-            recorder.start(lean=True)
+            try:
+                recorder.start(lean=True)
+            except OSError as exc:
+                raise CliError(f"cannot write the bag '{output}': {exc.strerror or exc}") from None
             logger.info(f"Recording to '{output}' ({args.storage})...")
             deadline = None if args.duration is None else time.monotonic() + args.duration
             while stop.signal is None and (deadline is None or time.monotonic() < deadline):

@@ -1,0 +1,51 @@
+"""bringup's up-front ``--record`` check and its signal handling (go2_bringup.cli)."""
+
+from __future__ import annotations
+
+import signal
+
+import pytest
+
+pytest.importorskip("rclpy", reason="the cli module imports rclpy (run via scripts/test.py)")
+
+from go2_bringup.cli import _Interrupted, _record_problem, _StopRequest  # noqa: E402
+
+
+def test_a_new_bag_directory_is_fine_and_its_parents_are_created(tmp_path):
+    assert _record_problem(tmp_path / "runs" / "bag") is None
+    assert (tmp_path / "runs").is_dir()
+    assert not (tmp_path / "runs" / "bag").exists()  # rosbag2 creates the bag directory itself
+
+
+def test_an_existing_bag_directory_is_refused(tmp_path):
+    (tmp_path / "bag").mkdir()
+    assert "already exists" in _record_problem(tmp_path / "bag")
+
+
+def test_a_parent_that_cannot_be_a_directory_is_refused(tmp_path):
+    (tmp_path / "file").write_text("x")
+    assert "cannot create" in _record_problem(tmp_path / "file" / "sub" / "bag")
+
+
+def test_a_signal_is_raised_where_checked_not_in_the_handler(capsys):
+    stop = _StopRequest()
+    stop.check()  # nothing yet
+    stop.handle(signal.SIGTERM, None)  # the handler itself only records it
+    with pytest.raises(_Interrupted) as err:
+        stop.check()
+    assert err.value.signum == signal.SIGTERM and err.value.signal_name == "SIGTERM"
+    assert capsys.readouterr().err == ""
+
+
+def test_a_second_signal_or_one_during_the_stop_only_says_so(capsys):
+    stop = _StopRequest()
+    stop.handle(signal.SIGINT, None)
+    stop.stopping = True
+    stop.check()  # the stop is under way: no second interrupt
+    stop.handle(signal.SIGINT, None)
+    assert "still stopping" in capsys.readouterr().err
+    assert stop.signum == signal.SIGINT
+    with pytest.raises(_Interrupted) as err:
+        stop.stopping = False
+        stop.check()
+    assert err.value.signal_name == "interrupted" and 128 + err.value.signum == 130
