@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import re
+import time
 
 import numpy as np
 import pytest
@@ -120,11 +121,17 @@ def test_outputs_per_tick_forces_and_bad_input(tmp_path):
         for tick in range(200, 210):
             client.send(tick, nan=True)
             assert spin_until(client, lambda: tick in client.outputs, 10.0, executor), node.log()[-2000:]
-        # A command outside the grid is clamped and flagged.
+        # A command outside the grid is clamped and flagged.  The node reads /cmd_vel
+        # between ticks at ~10 Hz of wall time (TickNode.spin_others), so the ticks go on
+        # until an output carries it: within 5 s, however slowly the machine runs.
         client.command(3.0, 0.0, 0.0)
-        for tick in range(210, 260):
+        tick, deadline = 209, time.monotonic() + 5.0
+        while not client.outputs[tick].command_clamped:
+            assert time.monotonic() < deadline, "the clamped command never reached the outputs"
+            tick += 1
             client.send(tick)
             assert spin_until(client, lambda: tick in client.outputs, 10.0, executor)
+        last_tick = tick
         assert node.proc.poll() is None, node.log()[-2000:]
 
     # The monitor's partial read of the raw message agrees with the full decoding.
@@ -145,7 +152,7 @@ def test_outputs_per_tick_forces_and_bad_input(tmp_path):
     bad = [client.outputs[t] for t in range(200, 210)]
     assert all(o.status in (MPC_STATUS_FALLBACK_STATIC, MPC_STATUS_FALLBACK_PREVIOUS) for o in bad)
     assert all(np.all(np.isfinite(o.tau_ff)) for o in bad)
-    assert client.outputs[259].command_clamped and not client.outputs[150].command_clamped
+    assert client.outputs[last_tick].command_clamped and not client.outputs[150].command_clamped
 
 
 def test_realtime_skips_a_backlog_to_the_newest_tick(tmp_path):
