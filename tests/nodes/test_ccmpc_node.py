@@ -8,7 +8,9 @@ angles), then garbage, and reads /ccmpc/output.
 from __future__ import annotations
 
 import contextlib
+import os
 import re
+import signal
 import time
 
 import numpy as np
@@ -161,12 +163,17 @@ def test_realtime_skips_a_backlog_to_the_newest_tick(tmp_path):
     what it did before, falling further behind each tick on a loaded machine."""
     burst = range(1, 41)
     with _mpc_node(tmp_path, {"mode": "realtime"}) as (node, client, executor):
-        # Serialized beforehand, the 40 go out in about a millisecond: well within one solve.
-        # (Converted one by one while sending, a slow sender on a loaded machine let the node
-        # keep up and skip nothing.)
+        # The node is stopped (SIGSTOP) while the 40 go out, so they are all waiting when it
+        # resumes.  (Sent to a running node, DDS delivered them about as fast as it solved
+        # them, on a quiet machine as on a loaded one, and it skipped nothing.)
         raw = [encode_estimated_state(_estimate(tick)) for tick in burst]
-        for message in raw:
-            client.publish_raw(message)
+        os.kill(node.proc.pid, signal.SIGSTOP)
+        try:
+            for message in raw:
+                client.publish_raw(message)
+            time.sleep(0.3)  # the writer sends them into the stopped reader's socket buffer
+        finally:
+            os.kill(node.proc.pid, signal.SIGCONT)
         assert spin_until(client, lambda: burst[-1] in client.outputs, 10.0, executor), node.log()[-2000:]
     # Which ticks the client sees says little (its own queue keeps the last 20 outputs); the
     # node's count does.
