@@ -93,10 +93,12 @@ class PolicyNode(TickNode):
                                          CONTROL_QOS)
         # 500 Hz MPC outputs, of which one in policy_period_ticks is used: kept raw (the tick
         # read after the header and length checks of decode_mpc_output) and decoded when used.
-        # Both inputs wake the node: with /ccmpc/output passive (tick_node), lockstep ran
-        # 3x slower (the MPC output of k - 2 often comes after the LowState of k).
+        # In lockstep both inputs wake the node: with /ccmpc/output passive (tick_node),
+        # lockstep ran 3x slower (the MPC output of k - 2 often comes after the LowState of
+        # k).  Realtime takes the newest output there is when a policy tick's LowState
+        # comes, so there it is passive: 500 wake-ups a second fewer.
         self.create_decoded_subscription(MpcOutput, "/ccmpc/output", _peek_mpc_output, self._on_mpc,
-                                         CONTROL_QOS)
+                                         CONTROL_QOS, wakes=self.cfg.mode == "lockstep")
         self.create_subscription(Twist, "/cmd_vel", self._on_cmd_vel, COMMAND_QOS)
         self._mpc: dict[int, bytes] = {}  # serialized MpcOutput by tick (see _mpc_record)
         self._pending = None

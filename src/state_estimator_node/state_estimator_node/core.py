@@ -56,9 +56,11 @@ class ControlCore:
 
     def on_lowstate(self, msg: LowStateData) -> EstimatorOutput | None:
         """Validate a LowState and run the estimator; the estimate, or None if rejected."""
-        return self._on_lowstate(msg)[1]
+        return self.estimate_tick(msg)[1]
 
-    def _on_lowstate(self, msg: LowStateData) -> tuple[bool, EstimatorOutput | None]:
+    def estimate_tick(self, msg: LowStateData) -> tuple[bool, EstimatorOutput | None]:
+        """The first half of ``control_tick``: validate ``msg`` and run the estimator;
+        (whether ``msg`` was accepted, its estimate or None)."""
         if not self.safety.on_lowstate(msg):
             return False, None
         mpc = self.safety.fresh_mpc()
@@ -94,7 +96,13 @@ class ControlCore:
         The command carries the tick of ``msg`` when it is readable (even if the
         LowState was rejected), so a lockstep bridge always gets its answer.
         """
-        accepted, est = self._on_lowstate(msg)
+        accepted, est = self.estimate_tick(msg)
+        return self.command_tick(msg, accepted, est)
+
+    def command_tick(self, msg: LowStateData, accepted: bool, est: EstimatorOutput | None) -> ControlOutput:
+        """The second half of ``control_tick``: the state machine and the command for ``msg``,
+        whose estimate (``accepted``, ``est``) ``estimate_tick`` already made -- so a caller
+        can send the estimate on before the command is computed."""
         stamp = getattr(msg, "stamp", None)
         t = float(stamp) if isinstance(stamp, numbers.Real) and math.isfinite(stamp) else self.safety._now
         cmd = self.step(t)

@@ -20,8 +20,10 @@ controllers, the action of the last policy tick ``<= k - policy_latency_ticks``
 (policy ticks are multiples of ``policy_period_ticks``), and uses exactly those: an
 input that arrives earlier than it is due (the MPC output of k - 1 may beat the
 LowState of k) waits until the tick it is due for.  That makes runs independent
-of CPU speed.  In ``realtime`` mode it uses what has arrived and
-counts the inputs that were late (deadline misses).
+of CPU speed.  In ``realtime`` mode it uses what has arrived, counts the
+inputs that were late (deadline misses), and sends the estimate of a tick before
+it computes that tick's command (the MPC's deadline is the tight one; the bridge
+takes the command only at its next step).
 """
 
 from __future__ import annotations
@@ -62,10 +64,15 @@ class StateEstimatorNode(TickNode):
         self._last_diag = time.monotonic()
         self.create_decoded_subscription(LowState, "/lowstate", decode_lowstate, self._on_lowstate,
                                          CONTROL_QOS)
+        # Lockstep waits for the MPC output and the action due at a tick, so they wake the
+        # node.  Realtime uses whatever has arrived when a LowState comes: there they are
+        # passive (tick_node), taken on the LowState's wake-up -- one wake-up per tick
+        # instead of two, ~70 us of CPU each on this machine.
+        inputs_wake = self.timing.mode == "lockstep"
         self.create_decoded_subscription(MpcOutput, "/ccmpc/output", decode_mpc_output, self._on_mpc,
-                                         CONTROL_QOS)
+                                         CONTROL_QOS, wakes=inputs_wake)
         self.create_decoded_subscription(PolicyAction, "/policy/action", decode_policy_action,
-                                         self._on_policy, CONTROL_QOS)
+                                         self._on_policy, CONTROL_QOS, wakes=inputs_wake)
         self._pending = None  # LowStateData waiting for its inputs (lockstep)
         self._pending_since = 0.0
         self._mpc_tick = -1  # newest MPC output tick received
@@ -204,6 +211,9 @@ class StateEstimatorNode(TickNode):
         self._process(state)
 
     def _process(self, state) -> None:
+        if self.timing.mode == "realtime":
+            self._process_estimate_first(state)
+            return
         if self._estimated_tick == state.tick:  # the first tick: estimated (and sent) already
             out_cmd, estimate = self.core.step(state.stamp), None
             out_cmd.tick = state.tick
@@ -213,10 +223,27 @@ class StateEstimatorNode(TickNode):
         self._early_estimate, self._estimated_tick = None, None
         self._answered = encode_lowcmd(out_cmd)
         self._pub_cmd.publish(self._answered)  # first: the bridge waits for it
+        self._finish_tick(state, estimate)
+
+    def _process_estimate_first(self, state) -> None:
+        """Realtime: the estimate goes out before the command is computed.  The MPC's
+        deadline (its output of k before the LLC's tick k + 1) is the tight one -- the
+        MPC needs most of a tick -- while the bridge only takes the command at its next
+        2 ms step, so the command can wait for the estimate's encoding and sending."""
+        accepted, estimate = self.core.estimate_tick(state)
+        if estimate is not None:
+            self._pub_est.publish(encode_estimated_state(estimate))
+        out = self.core.command_tick(state, accepted, estimate)
+        self._answered = encode_lowcmd(out.command)
+        self._pub_cmd.publish(self._answered)
+        self._finish_tick(state, estimate, estimate_sent=True)
+
+    def _finish_tick(self, state, estimate, estimate_sent: bool = False) -> None:
         self._last_tick = state.tick
         self.stats["ticks"] += 1
         if estimate is not None:
-            self._pub_est.publish(encode_estimated_state(estimate))
+            if not estimate_sent:
+                self._pub_est.publish(encode_estimated_state(estimate))
             if state.tick % self.timing.odom_every_ticks == 0:
                 self._pub_odom.publish(cv.estimated_state_to_odometry(estimate))
         for tr in self.core.safety.pop_transitions():

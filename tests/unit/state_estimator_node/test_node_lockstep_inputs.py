@@ -103,6 +103,43 @@ def test_realtime_mode_still_uses_what_has_arrived(node_factory):
     assert node.core.safety.mpc is not None and node.core.safety.mpc.tick == 5
 
 
+@pytest.mark.parametrize("mode, inputs_wake", [("lockstep", True), ("realtime", False)])
+def test_mpc_and_policy_inputs_wake_the_node_only_in_lockstep(node_factory, mode, inputs_wake):
+    """Lockstep waits for the inputs due at a tick, so they must wake the node; realtime
+    takes them on the LowState's wake-up (passive), one wake-up per tick fewer."""
+    node = node_factory("ours", mode=mode)
+    wakes = {t.subscription.topic_name: t.wakes for t in node._tick_subs}
+    assert wakes == {"/lowstate": True, "/ccmpc/output": inputs_wake, "/policy/action": inputs_wake}
+
+
+class _Recorder:
+    def __init__(self, name: str, log: list) -> None:
+        self.name, self.log = name, log
+
+    def publish(self, msg) -> None:
+        self.log.append((self.name, msg))
+
+
+def test_realtime_sends_the_estimate_before_the_command_and_the_same_bytes(node_factory):
+    """Realtime splits a tick (estimate, publish, command, publish); lockstep sends the
+    command first.  Given the same inputs both send byte-identical messages."""
+    sent = {}
+    for mode in ("lockstep", "realtime"):
+        node = node_factory("mpc_pd", mode=mode)
+        log = sent[mode] = []
+        node._pub_cmd, node._pub_est = _Recorder("cmd", log), _Recorder("est", log)
+        node._pub_odom = _Recorder("odom", [])
+        for k in range(1, 40):
+            node.core.on_mpc_output(_mpc(k - 1))
+            node._process(_lowstate(k))
+    assert [name for name, _ in sent["realtime"][:4]] == ["est", "cmd", "est", "cmd"]
+    assert [name for name, _ in sent["lockstep"][:4]] == ["cmd", "est", "cmd", "est"]
+    for name in ("cmd", "est"):
+        lock = [m for n, m in sent["lockstep"] if n == name]
+        real = [m for n, m in sent["realtime"] if n == name]
+        assert len(lock) == len(real) == 39 and lock == real
+
+
 def test_repeated_answers_to_tick_0_are_counted_not_fed(node_factory):
     """At start-up the bridge repeats LowState 0 and the estimator resends estimate 0, so the
     MPC and the policy answer tick 0 more than once: the repeats change nothing and are
