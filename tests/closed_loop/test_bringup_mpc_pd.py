@@ -84,3 +84,29 @@ def test_the_recorded_bag_is_complete_and_replays(trot_summary, tmp_path):
         player.wait(timeout=20)
     assert echo.returncode == 0, echo.stdout + echo.stderr
     assert int(echo.stdout.split()[0]) >= 0
+
+
+def test_realtime_mode_runs_to_the_wall_clock_and_reports_deadline_misses(tmp_path):
+    """Realtime: the bridge paces physics to the wall clock and the summary counts the
+    deadline misses of the LLC and the MPC.  How many there are depends on the machine and
+    its load (scripts/bench_stack.py measures them), so only the bookkeeping is checked."""
+    s = _bringup(tmp_path, "--controller", "mpc_pd", "--mode", "realtime", "--duration", "4")
+    assert s["mode"] == "realtime"
+    d = s["deadline_misses_detail"]
+    # 4 s at 500 Hz; the bridge counts the ticks it stepped.  (On a loaded machine the
+    # robot may fall -- realtime depends on the load -- which ends the run early and leaves
+    # the counts of the bridge's last once-per-second report.)
+    if s["fell"]:
+        assert 900 <= d["ticks"] <= 2005, d
+    else:
+        assert d["ticks"] == pytest.approx(2000, abs=5), d
+    # The estimator counts the MPC's misses up to its last once-per-second report.
+    assert 1000 <= d["llc_ticks"] <= d["ticks"] + 5
+    for key, of in (("lowcmd_late", d["ticks"]), ("mpc_late", d["llc_ticks"]),
+                    ("bridge_overruns", d["ticks"])):
+        assert 0 <= d[key] <= of
+        assert d[f"{key}_pct"] == pytest.approx(100.0 * d[key] / of, abs=1e-3)
+    assert s["deadline_misses"] == d["lowcmd_late"]
+    # Paced to the wall clock: never faster than real time (a loaded machine runs slower).
+    assert 0.3 < s["rtf"] <= 1.05
+    assert s["llc_rate_hz"] > 200 and s["mpc_rate_hz"] > 100

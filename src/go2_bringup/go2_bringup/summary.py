@@ -75,19 +75,33 @@ def estimator_rmse(truth: dict, estimate: dict, t_start: float) -> float | None:
 
 def deadline_report(mode: str, bridge_stats: dict, estimator_stats: dict) -> dict:
     """Realtime deadline misses per loop: the LLC's /lowcmd late at the bridge, and the
-    MPC output / policy action late at the LLC (counted by the estimator node up to its
-    last once-per-second report); ``*_pct`` are percentages of the ticks stepped."""
+    MPC output / policy action late at the LLC; ``*_pct`` are percentages of the ticks
+    stepped.  Each node counts up to its last report (once per wall second, the bridge's
+    also when it stops), so each percentage is taken of the ticks of its own reporter:
+    the bridge's ``tick`` for lowcmd and overruns, the estimator's ``ticks`` for the MPC
+    (the bridge's where the estimator sent no count)."""
     ticks = int(bridge_stats.get("tick", 0) or 0)
-    misses = {"ticks": ticks,
+    llc_ticks = int(estimator_stats.get("ticks", 0) or 0) or ticks
+    misses = {"ticks": ticks, "llc_ticks": llc_ticks,
               "lowcmd_late": int(bridge_stats.get("late_commands", 0) or 0),
               "mpc_late": int(estimator_stats.get("late_mpc", 0) or 0),
               "policy_late": int(estimator_stats.get("late_policy", 0) or 0),
               "bridge_overruns": int(bridge_stats.get("overruns", 0) or 0)}
     if mode != "realtime":
-        return {k: (v if k == "ticks" else 0) for k, v in misses.items()}
-    for key in ("lowcmd_late", "mpc_late", "bridge_overruns"):
-        misses[f"{key}_pct"] = round(100.0 * misses[key] / ticks, 3) if ticks else None
+        return {k: (v if k in ("ticks", "llc_ticks") else 0) for k, v in misses.items()}
+    for key, of in (("lowcmd_late", ticks), ("mpc_late", llc_ticks), ("bridge_overruns", ticks)):
+        misses[f"{key}_pct"] = round(100.0 * misses[key] / of, 3) if of else None
     return misses
+
+
+def _rtf(mode: str, sim_duration_s: float, wall_s: float, bridge_stats: dict) -> float | None:
+    """Sim time / wall time.  Realtime: the bridge's own figure (its clock runs from its
+    start, a little before bringup sees it up, so bringup's wall time would come out short
+    and the factor above 1); lockstep, or without a bridge report: bringup's wall time."""
+    bridge_rtf = bridge_stats.get("rtf")
+    if mode == "realtime" and isinstance(bridge_rtf, (int, float)) and bridge_rtf > 0:
+        return round(float(bridge_rtf), 4)
+    return round(sim_duration_s / wall_s, 4) if wall_s > 0 else None
 
 
 def summarize(record: RunRecord, *, controller: str, mode: str, command: tuple[float, float, float],
@@ -117,7 +131,7 @@ def summarize(record: RunRecord, *, controller: str, mode: str, command: tuple[f
         "fall_time_s": fell_at,
         "locomotion_start_s": start,
         **rmse,
-        "rtf": round(sim_duration_s / wall_s, 4) if wall_s > 0 else None,
+        "rtf": _rtf(mode, sim_duration_s, wall_s, bridge_stats),
         "mpc_cycle_ms_p50": float(np.percentile(solve, 50)) if solve.size else None,
         "mpc_cycle_ms_p99": float(np.percentile(solve, 99)) if solve.size else None,
         "mpc_rate_hz": round(record.mpc_count / sim_t, 2),

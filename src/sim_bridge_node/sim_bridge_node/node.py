@@ -24,6 +24,7 @@ import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
+from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
 from rosgraph_msgs.msg import Clock
 
@@ -222,6 +223,9 @@ class SimBridgeNode(TickNode):
                 self._publish_diagnostics(now - start)
                 last_diag = now
         self._publish_diagnostics(time.monotonic() - start)
+        # The final counts: bringup's summary reads them, so they must reach it before this
+        # process (and its DDS writer) goes; without the wait they were lost about 1 run in 2.
+        self._pub_diag.wait_for_all_acked(Duration(seconds=1.0))
         if self._video is not None:
             self._video.close()
         self.get_logger().info(f"bridge stopped: {self.diagnostics(time.monotonic() - start)}")

@@ -59,6 +59,12 @@ def test_summary_keys_and_values():
     assert s["mpc_rate_hz"] == 500 and s["policy_rate_hz"] == 50 and s["llc_rate_hz"] == 500
     assert s["mpc_cycle_ms_p50"] == pytest.approx(0.4)
     assert "did not fall" in describe(s)
+    # Realtime takes the bridge's own factor (its clock starts before bringup sees it up);
+    # lockstep keeps bringup's wall time even when the bridge reports one.
+    for mode, expected in (("realtime", 0.97), ("lockstep", 0.5)):
+        s = summarize(rec, controller="mpc_pd", mode=mode, command=(0.5, 0.0, 0.0),
+                      sim_duration_s=10.0, wall_s=20.0, bridge_stats={"rtf": 0.97}, bag=None)
+        assert s["rtf"] == expected
 
 
 def test_deadline_report_in_percent_of_ticks():
@@ -67,8 +73,11 @@ def test_deadline_report_in_percent_of_ticks():
     bridge = {"tick": 10000, "late_commands": 50, "overruns": 3}
     estimator = {"late_mpc": 125, "late_policy": 2}
     d = deadline_report("realtime", bridge, estimator)
-    assert d == {"ticks": 10000, "lowcmd_late": 50, "mpc_late": 125, "policy_late": 2,
+    assert d == {"ticks": 10000, "llc_ticks": 10000, "lowcmd_late": 50, "mpc_late": 125, "policy_late": 2,
                  "bridge_overruns": 3, "lowcmd_late_pct": 0.5, "mpc_late_pct": 1.25,
                  "bridge_overruns_pct": 0.03}
+    # The estimator's count is of the ticks up to its own last report.
+    d = deadline_report("realtime", bridge, {**estimator, "ticks": 9000})
+    assert d["mpc_late_pct"] == pytest.approx(100 * 125 / 9000, abs=1e-3) and d["lowcmd_late_pct"] == 0.5
     # Lockstep has no deadlines: the counters are zero whatever the nodes report.
     assert deadline_report("lockstep", bridge, estimator)["mpc_late"] == 0
