@@ -7,7 +7,8 @@ with ``none`` and ``fifo`` scheduling) and prints, per run and then as median / 
 over the runs of a configuration:
 
 * lockstep: the real-time factor (sim time / wall time of the run);
-* realtime: the deadline misses, in % of the bridge's ticks -- ``/lowcmd`` late (the
+* realtime: the deadline misses, in % of the ticks (the bridge's for its own counts, the
+  estimator's for the MPC and the policy) -- ``/lowcmd`` late (the
   LLC did not answer a tick before the bridge stepped), MPC output late (the LLC's
   tick k had no MPC output of tick k - 2 yet), policy action late, and bridge
   overruns (a physics step that began after its wall-clock deadline) -- plus whether
@@ -72,9 +73,9 @@ def _run(root: Path, out: Path, mode: str, sched: str, index: int, args) -> dict
         return {"error": f"bringup exit {code}, no summary (log: {log})", "steal_pct": steal}
     data = json.loads(summary.read_text())
     detail = data.get("deadline_misses_detail") or {}
-    ticks = detail.get("ticks") or 0
-    if ticks and "policy_late" in detail:
-        detail["policy_late_pct"] = round(100.0 * detail["policy_late"] / ticks, 3)
+    llc_ticks = detail.get("llc_ticks") or detail.get("ticks") or 0  # the estimator counts it
+    if llc_ticks and "policy_late" in detail:
+        detail["policy_late_pct"] = round(100.0 * detail["policy_late"] / llc_ticks, 3)
     return {"fell": data.get("fell"), "rmse_vx": data.get("rmse_vx"), "rtf": data.get("rtf"),
             "cpu_s_total": round(sum((data.get("cpu_s") or {}).values()), 1), "steal_pct": steal,
             **detail}
