@@ -227,9 +227,10 @@ class StateEstimatorNode(TickNode):
 
     def _process_estimate_first(self, state) -> None:
         """Realtime: the estimate goes out before the command is computed.  The MPC's
-        deadline (its output of k before the LLC's tick k + 1) is the tight one -- the
-        MPC needs most of a tick -- while the bridge only takes the command at its next
-        2 ms step, so the command can wait for the estimate's encoding and sending."""
+        deadline (its output of k before the LLC's tick k + ``mpc_latency_ticks``) is the
+        tight one -- the MPC needs most of each tick's CPU and falls behind when it starts
+        late -- while the bridge only takes the command at its next 2 ms step, so the
+        command can wait for the estimate's encoding and sending."""
         accepted, estimate = self.core.estimate_tick(state)
         if estimate is not None:
             self._pub_est.publish(encode_estimated_state(estimate))
