@@ -224,7 +224,7 @@ class SimBridgeNode(TickNode):
                 last_diag = now
         self._publish_diagnostics(time.monotonic() - start)
         # The final counts: bringup's summary reads them, so they must reach it before this
-        # process (and its DDS writer) goes; without the wait they were lost about 1 run in 2.
+        # process (and its DDS writer) goes (at most 1 s; at once when nobody listens).
         self._pub_diag.wait_for_all_acked(Duration(seconds=1.0))
         if self._video is not None:
             self._video.close()
