@@ -148,6 +148,10 @@ def summarize(record: RunRecord, *, controller: str, mode: str, command: tuple[f
     }
 
 
+#: Realtime: the share of LLC or MPC deadlines a run may miss before bringup says so (issue 6).
+REALTIME_MISS_TARGET_PCT = 1.0
+
+
 def describe(summary: dict) -> str:
     """A few sentences saying what happened, for the terminal."""
     lines = []
@@ -177,6 +181,13 @@ def describe(summary: dict) -> str:
                      f"({d['lowcmd_late_pct']} %), MPC output late at the LLC {d['mpc_late']} "
                      f"({d['mpc_late_pct']} %), policy action late {d['policy_late']}, "
                      f"bridge overruns {d['bridge_overruns']}.")
+        worst = max(d.get("lowcmd_late_pct") or 0.0, d.get("mpc_late_pct") or 0.0)
+        if worst > REALTIME_MISS_TARGET_PCT:
+            lines.append(f"That is more than the {REALTIME_MISS_TARGET_PCT:g} % of missed deadlines the stack "
+                         "is meant to stay under: this machine, or what else runs on it, leaves the stack too "
+                         "little CPU for realtime (see "
+                         "README, Status and measured figures). Lockstep mode (the default) runs the same "
+                         "controllers without deadlines.")
     if summary["bag"]:
         lines.append(f"Recorded to {summary['bag']}.")
     return "\n".join(lines)

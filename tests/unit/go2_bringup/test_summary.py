@@ -81,3 +81,17 @@ def test_deadline_report_in_percent_of_ticks():
     assert d["mpc_late_pct"] == pytest.approx(100 * 125 / 9000, abs=1e-3) and d["lowcmd_late_pct"] == 0.5
     # Lockstep has no deadlines: the counters are zero whatever the nodes report.
     assert deadline_report("lockstep", bridge, estimator)["mpc_late"] == 0
+
+
+def test_describe_says_when_realtime_missed_too_many_deadlines():
+    rec = RunRecord()
+    rec.truth_t, rec.truth_height, rec.truth_tilt = [0.0, 1.0], [0.3, 0.3], [0.0, 0.0]
+    rec.truth_v_body, rec.truth_w_body = [np.zeros(3)] * 2, [np.zeros(3)] * 2
+    bridge = {"tick": 10000, "late_commands": 50, "overruns": 0, "rtf": 1.0}
+    for late_mpc, warned in ((90, False), (150, True)):  # 0.9 % and 1.5 % of 10000 ticks
+        s = summarize(rec, controller="ours", mode="realtime", command=(0.5, 0.0, 0.0),
+                      sim_duration_s=20.0, wall_s=20.0, bridge_stats=bridge, bag=None,
+                      estimator_stats={"ticks": 10000, "late_mpc": late_mpc, "late_policy": 0})
+        text = describe(s)
+        assert f"MPC output late at the LLC {late_mpc} ({late_mpc / 100:g} %)" in text
+        assert ("too little CPU for realtime" in text) is warned
