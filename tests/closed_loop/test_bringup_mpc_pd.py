@@ -9,6 +9,8 @@ controllers).
 from __future__ import annotations
 
 import json
+import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -20,12 +22,15 @@ pytestmark = [pytest.mark.dds, pytest.mark.closed_loop]
 REPO_ROOT = Path(__file__).resolve().parents[2]
 
 
-def _bringup(tmp_path: Path, *args: str, timeout: float = 600.0) -> dict:
+def _bringup(tmp_path: Path, *args: str, timeout: float = 600.0, output: list | None = None) -> dict:
+    """Run bringup.py; its summary (and, into ``output``, its stdout)."""
     summary = tmp_path / "summary.json"
     run = subprocess.run([sys.executable, str(REPO_ROOT / "scripts" / "bringup.py"), *args,
                           "--summary", str(summary)], capture_output=True, text=True,
                          timeout=timeout, check=False)
     assert run.returncode == 0, run.stdout[-4000:] + run.stderr[-4000:]
+    if output is not None:
+        output.append(run.stdout)
     return json.loads(summary.read_text())
 
 
@@ -90,8 +95,20 @@ def test_realtime_mode_runs_to_the_wall_clock_and_reports_deadline_misses(tmp_pa
     """Realtime: the bridge paces physics to the wall clock and the summary counts the
     deadline misses of the LLC and the MPC.  How many there are depends on the machine and
     its load (scripts/bench_stack.py measures them), so only the bookkeeping is checked."""
-    s = _bringup(tmp_path, "--controller", "mpc_pd", "--mode", "realtime", "--duration", "4")
+    output: list[str] = []
+    s = _bringup(tmp_path, "--controller", "mpc_pd", "--mode", "realtime", "--duration", "4",
+                 output=output)
     assert s["mode"] == "realtime"
+    # --cpu-affinity auto (the default): the MPC on a CPU of its own, the bridge and the
+    # estimator on another, and each node says it pinned itself there.
+    cpus = sorted(os.sched_getaffinity(0))
+    if len(cpus) >= 2:
+        assert s["cpu_affinity"] == {"bridge": [cpus[0]], "estimator": [cpus[0]], "ccmpc": [cpus[1]]}
+        for name, node, cpu in (("bridge", "sim_bridge", cpus[0]), ("estimator", "state_estimator", cpus[0]),
+                                ("ccmpc", "ccmpc", cpus[1])):
+            assert re.search(rf"\[{name}\] .*\[{node}\]: pinned to CPU\(s\) \[{cpu}\]", output[0]), name
+    else:
+        assert s["cpu_affinity"] == {}
     d = s["deadline_misses_detail"]
     # 4 s at 500 Hz; the bridge counts the ticks it stepped.  (On a loaded machine the
     # robot may fall -- realtime depends on the load -- which ends the run early and leaves

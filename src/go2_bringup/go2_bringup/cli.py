@@ -122,6 +122,11 @@ def build_parser() -> argparse.ArgumentParser:
                         "back to normal priority with a warning); nice only sets niceness; none: "
                         "neither. Default: fifo where permitted (root or an RTPRIO rlimit), "
                         "else none")
+    p.add_argument("--cpu-affinity", choices=("auto", "none"), default="auto",
+                   help="realtime mode: auto pins the MPC to a CPU of its own and the bridge and "
+                        "the estimator/LLC to another (the policy to a third where there is one; "
+                        "needs 2 CPUs, else nothing is pinned); none leaves placement to the "
+                        "kernel. Lockstep never pins. Default: auto")
     p.add_argument("--start-timeout", type=float, default=60.0,
                    help="wall seconds to wait for each node to come up")
     return p
@@ -153,12 +158,34 @@ def _node_specs(args, controller: str) -> list[NodeSpec]:
         bridge_params["render_path"] = str(Path(args.render).resolve())
     specs.append(NodeSpec("bridge", "sim_bridge_node", "sim_bridge_node",
                           _config_file("sim_bridge_node"), bridge_params))
+    placement = (cpu_plan(sorted(os.sched_getaffinity(0)))
+                 if args.mode == "realtime" and args.cpu_affinity == "auto" and hasattr(os, "sched_getaffinity")
+                 else {})
     for spec in specs:
         if args.sched in ("fifo", "nice"):
             spec.nice = PROCESS_NICE.get(spec.name, 0)
         if args.sched == "fifo":
             spec.rt_priority = FIFO_PRIORITY.get(spec.name)
+        spec.cpus = placement.get(spec.name)
     return specs
+
+
+def cpu_plan(cpus: list[int]) -> dict[str, tuple[int, ...]]:
+    """``--cpu-affinity auto``: the CPUs of each node in realtime mode, from the CPUs this
+    process may use (``cpus``, sorted).
+
+    The MPC needs ~0.7 of a CPU every tick and falls behind when it is preempted or
+    moved; the bridge -> estimator/LLC -> bridge chain runs one after the other, so the
+    two share a CPU.  The 50 Hz policy gets a third CPU where there is one; on two it is
+    not pinned and takes whatever time either CPU has left (pinned beside the MPC, it
+    was starved long enough for its action to go stale).  Fewer than two CPUs: no plan.
+    """
+    if len(cpus) < 2:
+        return {}
+    plan = {"bridge": (cpus[0],), "estimator": (cpus[0],), "ccmpc": (cpus[1],)}
+    if len(cpus) >= 3:
+        plan["policy"] = (cpus[2],)
+    return plan
 
 
 def _monitor_fifo() -> None:
@@ -278,6 +305,10 @@ def _bringup(argv: list[str], stop: "_StopRequest") -> int:
           f"cmd_vel {tuple(args.cmd_vel)}, {scenario.describe()}; logs in {run_dir / 'logs'}")
     try:
         specs = _node_specs(args, controller)
+        pinned = {spec.name: spec.cpus for spec in specs if spec.cpus}
+        if pinned:
+            print("bringup: CPU affinity " + ", ".join(f"{name} {','.join(map(str, cpus))}"
+                                                       for name, cpus in pinned.items()))
     except LaunchError as exc:
         print(f"bringup: {exc}", file=sys.stderr)
         return 2
@@ -329,6 +360,7 @@ def _bringup(argv: list[str], stop: "_StopRequest") -> int:
                             wall_s=wall, bridge_stats=monitor.bridge_stats, bag=bag,
                             estimator_stats=monitor.estimator_stats)
         summary["scheduling"] = args.sched
+        summary["cpu_affinity"] = {spec.name: list(spec.cpus) for spec in specs if spec.cpus}
         summary["cpu_s"] = {name: round(value, 2) for name, value in cpu.items()}
         summary["cpu_s"]["bringup_monitor"] = round(time.process_time() - cpu_start, 2)
         monitor.destroy_node()

@@ -18,7 +18,7 @@ import time
 from pathlib import Path
 from typing import TextIO
 
-from go2_common.realtime import RT_PRIORITY_ENV, set_fifo_process
+from go2_common.realtime import CPU_AFFINITY_ENV, RT_PRIORITY_ENV, set_fifo_process
 
 
 class LaunchError(RuntimeError):
@@ -62,6 +62,9 @@ class NodeSpec:
     #: SCHED_FIFO priority (1..99) the node switches to once initialised, passed as
     #: ``GO2_RT_PRIORITY`` (see ``go2_common.realtime``); None: normal scheduling.
     rt_priority: int | None = None
+    #: CPUs the node pins itself to once initialised, passed as ``GO2_CPU_AFFINITY``
+    #: (see ``go2_common.realtime``); None: wherever the kernel puts it.
+    cpus: tuple[int, ...] | None = None
 
 
 def find_executable(package: str, executable: str) -> Path:
@@ -111,8 +114,11 @@ class ProcessGroup:
     def start(self, spec: NodeSpec, env: dict | None = None) -> None:
         env = dict(os.environ if env is None else env)
         env.pop(RT_PRIORITY_ENV, None)
+        env.pop(CPU_AFFINITY_ENV, None)
         if spec.rt_priority is not None:
             env[RT_PRIORITY_ENV] = str(spec.rt_priority)
+        if spec.cpus:
+            env[CPU_AFFINITY_ENV] = ",".join(str(c) for c in spec.cpus)
         self.start_command(spec.name, node_command(spec), env, nice=spec.nice)
 
     def start_command(self, name: str, cmd: list[str], env: dict | None = None, nice: int = 0,

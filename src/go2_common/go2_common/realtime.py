@@ -17,6 +17,13 @@ priority and cannot starve the rest of the start-up.  Linux only; needs root or
 CAP_SYS_NICE (else: a warning, and the node runs at normal priority).  The
 kernel's RT throttling (``/proc/sys/kernel/sched_rt_runtime_us``, 95 % by
 default) keeps a runaway FIFO thread from locking the machine up.
+
+``GO2_CPU_AFFINITY=<cpus>`` (``bringup.py --cpu-affinity auto`` sets it in realtime
+mode) pins every thread of the node to those CPUs, at the same moment
+(``apply_affinity_from_env``).  Why: on the 2-core development VM, with the MPC
+alone on one CPU and the bridge and the estimator/LLC on the other, 0.4-2.4 % of
+the MPC outputs came late, against 22-32 % with the kernel free to move them
+(3 realtime runs each, alternating, ``ours``, 20 s).
 """
 
 from __future__ import annotations
@@ -26,6 +33,8 @@ from typing import Callable
 
 #: Environment variable holding the SCHED_FIFO priority of a node process.
 RT_PRIORITY_ENV = "GO2_RT_PRIORITY"
+#: Environment variable holding the CPUs a node process runs on ("1", "0,2", "0-3").
+CPU_AFFINITY_ENV = "GO2_CPU_AFFINITY"
 
 
 class RealtimeError(ValueError):
@@ -43,6 +52,67 @@ def parse_priority(text: str | None) -> int | None:
     if not 1 <= priority <= 99:
         raise RealtimeError(f"{RT_PRIORITY_ENV}={priority} is outside SCHED_FIFO's 1..99")
     return priority
+
+
+def parse_cpus(text: str | None) -> frozenset[int] | None:
+    """The CPUs in ``text`` ("1", "0,2", "0-3"; None or empty: no pinning), or RealtimeError."""
+    if text is None or not text.strip():
+        return None
+    cpus: set[int] = set()
+    try:
+        for part in text.split(","):
+            first, dash, last = part.strip().partition("-")
+            lo, hi = int(first), int(last) if dash else int(first)
+            if lo < 0 or hi < lo:
+                raise ValueError
+            cpus.update(range(lo, hi + 1))
+    except ValueError:
+        raise RealtimeError(f"{CPU_AFFINITY_ENV}={text!r} is not a CPU list like 1 or 0,2 or 0-3") from None
+    return frozenset(cpus)
+
+
+def set_affinity_process(pid: int, cpus: frozenset[int] | set[int]) -> int:
+    """Pin every thread of process ``pid`` to ``cpus`` (threads it starts later inherit
+    it); return how many.  Raises OSError (e.g. a CPU this process may not use)."""
+    count = 0
+    for tid in sorted(int(t) for t in os.listdir(f"/proc/{pid}/task")):
+        try:
+            os.sched_setaffinity(tid, cpus)
+        except ProcessLookupError:
+            continue
+        count += 1
+    return count
+
+
+def apply_affinity_from_env(log: Callable[[str], None], warn: Callable[[str], None],
+                            environ: dict | None = None) -> frozenset[int] | None:
+    """Apply ``GO2_CPU_AFFINITY`` if set; return the CPUs applied, or None.
+
+    Never raises: a bad value or a CPU that is not available is reported with
+    ``warn`` and the process keeps the CPUs it had."""
+    environ = os.environ if environ is None else environ
+    try:
+        cpus = parse_cpus(environ.get(CPU_AFFINITY_ENV))
+    except RealtimeError as exc:
+        warn(f"{exc}; not pinned")
+        return None
+    if cpus is None:
+        return None
+    if not hasattr(os, "sched_setaffinity"):
+        warn(f"{CPU_AFFINITY_ENV}: CPU affinity is not available on this OS; not pinned")
+        return None
+    allowed = os.sched_getaffinity(0)
+    if not cpus <= allowed:
+        warn(f"{CPU_AFFINITY_ENV}={environ[CPU_AFFINITY_ENV]}: CPU(s) {sorted(cpus - allowed)} not available "
+             f"to this process (it may use {sorted(allowed)}); not pinned")
+        return None
+    try:
+        threads = set_affinity_process(os.getpid(), cpus)
+    except OSError as exc:
+        warn(f"{CPU_AFFINITY_ENV}: cannot pin to CPU(s) {sorted(cpus)} ({exc}); not pinned")
+        return None
+    log(f"pinned to CPU(s) {sorted(cpus)} ({threads} threads)")
+    return cpus
 
 
 def set_fifo_process(pid: int, priority: int) -> int:

@@ -89,6 +89,7 @@ def run_tick_node(node_factory, args=None) -> None:
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         logger = node.get_logger()
+        realtime.apply_affinity_from_env(logger.info, logger.warn)
         realtime.apply_from_env(logger.info, logger.warn)
         if os.environ.get("GO2_PROFILE_DIR"):
             import cProfile  # noqa: PLC0415

@@ -1,4 +1,4 @@
-"""bringup's up-front ``--record`` check and its signal handling (go2_bringup.cli)."""
+"""bringup's up-front ``--record`` check, its signal handling and its CPU plan (go2_bringup.cli)."""
 
 from __future__ import annotations
 
@@ -49,3 +49,24 @@ def test_a_second_signal_or_one_during_the_stop_only_says_so(capsys):
         stop.stopping = False
         stop.check()
     assert err.value.signal_name == "interrupted" and 128 + err.value.signum == 130
+
+
+def test_cpu_plan_gives_the_mpc_a_cpu_of_its_own():
+    from go2_bringup.cli import cpu_plan
+
+    assert cpu_plan([0]) == {} and cpu_plan([]) == {}
+    assert cpu_plan([0, 1]) == {"bridge": (0,), "estimator": (0,), "ccmpc": (1,)}
+    assert cpu_plan([2, 5, 7, 9]) == {"bridge": (2,), "estimator": (2,), "ccmpc": (5,), "policy": (7,)}
+
+
+def test_only_realtime_with_auto_pins(monkeypatch):
+    from go2_bringup import cli
+
+    monkeypatch.setattr(cli.os, "sched_getaffinity", lambda _pid: {0, 1}, raising=False)
+    for argv, expected in ((["--mode", "realtime"], {"bridge": (0,), "estimator": (0,), "ccmpc": (1,)}),
+                           (["--mode", "realtime", "--cpu-affinity", "none"], {}),
+                           (["--mode", "lockstep"], {})):
+        args = cli.build_parser().parse_args(["--controller", "mpc_pd", *argv])
+        args.sched = "none"
+        specs = cli._node_specs(args, "mpc_pd")
+        assert {s.name: s.cpus for s in specs if s.cpus} == expected, argv

@@ -53,3 +53,49 @@ def test_every_thread_of_the_process_goes_to_fifo():
     applied, threads, policies, prios = result.stdout.split(" ", 4)[:4]
     assert applied == "7" and int(threads) == 2
     assert policies == f"[{os.SCHED_FIFO}]" and prios == "[7]", result.stdout
+
+
+def test_cpu_list_parsing():
+    assert realtime.parse_cpus(None) is None and realtime.parse_cpus(" ") is None
+    assert realtime.parse_cpus("1") == {1}
+    assert realtime.parse_cpus("0,2") == {0, 2}
+    assert realtime.parse_cpus("0-3, 6") == {0, 1, 2, 3, 6}
+    for bad in ("a", "-1", "3-1", "1,,2", "1.5"):
+        with pytest.raises(realtime.RealtimeError):
+            realtime.parse_cpus(bad)
+
+
+def test_a_bad_or_unavailable_cpu_is_a_warning_not_a_crash():
+    warnings, infos = [], []
+    env = realtime.CPU_AFFINITY_ENV
+    assert realtime.apply_affinity_from_env(infos.append, warnings.append, {env: "x"}) is None
+    assert len(warnings) == 1 and "CPU list" in warnings[0]
+    if hasattr(os, "sched_getaffinity"):
+        missing = max(os.sched_getaffinity(0)) + 1
+        assert realtime.apply_affinity_from_env(infos.append, warnings.append, {env: str(missing)}) is None
+        assert len(warnings) == 2 and f"[{missing}] not available" in warnings[1]
+    assert realtime.apply_affinity_from_env(infos.append, warnings.append, {}) is None
+    assert len(warnings) in (1, 2) and not infos
+
+
+@pytest.mark.skipif(not hasattr(os, "sched_setaffinity"), reason="Linux only")
+def test_every_thread_of_the_process_is_pinned():
+    # In a child process, with a thread started before the pinning (as rclpy's DDS
+    # threads are) and one after (which inherits it).
+    cpu = min(os.sched_getaffinity(0))
+    child = textwrap.dedent(f"""
+        import os, threading
+        from go2_common import realtime
+        stop = threading.Event()
+        before = threading.Thread(target=stop.wait); before.start()
+        out = []
+        applied = realtime.apply_affinity_from_env(out.append, out.append, {{"GO2_CPU_AFFINITY": "{cpu}"}})
+        after = threading.Thread(target=stop.wait); after.start()
+        cpus = {{int(t): sorted(os.sched_getaffinity(int(t))) for t in os.listdir("/proc/self/task")}}
+        stop.set(); before.join(); after.join()
+        print(sorted(applied), len(cpus), sorted(set(map(tuple, cpus.values()))), out)
+    """)
+    result = subprocess.run([sys.executable, "-c", child], capture_output=True, text=True,
+                            env=dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path)), timeout=60)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.startswith(f"[{cpu}] 3 [({cpu},)] ['pinned to CPU(s) [{cpu}] (2 threads)']"), result.stdout
