@@ -21,9 +21,9 @@ default) keeps a runaway FIFO thread from locking the machine up.
 ``GO2_CPU_AFFINITY=<cpus>`` (``bringup.py --cpu-affinity auto`` sets it in realtime
 mode) pins every thread of the node to those CPUs, at the same moment
 (``apply_affinity_from_env``).  Why: on the 2-core development VM, with the MPC
-alone on one CPU and the bridge and the estimator/LLC on the other, 0.4-2.4 % of
-the MPC outputs came late, against 22-32 % with the kernel free to move them
-(3 realtime runs each, alternating, ``ours``, 20 s).
+alone on one CPU and the bridge and the estimator/LLC on the other, 0.4-8.2 %
+(median 1.2) of the MPC outputs came late, against 1.7-47 % (median 22) with the
+kernel free to move them (11 realtime runs each, alternating, ``ours``, 20 s).
 """
 
 from __future__ import annotations
