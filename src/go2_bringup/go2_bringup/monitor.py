@@ -99,18 +99,33 @@ class RunMonitor(TickNode):
         rec.truth_v_world[round(truth.stamp, 6)] = truth.linear_velocity_world
         self.last_sim_time = truth.stamp
 
+    def _seen(self, topic: str, raw: bytes) -> None:
+        """Widen ``topic``'s stamp window (see ``summary.observed_rate``)."""
+        try:
+            stamp = read_stamp(raw)
+        except ValueError:  # not a message of this layout: counted, but no stamp
+            return
+        span = self.record.stamp_span.get(topic)
+        if span is None:
+            self.record.stamp_span[topic] = [stamp, stamp]
+        else:
+            span[0], span[1] = min(span[0], stamp), max(span[1], stamp)
+
     def _on_mpc(self, raw: bytes) -> None:
         _, solve_ms, _, status, _ = read_mpc_output_status(raw)
+        self._seen("/ccmpc/output", raw)
         rec = self.record
         rec.mpc_count += 1
         rec.mpc_solve_ms.append(solve_ms)
         if status in (MPC_STATUS_FALLBACK_PREVIOUS, MPC_STATUS_FALLBACK_STATIC):
             rec.mpc_fallbacks += 1
 
-    def _on_lowcmd(self, _raw) -> None:
+    def _on_lowcmd(self, raw: bytes) -> None:
+        self._seen("/lowcmd", raw)
         self.record.lowcmd_count += 1
 
-    def _on_policy(self, _raw) -> None:
+    def _on_policy(self, raw: bytes) -> None:
+        self._seen("/policy/action", raw)
         self.record.policy_count += 1
 
     def _on_estimate(self, raw: bytes) -> None:

@@ -34,6 +34,8 @@ class RunRecord:
     mpc_fallbacks: int = 0
     policy_count: int = 0
     lowcmd_count: int = 0
+    #: topic -> [first, last] stamp seen, s (the rates are taken over that window).
+    stamp_span: dict = dataclasses.field(default_factory=dict)
     locomotion_start_s: float | None = None
     controller_states: list = dataclasses.field(default_factory=list)  #: (t, state, reason)
 
@@ -94,6 +96,17 @@ def deadline_report(mode: str, bridge_stats: dict, estimator_stats: dict) -> dic
     return misses
 
 
+def observed_rate(count: int, span: list | None, sim_duration_s: float) -> float:
+    """Messages per second of sim time over the window in which the monitor saw them
+    (like ``ros2 topic hz``): ``(count - 1) / (last - first stamp)``.  A subscription that
+    was matched a little after the stack started (DDS discovery between two processes
+    is independent of the others') then does not lower the rate; messages lost in
+    between still do.  Without a window: ``count / sim_duration_s``."""
+    if span is not None and count >= 2 and span[1] > span[0]:
+        return round((count - 1) / (span[1] - span[0]), 2)
+    return round(count / max(sim_duration_s, 1e-9), 2)
+
+
 def _rtf(mode: str, sim_duration_s: float, wall_s: float, bridge_stats: dict) -> float | None:
     """Sim time / wall time.  Realtime: the bridge's own figure (its clock runs from its
     start, a little before bringup sees it up, so bringup's wall time would come out short
@@ -134,10 +147,10 @@ def summarize(record: RunRecord, *, controller: str, mode: str, command: tuple[f
         "rtf": _rtf(mode, sim_duration_s, wall_s, bridge_stats),
         "mpc_cycle_ms_p50": float(np.percentile(solve, 50)) if solve.size else None,
         "mpc_cycle_ms_p99": float(np.percentile(solve, 99)) if solve.size else None,
-        "mpc_rate_hz": round(record.mpc_count / sim_t, 2),
+        "mpc_rate_hz": observed_rate(record.mpc_count, record.stamp_span.get("/ccmpc/output"), sim_t),
         "mpc_fallbacks": record.mpc_fallbacks,
-        "policy_rate_hz": round(record.policy_count / sim_t, 2),
-        "llc_rate_hz": round(record.lowcmd_count / sim_t, 2),
+        "policy_rate_hz": observed_rate(record.policy_count, record.stamp_span.get("/policy/action"), sim_t),
+        "llc_rate_hz": observed_rate(record.lowcmd_count, record.stamp_span.get("/lowcmd"), sim_t),
         "estimator_vel_rmse": estimator_rmse(record.truth_v_world, record.estimate_v_world,
                                              (start or 0.0)),
         "deadline_misses": (int(bridge_stats.get("late_commands", 0)) if mode == "realtime" else 0),

@@ -95,3 +95,14 @@ def test_describe_says_when_realtime_missed_too_many_deadlines():
         text = describe(s)
         assert f"MPC output late at the LLC {late_mpc} ({late_mpc / 100:g} %)" in text
         assert ("too little CPU for realtime" in text) is warned
+
+
+def test_rates_are_taken_over_the_window_the_monitor_saw():
+    from go2_bringup.summary import observed_rate
+
+    # 50 Hz actions seen from 0.40 s to 5.48 s (the subscription matched late): 255 of them.
+    assert observed_rate(255, [0.40, 5.48], 5.5) == pytest.approx(50.0)
+    # Without a window (or a single message) the count over the sim duration.
+    assert observed_rate(255, None, 5.1) == 50.0 and observed_rate(1, [2.0, 2.0], 4.0) == 0.25
+    # Messages lost inside the window still lower it: 200 over the same 5.08 s.
+    assert observed_rate(200, [0.40, 5.48], 5.5) == pytest.approx(199 / 5.08, abs=0.01)
