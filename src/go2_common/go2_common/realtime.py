@@ -71,17 +71,23 @@ def parse_cpus(text: str | None) -> frozenset[int] | None:
     return frozenset(cpus)
 
 
-def set_affinity_process(pid: int, cpus: frozenset[int] | set[int]) -> int:
-    """Pin every thread of process ``pid`` to ``cpus`` (threads it starts later inherit
-    it); return how many.  Raises OSError (e.g. a CPU this process may not use)."""
+def _for_each_thread(pid: int, apply: Callable[[int], None]) -> int:
+    """``apply(tid)`` for every thread of process ``pid`` (one that ended meanwhile is
+    skipped); return how many it was applied to."""
     count = 0
     for tid in sorted(int(t) for t in os.listdir(f"/proc/{pid}/task")):
         try:
-            os.sched_setaffinity(tid, cpus)
+            apply(tid)
         except ProcessLookupError:
             continue
         count += 1
     return count
+
+
+def set_affinity_process(pid: int, cpus: frozenset[int] | set[int]) -> int:
+    """Pin every thread of process ``pid`` to ``cpus`` (threads it starts later inherit
+    it); return how many.  Raises OSError (e.g. a CPU this process may not use)."""
+    return _for_each_thread(pid, lambda tid: os.sched_setaffinity(tid, cpus))
 
 
 def apply_affinity_from_env(log: Callable[[str], None], warn: Callable[[str], None],
@@ -120,14 +126,8 @@ def set_fifo_process(pid: int, priority: int) -> int:
     later inherit it); return how many.
 
     Raises PermissionError (no root / CAP_SYS_NICE) or OSError (no such policy)."""
-    count = 0
-    for tid in sorted(int(t) for t in os.listdir(f"/proc/{pid}/task")):
-        try:
-            os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(priority))
-        except ProcessLookupError:
-            continue
-        count += 1
-    return count
+    param = os.sched_param(priority)
+    return _for_each_thread(pid, lambda tid: os.sched_setscheduler(tid, os.SCHED_FIFO, param))
 
 
 def apply_from_env(log: Callable[[str], None], warn: Callable[[str], None],
