@@ -360,7 +360,7 @@ def _bringup(argv: list[str], stop: "_StopRequest") -> int:
                             wall_s=wall, bridge_stats=monitor.bridge_stats, bag=bag,
                             estimator_stats=monitor.estimator_stats)
         summary["scheduling"] = args.sched
-        summary["cpu_affinity"] = {spec.name: list(spec.cpus) for spec in specs if spec.cpus}
+        summary["cpu_affinity"] = {name: list(cpus) for name, cpus in pinned.items()}
         summary["cpu_s"] = {name: round(value, 2) for name, value in cpu.items()}
         summary["cpu_s"]["bringup_monitor"] = round(time.process_time() - cpu_start, 2)
         monitor.destroy_node()

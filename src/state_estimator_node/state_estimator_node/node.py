@@ -223,6 +223,8 @@ class StateEstimatorNode(TickNode):
         self._early_estimate, self._estimated_tick = None, None
         self._answered = encode_lowcmd(out_cmd)
         self._pub_cmd.publish(self._answered)  # first: the bridge waits for it
+        if estimate is not None:
+            self._pub_est.publish(encode_estimated_state(estimate))
         self._finish_tick(state, estimate)
 
     def _process_estimate_first(self, state) -> None:
@@ -237,16 +239,14 @@ class StateEstimatorNode(TickNode):
         out = self.core.command_tick(state, accepted, estimate)
         self._answered = encode_lowcmd(out.command)
         self._pub_cmd.publish(self._answered)
-        self._finish_tick(state, estimate, estimate_sent=True)
+        self._finish_tick(state, estimate)
 
-    def _finish_tick(self, state, estimate, estimate_sent: bool = False) -> None:
+    def _finish_tick(self, state, estimate) -> None:
+        """After the tick's command and estimate went out: bookkeeping, /odom, transitions."""
         self._last_tick = state.tick
         self.stats["ticks"] += 1
-        if estimate is not None:
-            if not estimate_sent:
-                self._pub_est.publish(encode_estimated_state(estimate))
-            if state.tick % self.timing.odom_every_ticks == 0:
-                self._pub_odom.publish(cv.estimated_state_to_odometry(estimate))
+        if estimate is not None and state.tick % self.timing.odom_every_ticks == 0:
+            self._pub_odom.publish(cv.estimated_state_to_odometry(estimate))
         for tr in self.core.safety.pop_transitions():
             text = f"{tr.to_state}: {tr.reason}"
             self.get_logger().info(f"t={tr.time:.3f} s {tr.from_state} -> {text}")
