@@ -88,7 +88,8 @@ def deadline_report(mode: str, bridge_stats: dict, estimator_stats: dict) -> dic
               "lowcmd_late": int(bridge_stats.get("late_commands", 0) or 0),
               "mpc_late": int(estimator_stats.get("late_mpc", 0) or 0),
               "policy_late": int(estimator_stats.get("late_policy", 0) or 0),
-              "bridge_overruns": int(bridge_stats.get("overruns", 0) or 0)}
+              "bridge_overruns": int(bridge_stats.get("overruns", 0) or 0),
+              "bridge_lost_ticks": int(bridge_stats.get("lost_ticks", 0) or 0)}
     if mode != "realtime":
         return {k: (v if k in ("ticks", "llc_ticks") else 0) for k, v in misses.items()}
     for key, of in (("lowcmd_late", ticks), ("mpc_late", llc_ticks), ("bridge_overruns", ticks)):
@@ -193,7 +194,9 @@ def describe(summary: dict) -> str:
         lines.append(f"Deadline misses over {d['ticks']} ticks: LLC /lowcmd late {d['lowcmd_late']} "
                      f"({d['lowcmd_late_pct']} %), MPC output late at the LLC {d['mpc_late']} "
                      f"({d['mpc_late_pct']} %), policy action late {d['policy_late']}, "
-                     f"bridge overruns {d['bridge_overruns']}.")
+                     f"bridge overruns {d['bridge_overruns']}"
+                     + (f", wall time lost by the bridge {d['bridge_lost_ticks']} ticks" if d.get("bridge_lost_ticks") else "")
+                     + ".")
         worst = max(d.get("lowcmd_late_pct") or 0.0, d.get("mpc_late_pct") or 0.0)
         if worst > REALTIME_MISS_TARGET_PCT:
             lines.append(f"That is more than the {REALTIME_MISS_TARGET_PCT:g} % of missed deadlines the stack "

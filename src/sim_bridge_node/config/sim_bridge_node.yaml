@@ -13,6 +13,7 @@ sim_bridge:
     lockstep_timeout_s: 2.0   # wall s to wait for a tick's /lowcmd before stepping anyway
     lockstep_max_consecutive_timeouts: 10   # that many in a row: the stack stopped answering, exit 3 (0: never)
     realtime_factor: 1.0
+    realtime_max_lag_ticks: 5 # realtime: more than this many ticks behind the wall clock -> restart pacing from now (no fast-forward)
     duration_s: 0.0           # sim s; 0 = run until shut down
     ground_truth_every: 5     # ticks between /sim/ground_truth messages (5 = 100 Hz, what the monitor samples)
     clock_every: 5            # ticks between /clock messages (5 = 100 Hz: ROS time in 10 ms steps; every node receives /clock, so 500 Hz cost ~5 % of a core)

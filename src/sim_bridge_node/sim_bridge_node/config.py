@@ -55,6 +55,13 @@ class BridgeConfig:
     startup_republish_s: float = 0.5
     #: Realtime: target real-time factor (1.0 = wall clock).
     realtime_factor: float = 1.0
+    #: Realtime: when a step starts more than this many ticks behind the wall clock (the
+    #: bridge was held up: a DDS write blocked, the CPU was taken), the lost wall time is
+    #: given up and pacing restarts from now, instead of stepping back-to-back until the
+    #: schedule is met again: a fast-forward that no controller could follow, each of its
+    #: ticks a deadline miss.  The lost time shows as ``resyncs`` / ``lost_ticks`` and a
+    #: real-time factor below 1.
+    realtime_max_lag_ticks: int = 5
     #: Stop after this much sim time, s (0: run until shut down).
     duration_s: float = 0.0
     #: Publish /sim/ground_truth every this many ticks (1 = 500 Hz).
@@ -81,6 +88,8 @@ class BridgeConfig:
                 raise ValueError(f"{name} must be >= 0 (0 = off), got {getattr(self, name)}")
         if self.lockstep_max_consecutive_timeouts < 0:
             raise ValueError("lockstep_max_consecutive_timeouts must be >= 0 (0 = never)")
+        if self.realtime_max_lag_ticks < 1:
+            raise ValueError("realtime_max_lag_ticks must be >= 1")
         if self.ground_truth_every < 1:
             raise ValueError("ground_truth_every must be >= 1")
         if self.clock_every < 1:

@@ -48,6 +48,21 @@ STALLED_EXIT_CODE = 3
 _MAX_PENDING_COMMANDS = 64
 
 
+def next_realtime_deadline(previous: float, now: float, period: float, max_lag_ticks: int) -> tuple[float, int]:
+    """Realtime pacing: (wall time the next step waits for, ticks of wall time given up).
+
+    The next deadline is one ``period`` after ``previous`` (monotonic seconds).  A step
+    that would start more than ``max_lag_ticks`` periods behind it starts now instead and
+    the pacing goes on from there: the whole periods skipped are returned.  Catching up
+    instead would step back-to-back, faster than any controller answers.
+    """
+    deadline = previous + period
+    behind = now - deadline
+    if behind > max_lag_ticks * period:
+        return now, int(behind // period)
+    return deadline, 0
+
+
 class SimBridgeNode(TickNode):
     """Go2 simulator behind /lowcmd -> /lowstate; ``run()`` is the main loop."""
 
@@ -72,8 +87,8 @@ class SimBridgeNode(TickNode):
 
         self._commands: dict[int, object] = {}  # tick -> MotorCommand
         self._latest_command_tick = -1
-        self.stats = {"lockstep_timeouts": 0, "late_commands": 0, "overruns": 0,
-                      "stale_commands_dropped": 0, "duplicate_commands": 0}
+        self.stats = {"lockstep_timeouts": 0, "late_commands": 0, "overruns": 0, "resyncs": 0,
+                      "lost_ticks": 0, "stale_commands_dropped": 0, "duplicate_commands": 0}
         #: Ticks whose command was applied, newest last (to tell a repeated answer from a
         #: late one: the LLC answers tick 0 again when a republished tick 0 reaches it).
         self._applied_ticks: collections.deque[int] = collections.deque(maxlen=64)
@@ -210,7 +225,7 @@ class SimBridgeNode(TickNode):
                 self._lockstep_wait(executor)
                 cmd = self._commands.pop(self.sim.tick, None)
             else:
-                next_deadline += C.CONTROL_DT / self.cfg.realtime_factor
+                next_deadline = self._next_deadline(next_deadline)
                 self._realtime_wait(executor, next_deadline)
                 cmd = self._take_latest_command()
             if cmd is not None:
@@ -268,10 +283,24 @@ class SimBridgeNode(TickNode):
             self.spin_ticks(min(remaining, 0.1), executor)
         self._timeouts_in_a_row = 0
 
-    def _realtime_wait(self, executor, deadline: float) -> None:
+    def _next_deadline(self, previous: float) -> float:
+        """Realtime: the deadline of the next step; counts overruns (a step that starts a
+        period or more behind the wall clock) and resyncs (``next_realtime_deadline``)."""
+        period = C.CONTROL_DT / self.cfg.realtime_factor
         now = time.monotonic()
-        if now > deadline + C.CONTROL_DT / self.cfg.realtime_factor:
+        deadline, lost = next_realtime_deadline(previous, now, period, self.cfg.realtime_max_lag_ticks)
+        if now > previous + 2 * period:
             self.stats["overruns"] += 1
+        if lost:
+            self.stats["resyncs"] += 1
+            self.stats["lost_ticks"] += lost
+            self.get_logger().warn(
+                f"tick {self.sim.tick}: {1e3 * (now - previous - period):.1f} ms behind the wall clock; "
+                f"gave up {lost} ticks of wall time and pacing goes on from now (resyncs: "
+                f"{self.stats['resyncs']}, ticks lost: {self.stats['lost_ticks']})", throttle_duration_sec=1.0)
+        return deadline
+
+    def _realtime_wait(self, executor, deadline: float) -> None:
         while time.monotonic() < deadline:
             self.spin_ticks(max(0.0, deadline - time.monotonic()), executor)
 

@@ -70,12 +70,12 @@ def test_summary_keys_and_values():
 def test_deadline_report_in_percent_of_ticks():
     from go2_bringup.summary import deadline_report
 
-    bridge = {"tick": 10000, "late_commands": 50, "overruns": 3}
+    bridge = {"tick": 10000, "late_commands": 50, "overruns": 3, "lost_ticks": 160}
     estimator = {"late_mpc": 125, "late_policy": 2}
     d = deadline_report("realtime", bridge, estimator)
     assert d == {"ticks": 10000, "llc_ticks": 10000, "lowcmd_late": 50, "mpc_late": 125, "policy_late": 2,
-                 "bridge_overruns": 3, "lowcmd_late_pct": 0.5, "mpc_late_pct": 1.25,
-                 "bridge_overruns_pct": 0.03}
+                 "bridge_overruns": 3, "bridge_lost_ticks": 160, "lowcmd_late_pct": 0.5,
+                 "mpc_late_pct": 1.25, "bridge_overruns_pct": 0.03}
     # The estimator's count is of the ticks up to its own last report.
     d = deadline_report("realtime", bridge, {**estimator, "ticks": 9000})
     assert d["mpc_late_pct"] == pytest.approx(100 * 125 / 9000, abs=1e-3) and d["lowcmd_late_pct"] == 0.5
