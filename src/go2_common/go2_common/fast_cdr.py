@@ -47,6 +47,8 @@ MOTOR_STATE_DTYPE = np.dtype({"names": ["mode", "q", "dq", "ddq", "tau_est"],
                               "offsets": [0, 4, 8, 12, 16], "itemsize": 20})
 #: IMUState (13 float32) followed by LowState.foot_force (4 float32).
 _IMU_AND_FEET_FLOATS = 13 + 4
+#: LowState after its header: uint64 tick, 12 MotorState, float32 IMU and foot forces.
+_LOWSTATE_BODY_BYTES = 8 + C.NUM_JOINTS * MOTOR_STATE_DTYPE.itemsize + 4 * _IMU_AND_FEET_FLOATS
 
 
 class CdrLayoutError(ValueError):
@@ -352,6 +354,14 @@ def read_mpc_output_status(buf: bytes) -> tuple[int, float, int, int, bool]:
     solve_ms, iterations, status, clamped = struct.unpack_from(
         "<dIBB", buf, start + _MPC_OUTPUT_BODY_BYTES - 14)
     return int(tick), solve_ms, int(iterations), int(status), bool(clamped)
+
+
+def read_lowstate_tick(buf: bytes) -> int:
+    """``tick`` of a serialized go2_msgs/LowState, after the same header and length checks
+    as ``decode_lowstate`` (so bytes that pass here decode there): for a reader that uses
+    one LowState in ten and need not decode the others."""
+    _, start = _body_start(buf, _LOWSTATE_BODY_BYTES, "LowState")
+    return int(struct.unpack_from("<Q", buf, start)[0])
 
 
 def read_mpc_output_tick(buf: bytes) -> int:

@@ -35,9 +35,9 @@ tick 0 until the stack answers) is answered again with the same action.
 LowState, it publishes nothing for that tick (it waits until its inputs are present
 and valid) and counts it.
 
-The 500 Hz topics are read as raw CDR (``go2_common.fast_cdr``); an MPC output is
-decoded only when a policy tick uses it (1 in ``policy_period_ticks``), and the action
-is published as raw CDR.
+The 500 Hz topics are read as raw CDR (``go2_common.fast_cdr``); a LowState or an MPC
+output is decoded only when a policy tick uses it (1 in ``policy_period_ticks``), and the
+action is published as raw CDR.
 
 The inference time (observation + network + action mapping) is in every message
 and its median / p99 / max are logged every ``timing_log_period_s``.
@@ -54,7 +54,7 @@ from geometry_msgs.msg import Twist
 
 from go2_common import conversions as cv
 from go2_common.fast_cdr import (decode_lowstate, decode_mpc_output, encode_policy_action,
-                                 read_mpc_output_tick)
+                                 read_lowstate_tick, read_mpc_output_tick)
 from go2_common.ros_support import COMMAND_QOS, CONTROL_QOS, declare_config, run_tick_node
 from go2_common.tick_node import TickNode
 from go2_common.types import MpcOutputData, PolicyActionData
@@ -73,6 +73,11 @@ def _peek_mpc_output(raw: bytes) -> tuple[int, bytes]:
     return read_mpc_output_tick(raw), raw
 
 
+def _peek_lowstate(raw: bytes) -> tuple[int, bytes]:
+    """(tick, the bytes) of a serialized LowState; CdrLayoutError if it would not decode."""
+    return read_lowstate_tick(raw), raw
+
+
 class PolicyNode(TickNode):
     def __init__(self, **node_kwargs) -> None:
         super().__init__("policy", **node_kwargs)
@@ -89,7 +94,8 @@ class PolicyNode(TickNode):
             policy(np.zeros(OBS_DIM, dtype=np.float32))
         self.command = np.array(self.cfg.cmd_vel, dtype=float)
         self._pub = self.create_publisher(PolicyAction, "/policy/action", CONTROL_QOS)
-        self.create_decoded_subscription(LowState, "/lowstate", decode_lowstate, self._on_lowstate,
+        # Decoded only on policy ticks (see _on_lowstate).
+        self.create_decoded_subscription(LowState, "/lowstate", _peek_lowstate, self._on_lowstate,
                                          CONTROL_QOS)
         # 500 Hz MPC outputs, of which one in policy_period_ticks is used: kept raw (the tick
         # read after the header and length checks of decode_mpc_output) and decoded when used.
@@ -130,24 +136,26 @@ class PolicyNode(TickNode):
             self._mpc.pop(min(self._mpc))
         self._try_process()
 
-    def _on_lowstate(self, state) -> None:
-        if state.tick < self._last_tick - 1000:  # the simulation restarted from tick 0
+    def _on_lowstate(self, tick_and_raw: tuple[int, bytes]) -> None:
+        tick, raw = tick_and_raw
+        if tick < self._last_tick - 1000:  # the simulation restarted from tick 0
             self.get_logger().warn("LowState ticks restarted; resetting the policy state")
             self.core.reset()
             self._mpc.clear()
             self._pending = None
             self._last_tick = -1
             self._last_msg = None
-        if state.tick == self._last_tick and self._last_msg is not None:
+        if tick == self._last_tick and self._last_msg is not None:
             # A republished tick (the bridge repeats tick 0 until the stack answers): answer
             # again, in case a late subscriber missed the first answer.
             self._pub.publish(self._last_msg)
             return
-        if state.tick <= self._last_tick or state.tick % self.cfg.policy_period_ticks != 0:
+        if tick <= self._last_tick or tick % self.cfg.policy_period_ticks != 0:
             return
-        if self._pending is not None and self._pending.tick == state.tick:
+        if self._pending is not None and self._pending.tick == tick:
             return  # the first tick, republished while this node waits: the wait goes on
-        self._pending, self._pending_since = state, time.monotonic()
+        # The peek checked what decode_lowstate checks: this does not raise.
+        self._pending, self._pending_since = decode_lowstate(raw), time.monotonic()
         self._try_process()
 
     # ------------------------------------------------------------------ policy tick

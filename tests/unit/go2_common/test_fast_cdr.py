@@ -16,7 +16,7 @@ from rclpy.serialization import deserialize_message, serialize_message  # noqa: 
 
 from go2_common import conversions as cv  # noqa: E402
 from go2_common.fast_cdr import (CdrLayoutError, decode_lowcmd, decode_lowstate,  # noqa: E402
-                                 encode_lowcmd, encode_lowstate)
+                                 encode_lowcmd, encode_lowstate, read_lowstate_tick)
 from go2_common.rotations import rpy_to_quaternion  # noqa: E402
 from go2_common.types import LowStateData, MotorCommand  # noqa: E402
 from go2_msgs.msg import LowCmd, LowState  # noqa: E402
@@ -55,6 +55,20 @@ def test_lowstate_decode_equals_rclpy(frame_id):
     for name in ("q", "dq", "ddq", "tau_est", "motor_mode", "quaternion", "gyroscope",
                  "accelerometer", "rpy", "foot_force"):
         np.testing.assert_array_equal(getattr(fast, name), getattr(slow, name), err_msg=name)
+
+
+@pytest.mark.parametrize("frame_id", FRAME_IDS)
+def test_lowstate_tick_peek_agrees_with_rclpy_and_checks_the_length(frame_id):
+    msg = cv.lowstate_to_msg(_lowstate(tick=2**40 + 17))
+    msg.header.frame_id = frame_id
+    raw = serialize_message(msg)
+    assert read_lowstate_tick(raw) == 2**40 + 17 == deserialize_message(raw, LowState).tick
+    # What decode_lowstate refuses, the peek refuses too.
+    for bad in (raw[:-4], raw + b"\x00" * 4, raw[:12]):
+        with pytest.raises(CdrLayoutError):
+            decode_lowstate(bad)
+        with pytest.raises(CdrLayoutError):
+            read_lowstate_tick(bad)
 
 
 @pytest.mark.parametrize("frame_id", FRAME_IDS)
