@@ -124,6 +124,9 @@ def test_realtime_mode_runs_to_the_wall_clock_and_reports_deadline_misses(tmp_pa
         assert 0 <= d[key] <= of
         assert d[f"{key}_pct"] == pytest.approx(100.0 * d[key] / of, abs=1e-3)
     assert s["deadline_misses"] == d["lowcmd_late"]
+    # Wall time the bridge gave up after a hold-up (no fast-forward): counted and said.
+    assert d["bridge_lost_ticks"] >= 0
+    assert (d["bridge_lost_ticks"] > 0) == bool(re.search(r"\[bridge\] .*gave up \d+ ticks of wall time", output[0]))
     # Paced to the wall clock: never faster than real time (a loaded machine runs slower).
     assert 0.3 < s["rtf"] <= 1.05
     assert s["llc_rate_hz"] > 200 and s["mpc_rate_hz"] > 100
