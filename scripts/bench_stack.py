@@ -14,8 +14,13 @@ over the runs of a configuration:
   overruns (a physics step that began after its wall-clock deadline) -- plus whether
   the robot fell and its vx RMSE;
 * both: the CPU time the hypervisor took from this VM during the run ("steal", in %
-  of the machine's CPU time, from /proc/stat; Linux only): realtime figures on a
-  shared VM swing with it.
+  of the machine's CPU time, from /proc/stat; Linux only), and the machine's speed
+  just before the run ("probe ms": the median time of a fixed piece of single-threaded
+  Python and small-array numpy work, the kind of work every node does per tick).
+  Realtime figures on a shared VM swing with both.  On the 2-core development VM,
+  idle, the probe's 10-second medians went from 1.35 to 2.27 ms within a minute, on
+  both CPUs at once, with no steal time reported: in its slow phases everything the
+  stack runs takes ~1.7x as long, and realtime deadlines are missed.
 
 Targets (issue 6): lockstep real-time factor >= 0.5 (aim >= 1.0); realtime MPC and
 LLC misses <= 1 % over a 20 s run.  Each run's summary JSON is kept under
@@ -58,6 +63,25 @@ def _steal_pct(before: tuple[int, int] | None, after: tuple[int, int] | None) ->
     return round(100.0 * (after[0] - before[0]) / (after[1] - before[1]), 2)
 
 
+def _speed_probe_ms(repeats: int = 25) -> float:
+    """Median wall time of a fixed workload (2000 small numpy dot products and float adds,
+    ~1.3 ms on the development VM at its normal speed), ms; the machine is idle meanwhile."""
+    import time  # noqa: PLC0415
+
+    import numpy as np  # noqa: PLC0415
+
+    vector = np.arange(12.0)
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        total = 0.0
+        for i in range(2000):
+            total += float(np.dot(vector, vector)) * 1e-9 + i
+        times.append(1e3 * (time.perf_counter() - start))
+        time.sleep(0.02)
+    return round(statistics.median(times), 3)
+
+
 def _run(root: Path, out: Path, mode: str, sched: str, index: int, args) -> dict:
     summary = out / f"{mode}_{sched}_{index}.json"
     summary.unlink(missing_ok=True)
@@ -65,12 +89,14 @@ def _run(root: Path, out: Path, mode: str, sched: str, index: int, args) -> dict
            "--mode", mode, "--sched", sched, "--duration", f"{args.duration:g}",
            "--summary", str(summary)]
     log = out / f"{mode}_{sched}_{index}.log"
+    probe_ms = _speed_probe_ms()
     cpu_before = _cpu_times()
     with open(log, "w") as handle:
         code = subprocess.run(cmd, stdout=handle, stderr=subprocess.STDOUT).returncode
     steal = _steal_pct(cpu_before, _cpu_times())
     if not summary.exists():
-        return {"error": f"bringup exit {code}, no summary (log: {log})", "steal_pct": steal}
+        return {"error": f"bringup exit {code}, no summary (log: {log})", "steal_pct": steal,
+                "probe_ms": probe_ms}
     data = json.loads(summary.read_text())
     detail = data.get("deadline_misses_detail") or {}
     llc_ticks = detail.get("llc_ticks") or detail.get("ticks") or 0  # the estimator counts it
@@ -78,7 +104,7 @@ def _run(root: Path, out: Path, mode: str, sched: str, index: int, args) -> dict
         detail["policy_late_pct"] = round(100.0 * detail["policy_late"] / llc_ticks, 3)
     return {"fell": data.get("fell"), "rmse_vx": data.get("rmse_vx"), "rtf": data.get("rtf"),
             "cpu_s_total": round(sum((data.get("cpu_s") or {}).values()), 1), "steal_pct": steal,
-            **detail}
+            "probe_ms": probe_ms, **detail}
 
 
 def _fmt(value) -> str:
@@ -115,13 +141,13 @@ def main() -> int:
             results.setdefault(config, []).append(result)
             print(json.dumps({"config": config, "run": index, **result}), flush=True)
     print(f"\n{args.controller}, {args.duration:g} s per run, {args.runs} runs: median / max")
-    header = ["config", "falls", "vx RMSE", "RTF"] + [label for label, _ in MISS_COLUMNS] + ["steal %"]
+    header = ["config", "falls", "vx RMSE", "RTF"] + [label for label, _ in MISS_COLUMNS] + ["steal %", "probe ms"]
     print(" | ".join(header))
     for config, runs in results.items():
         ok = [r for r in runs if "error" not in r]
         row = [config, f"{sum(bool(r.get('fell')) for r in ok)}/{len(runs)}"]
-        for key in ["rmse_vx", "rtf"] + [key for _, key in MISS_COLUMNS] + ["steal_pct"]:
-            values = [r[key] for r in (runs if key == "steal_pct" else ok)
+        for key in ["rmse_vx", "rtf"] + [key for _, key in MISS_COLUMNS] + ["steal_pct", "probe_ms"]:
+            values = [r[key] for r in (runs if key in ("steal_pct", "probe_ms") else ok)
                       if isinstance(r.get(key), (int, float))]
             row.append(f"{_fmt(statistics.median(values))} / {_fmt(max(values))}" if values else "-")
         print(" | ".join(row))
