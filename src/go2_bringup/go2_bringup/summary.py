@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 
 import numpy as np
 
@@ -118,6 +119,23 @@ def _rtf(mode: str, sim_duration_s: float, wall_s: float, bridge_stats: dict) ->
     return round(sim_duration_s / wall_s, 4) if wall_s > 0 else None
 
 
+#: The state of the LLC's safety stop (``state_estimator_node.safety``): motors damped.
+SAFETY_STOP_STATE = "DAMPING"
+_STATUS_TIME_SUFFIX = re.compile(r"\s*\(t=[-+0-9.eE]+ s\)\s*$")
+
+
+def safety_stop(states: list, after_s: float | None) -> dict | None:
+    """The first transition to the LLC's safety stop at or after ``after_s`` (the start
+    of locomotion) in ``states`` ((sim time, state, reason) as the monitor records them
+    from /controller/status): ``{"t_s": ..., "reason": ...}``, or None."""
+    if after_s is None:
+        return None
+    for t, state, reason in states:
+        if state == SAFETY_STOP_STATE and t >= after_s:
+            return {"t_s": t, "reason": _STATUS_TIME_SUFFIX.sub("", reason)}
+    return None
+
+
 def summarize(record: RunRecord, *, controller: str, mode: str, command: tuple[float, float, float],
               sim_duration_s: float, wall_s: float, bridge_stats: dict, bag: str | None,
               estimator_stats: dict | None = None) -> dict:
@@ -144,6 +162,7 @@ def summarize(record: RunRecord, *, controller: str, mode: str, command: tuple[f
         "fell": fell_at is not None,
         "fall_time_s": fell_at,
         "locomotion_start_s": start,
+        "safety_stop": safety_stop(record.controller_states, start),
         **rmse,
         "rtf": _rtf(mode, sim_duration_s, wall_s, bridge_stats),
         "mpc_cycle_ms_p50": float(np.percentile(solve, 50)) if solve.size else None,
@@ -175,10 +194,15 @@ def describe(summary: dict) -> str:
     else:
         lines.append(f"The Go2 stood up and started locomotion at t = {summary['locomotion_start_s']:.2f} s "
                      f"(command vx {cmd[0]:g} m/s, vy {cmd[1]:g} m/s, wz {cmd[2]:g} rad/s).")
+    stop = summary.get("safety_stop")
+    stopped = (f"the LLC's safety stop at t = {stop['t_s']:.2f} s ({stop['reason']}) damped the motors"
+               if stop else "")
     if summary["fell"]:
-        lines.append(f"It FELL at t = {summary['fall_time_s']:.2f} s.")
+        lines.append(f"It FELL at t = {summary['fall_time_s']:.2f} s"
+                     + (f", after {stopped}." if stop and stop["t_s"] <= summary["fall_time_s"] else "."))
     else:
-        lines.append(f"It did not fall in {summary['duration_s']:.1f} s of sim time.")
+        lines.append(f"It did not fall in {summary['duration_s']:.1f} s of sim time"
+                     + (f", but {stopped}." if stop else "."))
     if summary["rmse_vx"] is not None:
         lines.append(f"Velocity tracking RMSE: vx {summary['rmse_vx']:.3f} m/s, vy {summary['rmse_vy']:.3f} m/s, "
                      f"wz {summary['rmse_wz']:.3f} rad/s.")

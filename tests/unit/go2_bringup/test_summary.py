@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from go2_bringup.summary import (RunRecord, describe, estimator_rmse, fall_time, summarize,
-                                 velocity_rmse)
+from go2_bringup.summary import (RunRecord, describe, estimator_rmse, fall_time, safety_stop,
+                                 summarize, velocity_rmse)
 
 
 def test_fall_time_is_the_first_low_or_tilted_sample():
@@ -95,6 +95,32 @@ def test_describe_says_when_realtime_missed_too_many_deadlines():
         text = describe(s)
         assert f"MPC output late at the LLC {late_mpc} ({late_mpc / 100:g} %)" in text
         assert ("too little CPU for realtime" in text) is warned
+
+
+def test_the_llc_safety_stop_is_reported_with_its_reason():
+    # As the monitor records /controller/status ("STATE: reason (t=.. s)").
+    states = [(0.2, "STAND_UP", "auto stand-up (t=0.200 s)"),
+              (2.5, "LOCOMOTION", "auto locomotion: inputs fresh (t=2.500 s)"),
+              (3.172, "DAMPING", "policy action stale: age 26 ticks > 25 (t=3.172 s)"),
+              (3.5, "DAMPING", "fall detected (t=3.500 s)")]
+    assert safety_stop(states, 2.5) == {"t_s": 3.172, "reason": "policy action stale: age 26 ticks > 25"}
+    assert safety_stop(states, 3.3) == {"t_s": 3.5, "reason": "fall detected"}
+    assert safety_stop(states, None) is None and safety_stop(states[:2], 2.5) is None
+    # In the summary and its text: the robot, damped at 3.17 s, is down at 3.6 s.
+    rec = RunRecord()
+    rec.truth_t, rec.truth_height, rec.truth_tilt = [2.5, 3.0, 3.6], [0.3, 0.3, 0.1], [0.0] * 3
+    rec.truth_v_body, rec.truth_w_body = [np.zeros(3)] * 3, [np.zeros(3)] * 3
+    rec.locomotion_start_s, rec.controller_states = 2.5, states
+    s = summarize(rec, controller="ours", mode="realtime", command=(0.5, 0.0, 0.0),
+                  sim_duration_s=4.0, wall_s=4.0, bridge_stats={}, bag=None)
+    assert s["fell"] and s["fall_time_s"] == 3.6 and s["safety_stop"]["t_s"] == 3.172
+    assert ("It FELL at t = 3.60 s, after the LLC's safety stop at t = 3.17 s (policy action stale: "
+            "age 26 ticks > 25) damped the motors.") in describe(s)
+    # Damped but still standing at the end of the run.
+    rec.truth_height = [0.3] * 3
+    s = summarize(rec, controller="ours", mode="realtime", command=(0.5, 0.0, 0.0),
+                  sim_duration_s=4.0, wall_s=4.0, bridge_stats={}, bag=None)
+    assert not s["fell"] and "did not fall in 4.0 s of sim time, but the LLC's safety stop at t = 3.17 s" in describe(s)
 
 
 def test_rates_are_taken_over_the_window_the_monitor_saw():
