@@ -74,7 +74,14 @@ class RunMonitor(TickNode):
                                          (EstimatedState, "/state_estimate", self._on_estimate)):
             self.create_tick_subscription(msg_type, topic, handler, counted, raw=True, wakes=False)
         self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 10)
-        self.create_subscription(String, "/controller/status", self._on_status, LATCHED_QOS)
+        # Every transition, not just the newest: the estimator publishes them latched (depth
+        # 1), and a reader of depth 1 keeps only the last of those it has not taken yet.  In
+        # an overloaded realtime run this monitor (a normal process below the SCHED_FIFO
+        # stack) took HOLD -> LOCOMOTION and LOCOMOTION -> DAMPING 0.35 s apart together, kept
+        # the second, and reported neither the locomotion start nor the stop.
+        status_log = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                                history=HistoryPolicy.KEEP_LAST, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.create_subscription(String, "/controller/status", self._on_status, status_log)
 
     def publish_command(self, command: tuple[float, float, float]) -> None:
         msg = Twist()
