@@ -12,7 +12,8 @@ Timing (DESIGN.md): in ``lockstep`` mode the node owns time: it publishes the
 LowState of tick k and steps to k + 1 only when the LowCmd with ``tick == k`` has
 arrived (or after ``lockstep_timeout_s`` of wall time, reported as a timeout);
 in ``realtime`` mode it paces physics to the wall clock and applies the latest
-command, counting late commands and overruns.
+command, counting late commands and overruns; held up for more than
+``realtime_max_lag_ticks``, it gives the lost wall time up (``resyncs``, ``lost_ticks``).
 """
 
 from __future__ import annotations
