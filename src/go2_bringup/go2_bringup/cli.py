@@ -363,15 +363,49 @@ def _bringup(argv: list[str], stop: "_StopRequest") -> int:
         summary["cpu_affinity"] = {name: list(cpus) for name, cpus in pinned.items()}
         summary["cpu_s"] = {name: round(value, 2) for name, value in cpu.items()}
         summary["cpu_s"]["bringup_monitor"] = round(time.process_time() - cpu_start, 2)
-        monitor.destroy_node()
+        # The result first: the DDS teardown below can hang (see _shut_down_ros).
+        print("\n" + describe(summary))
+        if args.summary:
+            Path(args.summary).parent.mkdir(parents=True, exist_ok=True)
+            Path(args.summary).write_text(json.dumps(summary, indent=2) + "\n")
+            print(f"summary written to {args.summary}")
     finally:
-        rclpy.try_shutdown()
-    print("\n" + describe(summary))
-    if args.summary:
-        Path(args.summary).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.summary).write_text(json.dumps(summary, indent=2) + "\n")
-        print(f"summary written to {args.summary}")
+        if not _shut_down_ros(monitor):
+            print(f"bringup: the DDS shutdown did not finish within {ROS_SHUTDOWN_TIMEOUT_S:g} s "
+                  "(a Fast DDS deadlock); exiting without it", file=sys.stderr)
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os._exit(code)
     return code
+
+
+#: Wall seconds bringup gives the monitor's DDS teardown before it exits without it.
+ROS_SHUTDOWN_TIMEOUT_S = 10.0
+
+
+def _shut_down_ros(monitor: RunMonitor | None, timeout_s: float | None = None) -> bool:
+    """Destroy the monitor node and shut rclpy down; False if that did not finish within
+    ``timeout_s`` (default ``ROS_SHUTDOWN_TIMEOUT_S``).
+
+    Why a helper thread: Fast DDS 2.14 can deadlock there.  Seen once after a realtime run
+    (gdb): the main thread destroying a DataWriter waited for the DDS event thread, which
+    waited for the discovery lock held by a receive thread that was removing a node that
+    had just exited -- and that receive thread waited for the event thread.  bringup then
+    hung for good, deaf to SIGTERM (Python runs signal handlers only between bytecodes).
+    A thread keeps the main thread free to give up and exit."""
+    import threading  # noqa: PLC0415
+
+    def teardown() -> None:
+        try:
+            if monitor is not None:
+                monitor.destroy_node()
+        finally:
+            rclpy.try_shutdown()
+
+    worker = threading.Thread(target=teardown, name="ros_shutdown", daemon=True)
+    worker.start()
+    worker.join(ROS_SHUTDOWN_TIMEOUT_S if timeout_s is None else timeout_s)
+    return not worker.is_alive()
 
 
 def _start_recorder(args, group: ProcessGroup, env: dict) -> str:

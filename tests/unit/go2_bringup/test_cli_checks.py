@@ -70,3 +70,26 @@ def test_only_realtime_with_auto_pins(monkeypatch):
         args.sched = "none"
         specs = cli._node_specs(args, "mpc_pd")
         assert {s.name: s.cpus for s in specs if s.cpus} == expected, argv
+
+
+def test_a_ros_teardown_that_hangs_is_given_up_after_its_timeout():
+    import threading
+    import time
+
+    from go2_bringup.cli import _shut_down_ros
+
+    class Monitor:
+        def __init__(self, hang: bool) -> None:
+            self.hang, self.destroyed = hang, False
+
+        def destroy_node(self) -> None:
+            if self.hang:  # as Fast DDS 2.14's deadlock in a DataWriter's destructor
+                threading.Event().wait()
+            self.destroyed = True
+
+    quick = Monitor(hang=False)
+    assert _shut_down_ros(quick, timeout_s=5.0) and quick.destroyed
+    start = time.monotonic()
+    assert _shut_down_ros(Monitor(hang=True), timeout_s=0.3) is False
+    assert 0.3 <= time.monotonic() - start < 2.0
+    assert _shut_down_ros(None, timeout_s=5.0)  # stopped before the monitor existed
