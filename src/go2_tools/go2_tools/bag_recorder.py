@@ -288,13 +288,17 @@ class BagRecorder:
         with self._lock:
             if not self._stopped:
                 self._stopped = True
+                # The bag first: it is complete even if a DDS teardown below hangs (Fast DDS
+                # 2.14 can deadlock destroying an entity while a participant that just
+                # exited is being removed), and the process is then killed.  A message that
+                # still comes in meanwhile is dropped (BagWriter.write on a closed bag).
+                if self._writer is not None:
+                    self._writer.close()
                 for timer in self._timers:
                     self.node.destroy_timer(timer)
                 for sub in self._subscriptions.values():
                     self.node.destroy_subscription(sub)
                 self._timers.clear()
-                if self._writer is not None:
-                    self._writer.close()
         return self.stats
 
     def flush(self) -> None:
