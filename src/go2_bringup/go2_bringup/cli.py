@@ -375,7 +375,7 @@ def _bringup(argv: list[str], stop: "_StopRequest") -> int:
                   "(a Fast DDS deadlock); exiting without it", file=sys.stderr)
             sys.stdout.flush()
             sys.stderr.flush()
-            os._exit(code)
+            os._exit(code if sys.exc_info()[0] is None else 1)  # an error in flight: not 0
     return code
 
 
