@@ -23,7 +23,7 @@ from std_msgs.msg import String  # noqa: E402
 from go2_common import constants as C  # noqa: E402
 from go2_common import conversions as cv  # noqa: E402
 from go2_common.fast_cdr import decode_lowstate  # noqa: E402
-from go2_common.ros_support import CONTROL_QOS, LATCHED_QOS, STREAM_QOS  # noqa: E402
+from go2_common.ros_support import CONTROL_QOS, STATUS_LOG_QOS, STREAM_QOS  # noqa: E402
 from go2_common.tick_node import TickNode  # noqa: E402
 from go2_common.types import MpcOutputData  # noqa: E402
 from go2_msgs.msg import EstimatedState, LowState, MpcOutput  # noqa: E402
@@ -49,7 +49,7 @@ class MpcStandIn(TickNode):
         self.create_tick_subscription(LowState, "/lowstate", self._on_state, CONTROL_QOS, raw=True)
         self.create_tick_subscription(Odometry, "/sim/ground_truth", self._on_truth, STREAM_QOS)
         self.create_tick_subscription(EstimatedState, "/state_estimate", self._on_estimate, CONTROL_QOS)
-        self.create_subscription(String, "/controller/status", self._on_status, LATCHED_QOS)
+        self.create_subscription(String, "/controller/status", self._on_status, STATUS_LOG_QOS)
         self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 10)
 
     def _on_state(self, raw):

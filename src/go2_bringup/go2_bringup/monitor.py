@@ -23,7 +23,7 @@ from std_msgs.msg import String
 from go2_common import conversions as cv
 from go2_common.constants import CONTROL_DT
 from go2_common.fast_cdr import decode_estimated_state, read_mpc_output_status, read_stamp
-from go2_common.ros_support import LATCHED_QOS, STREAM_QOS
+from go2_common.ros_support import LATCHED_QOS, STATUS_LOG_QOS, STREAM_QOS
 from go2_common.rotations import quaternion_to_rotation_matrix
 from go2_common.scenario import Scenario
 from go2_common.tick_node import TickNode
@@ -79,9 +79,7 @@ class RunMonitor(TickNode):
         # an overloaded realtime run this monitor (a normal process below the SCHED_FIFO
         # stack) took HOLD -> LOCOMOTION and LOCOMOTION -> DAMPING 0.35 s apart together, kept
         # the second, and reported neither the locomotion start nor the stop.
-        status_log = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
-                                history=HistoryPolicy.KEEP_LAST, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self.create_subscription(String, "/controller/status", self._on_status, status_log)
+        self.create_subscription(String, "/controller/status", self._on_status, STATUS_LOG_QOS)
 
     def publish_command(self, command: tuple[float, float, float]) -> None:
         msg = Twist()

@@ -34,6 +34,12 @@ CONTROL_QOS = QoSProfile(depth=20, reliability=ReliabilityPolicy.RELIABLE,
 LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          history=HistoryPolicy.KEEP_LAST,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: A reader that must see every message of a latched topic, not only the newest one it
+#: has not taken yet (/controller/status: every transition); a reader of LATCHED_QOS's
+#: depth 1 keeps one.
+STATUS_LOG_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                            history=HistoryPolicy.KEEP_LAST,
+                            durability=DurabilityPolicy.TRANSIENT_LOCAL)
 #: Subscriptions to user commands (/cmd_vel): reliable and VOLATILE, so both a latched
 #: (transient-local) publisher and a plain one such as ``ros2 topic pub`` match (a
 #: transient-local subscription would refuse volatile publishers).
