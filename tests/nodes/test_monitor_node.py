@@ -41,6 +41,8 @@ def test_transitions_published_while_the_monitor_does_not_spin_are_all_recorded(
         assert spin_until(monitor, lambda: len(monitor.record.controller_states) == 4, 10.0, executor), \
             monitor.record.controller_states
         assert [s for _, s, _ in monitor.record.controller_states] == ["PASSIVE", "STAND_UP", "LOCOMOTION", "DAMPING"]
+        # Each reason without the time stamp, which is the first element already.
+        assert monitor.record.controller_states[2] == (2.544, "LOCOMOTION", "auto locomotion: inputs fresh")
         assert monitor.record.locomotion_start_s == 2.544
         assert safety_stop(monitor.record.controller_states, 2.544) == {
             "t_s": 2.892, "reason": "policy action stale: age 26 ticks > 25"}

@@ -148,7 +148,7 @@ class RunMonitor(TickNode):
 
     def _on_status(self, msg: String) -> None:
         state, t = parse_status(msg.data, self.last_sim_time)
-        reason = msg.data.partition(":")[2].strip()
+        reason = _STATUS_TIME.sub("", msg.data.partition(":")[2]).strip()  # the time is in t
         self.record.controller_states.append((round(t, 4), state, reason))
         if state == LOCOMOTION_STATE and self.record.locomotion_start_s is None:
             self.record.locomotion_start_s = t

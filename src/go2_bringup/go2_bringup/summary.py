@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import re
 
 import numpy as np
 
@@ -121,7 +120,6 @@ def _rtf(mode: str, sim_duration_s: float, wall_s: float, bridge_stats: dict) ->
 
 #: The state of the LLC's safety stop (``state_estimator_node.safety``): motors damped.
 SAFETY_STOP_STATE = "DAMPING"
-_STATUS_TIME_SUFFIX = re.compile(r"\s*\(t=[-+0-9.eE]+ s\)\s*$")
 
 
 def safety_stop(states: list, after_s: float | None) -> dict | None:
@@ -132,7 +130,7 @@ def safety_stop(states: list, after_s: float | None) -> dict | None:
         return None
     for t, state, reason in states:
         if state == SAFETY_STOP_STATE and t >= after_s:
-            return {"t_s": t, "reason": _STATUS_TIME_SUFFIX.sub("", reason)}
+            return {"t_s": t, "reason": reason}
     return None
 
 

@@ -98,11 +98,11 @@ def test_describe_says_when_realtime_missed_too_many_deadlines():
 
 
 def test_the_llc_safety_stop_is_reported_with_its_reason():
-    # As the monitor records /controller/status ("STATE: reason (t=.. s)").
-    states = [(0.2, "STAND_UP", "auto stand-up (t=0.200 s)"),
-              (2.5, "LOCOMOTION", "auto locomotion: inputs fresh (t=2.500 s)"),
-              (3.172, "DAMPING", "policy action stale: age 26 ticks > 25 (t=3.172 s)"),
-              (3.5, "DAMPING", "fall detected (t=3.500 s)")]
+    # As the monitor records /controller/status "STATE: reason (t=.. s)": (t, state, reason).
+    states = [(0.2, "STAND_UP", "auto stand-up"),
+              (2.5, "LOCOMOTION", "auto locomotion: inputs fresh"),
+              (3.172, "DAMPING", "policy action stale: age 26 ticks > 25"),
+              (3.5, "DAMPING", "fall detected")]
     assert safety_stop(states, 2.5) == {"t_s": 3.172, "reason": "policy action stale: age 26 ticks > 25"}
     assert safety_stop(states, 3.3) == {"t_s": 3.5, "reason": "fall detected"}
     assert safety_stop(states, None) is None and safety_stop(states[:2], 2.5) is None
