@@ -290,13 +290,14 @@ class SimBridgeNode(TickNode):
         period = C.CONTROL_DT / self.cfg.realtime_factor
         now = time.monotonic()
         deadline, lost = next_realtime_deadline(previous, now, period, self.cfg.realtime_max_lag_ticks)
-        if now > previous + 2 * period:
+        behind = now - (previous + period)  # after the step's own deadline, s
+        if behind > period:
             self.stats["overruns"] += 1
         if lost:
             self.stats["resyncs"] += 1
             self.stats["lost_ticks"] += lost
             self.get_logger().warn(
-                f"tick {self.sim.tick}: {1e3 * (now - previous - period):.1f} ms behind the wall clock; "
+                f"tick {self.sim.tick}: {1e3 * behind:.1f} ms behind the wall clock; "
                 f"gave up {lost} ticks of wall time and pacing goes on from now (resyncs: "
                 f"{self.stats['resyncs']}, ticks lost: {self.stats['lost_ticks']})", throttle_duration_sec=1.0)
         return deadline
