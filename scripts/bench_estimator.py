@@ -8,8 +8,14 @@ One tick = what the node does per 2 ms LowState: ``ControlCore.on_mpc_output``
 update, the safety state machine and the LLC command.  The inputs are a
 synthetic trotting robot (pre-generated, not timed); the core is first driven
 through PASSIVE -> STAND_UP -> HOLD into LOCOMOTION, then ``--ticks`` ticks are
-timed one by one with ``time.perf_counter_ns``.  Component costs (kinematics
-alone, estimator alone) are timed the same way for the breakdown.
+timed one by one (wall time and the thread's CPU time).  Component costs
+(kinematics alone, estimator alone) are timed the same way for the breakdown.
+
+Back-to-back ticks run with hot caches; the node does one tick every 2 ms and waits
+in between, which costs more CPU per tick on a shared machine (``bench_timing``).
+``--pace-hz 500`` times a second series of ``--ticks`` ticks spaced like that and
+adds it as ``paced`` (CPU and wall figures, and the ratio of the CPU medians; same
+run, so the ratio is comparable even on a noisy machine).
 
 Prints one JSON line: median / p99 / max per tick in microseconds, medians of
 blocks of 1000 ticks, the target, the breakdown and the 1-minute load average
@@ -17,6 +23,7 @@ blocks of 1000 ticks, the target, the breakdown and the 1-minute load average
 
     PYTHONPATH=src/go2_common:src/state_estimator_node .venv/bin/python scripts/bench_estimator.py
     ... --backend filterpy --controller mpc_pd --ticks 5000
+    ... --pace-hz 500
 """
 
 from __future__ import annotations
@@ -43,6 +50,7 @@ for _p in (_ROOT / "src" / "go2_common", _ROOT / "src" / "state_estimator_node")
     if str(_p) not in sys.path:
         sys.path.insert(0, str(_p))
 
+from bench_timing import CallTimer, TickPacer, stats_us  # noqa: E402
 from go2_common.constants import CONTROL_DT, DEFAULT_JOINT_POSITIONS, LYING_JOINT_POSITIONS  # noqa: E402
 from go2_common.types import LowStateData, MpcOutputData, PolicyActionData  # noqa: E402
 
@@ -90,14 +98,20 @@ def make_inputs(n: int, start_tick: int, rng: np.random.Generator):
     return lows, mpcs, pols
 
 
-def stats(samples_ns: list[int]) -> dict:
-    a = np.asarray(samples_ns, dtype=float) / 1000.0
-    return {
-        "median_us": round(float(np.median(a)), 2),
-        "p99_us": round(float(np.percentile(a, 99)), 2),
-        "max_us": round(float(a.max()), 2),
-        "mean_us": round(float(a.mean()), 2),
-    }
+def time_ticks(core: ControlCore, inputs, ticks: range, pace_hz: float = 0.0) -> CallTimer:
+    """Feed ``core`` the inputs of ``ticks`` (one tick = MPC output, policy action on
+    policy ticks, ``control_tick``), timing each tick; ``pace_hz > 0`` spaces them."""
+    lows, mpcs, pols = inputs
+    timer, pacer = CallTimer(), TickPacer(pace_hz)
+    for k in ticks:
+        pacer.wait()
+        timer.start()
+        core.on_mpc_output(mpcs[k])
+        if pols[k] is not None:
+            core.on_policy_action(pols[k])
+        core.control_tick(lows[k])
+        timer.stop()
+    return timer
 
 
 def main() -> int:
@@ -106,13 +120,18 @@ def main() -> int:
     ap.add_argument("--backend", choices=("fast", "filterpy"), default="fast")
     ap.add_argument("--controller", choices=("ours", "baseline", "baseline_dr", "mpc_pd"), default="ours")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--pace-hz", type=float, default=0.0,
+                    help="also time --ticks ticks spaced at this rate (500: as in the node); 0: only back-to-back")
     args = ap.parse_args()
+    if args.ticks < 1 or args.pace_hz < 0:
+        ap.error("--ticks must be >= 1 and --pace-hz >= 0")
     rng = np.random.default_rng(args.seed)
 
     cfg = StateEstimatorConfig(kalman=KalmanConfig(backend=args.backend), llc=LLCConfig(controller=args.controller))
     core = ControlCore(cfg)
     warm = int(round((cfg.safety.passive_duration_s + cfg.safety.stand_up_duration_s + cfg.safety.hold_duration_s) / CONTROL_DT)) + 50
-    lows, mpcs, pols = make_inputs(warm + args.ticks, 0, rng)
+    paced_ticks = args.ticks if args.pace_hz > 0 else 0
+    lows, mpcs, pols = make_inputs(warm + args.ticks + paced_ticks, 0, rng)
     # Warm-up: lying -> standing -> locomotion (joint angles of the warm-up are not physical; fine).
     for k in range(warm):
         lows[k].q = LYING_JOINT_POSITIONS if k < 100 else DEFAULT_JOINT_POSITIONS
@@ -125,18 +144,19 @@ def main() -> int:
         return 1
 
     gc_was = gc.isenabled()
-    timings: list[int] = []
-    pc = time.perf_counter_ns
-    for k in range(warm, warm + args.ticks):
-        low, mpc, pol = lows[k], mpcs[k], pols[k]
-        t0 = pc()
-        core.on_mpc_output(mpc)
-        if pol is not None:
-            core.on_policy_action(pol)
-        out = core.control_tick(low)
-        timings.append(pc() - t0)
-    final_state = str(out.state)
-    total = stats(timings)
+    inputs = (lows, mpcs, pols)
+    back_to_back = time_ticks(core, inputs, range(warm, warm + args.ticks))
+    timings = back_to_back.wall_ns
+    total = stats_us(timings)
+    paced = None
+    if paced_ticks:
+        start = warm + args.ticks
+        timer = time_ticks(core, inputs, range(start, start + paced_ticks), args.pace_hz)
+        cpu_ratio = float(np.median(timer.cpu_ns)) / max(float(np.median(back_to_back.cpu_ns)), 1.0)
+        paced = {"rate_hz": args.pace_hz, **stats_us(timer.cpu_ns, "cpu_"),
+                 **stats_us(timer.wall_ns, "wall_"),
+                 "cpu_median_ratio_to_back_to_back": round(cpu_ratio, 2)}
+    final_state = str(core.state)
     # Medians of consecutive blocks of 1000 ticks: shows load from other processes
     # (this machine is shared) as blocks that are slower than the rest.
     blocks = [
@@ -146,6 +166,7 @@ def main() -> int:
     # Breakdown: kinematics alone, estimator alone (same inputs).
     kin, est_t = [], []
     est = StateEstimator(cfg.kalman, cfg.contact)
+    pc = time.perf_counter_ns
     for k in range(warm, warm + args.ticks):
         low = lows[k]
         t0 = pc()
@@ -162,18 +183,21 @@ def main() -> int:
         "backend": args.backend,
         "controller": args.controller,
         **total,
+        "cpu_median_us": stats_us(back_to_back.cpu_ns)["median_us"],
         "block_medians_us": blocks,
         "target_median_us": TARGET_MEDIAN_US,
         "meets_target": total["median_us"] <= TARGET_MEDIAN_US,
         "final_state": final_state,
-        "kinematics_median_us": stats(kin)["median_us"],
-        "estimator_incl_kinematics_median_us": stats(est_t)["median_us"],
+        "kinematics_median_us": stats_us(kin)["median_us"],
+        "estimator_incl_kinematics_median_us": stats_us(est_t)["median_us"],
         "gc_enabled": gc_was,
         "python": platform.python_version(),
         "numpy": np.__version__,
         "cpu_count": os.cpu_count(),
         "loadavg_1min": round(os.getloadavg()[0], 2),
     }
+    if paced is not None:
+        result["paced"] = paced
     print(json.dumps(result))
     return 0
 
