@@ -53,7 +53,6 @@ Behaviour, and what differs from rosbag2:
 
 from __future__ import annotations
 
-import contextlib
 import re
 import threading
 import time
@@ -61,15 +60,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Iterable
 
-from . import interfaces
-
-try:  # rclpy's C binding of rcl wait sets (Jazzy); optional, see spin_once
-    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
-
-    _HAVE_WAITSET = hasattr(_rclpy, "WaitSet")
-except ImportError:  # pragma: no cover - depends on the rclpy build
-    _rclpy = None
-    _HAVE_WAITSET = False
+from . import interfaces, lean_wait
 
 STORAGE_IDS = ("mcap", "sqlite3")
 
@@ -246,8 +237,7 @@ class BagRecorder:
         self._lock = threading.Lock()
         self._stopped = False
         self._lean = False
-        self._waitset = None
-        self._waitset_size = -1
+        self._waiter: lean_wait.LeanWaiter | None = None  # lean mode (spin_once)
         self._next_discovery = self._next_flush = 0.0
 
     @staticmethod
@@ -321,43 +311,20 @@ class BagRecorder:
         if now >= self._next_flush:
             self._next_flush = now + self.flush_period
             self.flush()
-        if not _HAVE_WAITSET or self._uses_sim_time():
+        if not lean_wait.AVAILABLE or self._uses_sim_time():
             if executor is None:
                 raise ValueError("spin_once needs the node's executor here "
                                  "(use_sim_time, or no rclpy wait-set binding)")
             executor.spin_once(timeout_sec=timeout_s)
             return 0
         with self._lock:
-            subs = list(self._subscriptions.items())
+            subs = list(self._subscriptions.values())
         if not subs:
             time.sleep(timeout_s)
             return 0
-        return self._wait_and_take(subs, timeout_s)
-
-    def _wait_and_take(self, subs, timeout_s: float) -> int:
-        if self._waitset is None or self._waitset_size != len(subs):
-            with self.node.context.handle:
-                self._waitset = _rclpy.WaitSet(len(subs), 0, 0, 0, 0, 0, self.node.context.handle)
-            self._waitset_size = len(subs)
-        waitset = self._waitset
-        taken_count = 0
-        with contextlib.ExitStack() as stack:
-            waitset.clear_entities()
-            for _topic, sub in subs:
-                stack.enter_context(sub.handle)
-                waitset.add_subscription(sub.handle)
-            waitset.wait(max(0, int(timeout_s * 1e9)))
-            ready = waitset.get_ready_entities("subscription")
-            for _topic, sub in subs:
-                if sub.handle.pointer not in ready:
-                    continue
-                while True:
-                    taken = sub.handle.take_message(sub.msg_type, True)
-                    if taken is None:
-                        break
-                    sub.callback(taken[0])
-                    taken_count += 1
-        return taken_count
+        if self._waiter is None:
+            self._waiter = lean_wait.LeanWaiter(self.node.context)
+        return self._waiter.wait_and_take(subs, timeout_s, lambda sub, data, _info: sub.callback(data))
 
     @property
     def stats(self) -> RecorderStats:

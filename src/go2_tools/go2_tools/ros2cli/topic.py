@@ -372,6 +372,8 @@ class RateStats:
 def cmd_hz(args) -> int:
     from rclpy.clock import Clock, ClockType
 
+    from .. import lean_wait
+
     topic = absolute_topic(args.topic_name)
     accept = _compile_filter(args.filter_expr)
     stats = RateStats(args.window)
@@ -385,17 +387,31 @@ def cmd_hz(args) -> int:
                 return
             stats.add(clock.now().nanoseconds)
 
-        node.create_subscription(cls, topic, callback, _subscription_qos(node, topic, _NoQos()),
-                                 raw=accept is None)
+        raw = accept is None
+        qos = _subscription_qos(node, topic, _NoQos())
+        qos.depth = max(qos.depth, _HZ_QUEUE_DEPTH)
+        sub = node.create_subscription(cls, topic, callback, qos, raw=raw)
+        # Lean waits (lean_wait) keep up with the stack's 500 Hz topics on a busy machine;
+        # with --use-sim-time the node's /clock subscription needs the executor.
+        waiter = lean_wait.LeanWaiter(node.context) if lean_wait.AVAILABLE and not args.use_sim_time else None
         next_report = [time.monotonic() + 1.0]
         while True:
-            spin_until(node, lambda: time.monotonic() >= next_report[0], None)
+            if waiter is None:
+                spin_until(node, lambda: time.monotonic() >= next_report[0], None)
+            else:
+                while (remaining := next_report[0] - time.monotonic()) > 0:
+                    waiter.wait_and_take([sub], remaining, lambda _sub, msg, _info: callback(msg), raw)
             next_report[0] += 1.0
             text = stats.report()
             if text is not None:
                 print_flush(text)
             elif stats.total and not stats.has_new:
                 print_flush("no new messages")
+
+
+#: Queue depth of ``topic hz``'s subscription (at least): 0.2 s of a 500 Hz topic, so a
+#: briefly starved process catches up instead of losing messages (which lowers the rate).
+_HZ_QUEUE_DEPTH = 100
 
 
 class _NoQos:
