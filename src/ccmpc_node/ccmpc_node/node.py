@@ -71,6 +71,8 @@ class CcmpcNode(TickNode):
         if command is None:
             self.get_logger().warn(f"ignored /cmd_vel with NaN/inf: {msg}")
             return
+        if not np.array_equal(command, self.command):
+            self.get_logger().info(f"command {command.tolist()} (vx, vy, wz from /cmd_vel)")
         self.command = command
         self._check_command_clamp()
 

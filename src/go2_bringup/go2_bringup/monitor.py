@@ -23,7 +23,7 @@ from std_msgs.msg import String
 from go2_common import conversions as cv
 from go2_common.constants import CONTROL_DT
 from go2_common.fast_cdr import decode_estimated_state, read_mpc_output_status, read_stamp
-from go2_common.ros_support import LATCHED_QOS, STATUS_LOG_QOS, STREAM_QOS
+from go2_common.ros_support import COMMAND_QOS, LATCHED_QOS, STATUS_LOG_QOS, STREAM_QOS
 from go2_common.rotations import quaternion_to_rotation_matrix
 from go2_common.scenario import Scenario
 from go2_common.tick_node import TickNode
@@ -58,8 +58,12 @@ class RunMonitor(TickNode):
         self.bridge_stats: dict = {}
         self.estimator_stats: dict = {}
         self.last_sim_time = 0.0
+        self._command = tuple(float(c) for c in command)
         self._cmd_pub = self.create_publisher(Twist, "/cmd_vel", LATCHED_QOS)
         self.publish_command(command)
+        # Commands from elsewhere (``ros2 topic pub /cmd_vel``): the RMSEs are taken against
+        # the command in force, not the one the run started with.
+        self.create_subscription(Twist, "/cmd_vel", self._on_cmd_vel, COMMAND_QOS)
         self.create_tick_subscription(Odometry, "/sim/ground_truth", self._on_truth, STREAM_QOS,
                                       raw=True)
         # The rates are counted from these, so a monitor that falls behind on a busy
@@ -87,6 +91,16 @@ class RunMonitor(TickNode):
         self._cmd_pub.publish(msg)
 
     # ------------------------------------------------------------------ callbacks
+
+    def _on_cmd_vel(self, msg: Twist) -> None:
+        command = cv.twist_to_command(msg)
+        if command is None:  # NaN/inf: the controllers ignore it too
+            return
+        command = tuple(float(c) for c in command)
+        if command != self._command:  # (this node's own latched command comes back here)
+            self._command = command
+            self.record.command_changes.append((self.last_sim_time, command))
+            self.get_logger().info(f"t={self.last_sim_time:.2f} s: /cmd_vel changed to {list(command)}")
 
     def _on_truth(self, raw: bytes) -> None:
         if _sampled(raw) is None:

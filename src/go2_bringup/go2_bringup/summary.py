@@ -38,6 +38,19 @@ class RunRecord:
     stamp_span: dict = dataclasses.field(default_factory=dict)
     locomotion_start_s: float | None = None
     controller_states: list = dataclasses.field(default_factory=list)  #: (t, state, reason)
+    #: (t, (vx, vy, wz)) for each /cmd_vel that differed from the one in force (e.g. a
+    #: user's ``ros2 topic pub``); t: the sim time of the newest ground truth then.
+    command_changes: list = dataclasses.field(default_factory=list)
+
+
+def command_series(t: np.ndarray, initial: tuple[float, float, float],
+                   changes: list) -> np.ndarray:
+    """(n, 3) command in force at each sample time ``t``: ``initial``, then each change
+    ``(t_change, command)`` from its time on (changes in time order)."""
+    series = np.tile(np.asarray(initial, dtype=float), (len(t), 1))
+    for t_change, command in changes:
+        series[np.asarray(t) >= t_change] = command
+    return series
 
 
 def fall_time(t: np.ndarray, height: np.ndarray, tilt: np.ndarray,
@@ -53,15 +66,18 @@ def fall_time(t: np.ndarray, height: np.ndarray, tilt: np.ndarray,
     return float(np.asarray(t)[idx[0]]) if idx.size else None
 
 
-def velocity_rmse(t: np.ndarray, measured: np.ndarray, command: float, t_start: float,
+def velocity_rmse(t: np.ndarray, measured: np.ndarray, command: float | np.ndarray, t_start: float,
                   t_end: float | None = None) -> float | None:
-    """RMS of (measured - command) over samples with t_start <= t < t_end; None if no sample."""
+    """RMS of (measured - command) over samples with t_start <= t < t_end; None if no sample.
+    ``command``: one value, or one per sample (a command that changed during the run)."""
     t = np.asarray(t)
     mask = t >= t_start
     if t_end is not None:
         mask &= t < t_end
     if not mask.any():
         return None
+    if np.ndim(command):
+        command = np.asarray(command)[mask]
     err = np.asarray(measured)[mask] - command
     return float(np.sqrt(np.mean(err ** 2)))
 
@@ -143,10 +159,12 @@ def summarize(record: RunRecord, *, controller: str, mode: str, command: tuple[f
     fell_at = fall_time(t, record.truth_height, record.truth_tilt, start) if t.size else None
     v = np.asarray(record.truth_v_body).reshape(-1, 3)
     w = np.asarray(record.truth_w_body).reshape(-1, 3)
+    # Against the command in force at each sample where it changed during the run.
+    commands = command_series(t, command, record.command_changes).T if record.command_changes else command
     rmse = {}
-    for key, series, cmd in (("rmse_vx", v[:, 0] if v.size else v, command[0]),
-                             ("rmse_vy", v[:, 1] if v.size else v, command[1]),
-                             ("rmse_wz", w[:, 2] if w.size else w, command[2])):
+    for key, series, cmd in (("rmse_vx", v[:, 0] if v.size else v, commands[0]),
+                             ("rmse_vy", v[:, 1] if v.size else v, commands[1]),
+                             ("rmse_wz", w[:, 2] if w.size else w, commands[2])):
         rmse[key] = (None if start is None or not t.size
                      else velocity_rmse(t, series, cmd, start + 1.0, fell_at))
     solve = np.asarray(record.mpc_solve_ms)
@@ -155,6 +173,7 @@ def summarize(record: RunRecord, *, controller: str, mode: str, command: tuple[f
         "controller": controller,
         "mode": mode,
         "command": list(command),
+        "command_changes": [[t_change, list(cmd)] for t_change, cmd in record.command_changes],
         "duration_s": round(sim_duration_s, 4),
         "wall_s": round(wall_s, 3),
         "fell": fell_at is not None,
@@ -201,6 +220,12 @@ def describe(summary: dict) -> str:
     else:
         lines.append(f"It did not fall in {summary['duration_s']:.1f} s of sim time"
                      + (f", but {stopped}." if stop else "."))
+    changes = summary.get("command_changes") or []
+    if changes:
+        t_last, (vx, vy, wz) = changes[-1]
+        lines.append(f"The command changed {len(changes)} time(s) on /cmd_vel, last at t = {t_last:.2f} s to "
+                     f"vx {vx:g} m/s, vy {vy:g} m/s, wz {wz:g} rad/s; the RMSEs are against the command "
+                     "in force at each sample.")
     if summary["rmse_vx"] is not None:
         lines.append(f"Velocity tracking RMSE: vx {summary['rmse_vx']:.3f} m/s, vy {summary['rmse_vy']:.3f} m/s, "
                      f"wz {summary['rmse_wz']:.3f} rad/s.")

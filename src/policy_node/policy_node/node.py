@@ -127,6 +127,8 @@ class PolicyNode(TickNode):
         if command is None:
             self.get_logger().warn(f"ignored /cmd_vel with NaN/inf: {msg}")
             return
+        if not np.array_equal(command, self.command):
+            self.get_logger().info(f"command {command.tolist()} (vx, vy, wz from /cmd_vel)")
         self.command = command
 
     def _on_mpc(self, tick_and_raw: tuple[int, bytes]) -> None:

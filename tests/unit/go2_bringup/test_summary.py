@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from go2_bringup.summary import (RunRecord, describe, estimator_rmse, fall_time, safety_stop,
-                                 summarize, velocity_rmse)
+from go2_bringup.summary import (RunRecord, command_series, describe, estimator_rmse, fall_time,
+                                 safety_stop, summarize, velocity_rmse)
 
 
 def test_fall_time_is_the_first_low_or_tilted_sample():
@@ -65,6 +65,35 @@ def test_summary_keys_and_values():
         s = summarize(rec, controller="mpc_pd", mode=mode, command=(0.5, 0.0, 0.0),
                       sim_duration_s=10.0, wall_s=20.0, bridge_stats={"rtf": 0.97}, bag=None)
         assert s["rtf"] == expected
+
+
+def test_command_series_follows_the_changes():
+    t = np.array([0.0, 1.0, 2.0, 3.0])
+    series = command_series(t, (0.5, 0.0, 0.0), [(1.5, (0.8, 0.1, 0.0)), (3.0, (0.0, 0.0, 0.5))])
+    assert series.tolist() == [[0.5, 0, 0], [0.5, 0, 0], [0.8, 0.1, 0], [0, 0, 0.5]]
+
+
+def test_rmse_is_against_the_command_in_force():
+    """A user changes /cmd_vel from 0.5 to 0.8 m/s at t = 6 s; the robot keeps 0.5 m/s.
+    Window [3, 10) s (locomotion from 2 s, plus 1 s): 300 samples at 0 error, then 400 at
+    0.3 m/s -> RMSE sqrt(400 * 0.09 / 700) = 0.2268 m/s (0 against the start command)."""
+    rec = RunRecord()
+    for i in range(1000):
+        rec.truth_t.append(i * 0.01)
+        rec.truth_height.append(0.3)
+        rec.truth_tilt.append(0.0)
+        rec.truth_v_body.append(np.array([0.5, 0.0, 0.0]))
+        rec.truth_w_body.append(np.zeros(3))
+    rec.locomotion_start_s = 2.0
+    kwargs = dict(controller="ours", mode="lockstep", command=(0.5, 0.0, 0.0), sim_duration_s=10.0,
+                  wall_s=10.0, bridge_stats={}, bag=None)
+    assert summarize(rec, **kwargs)["rmse_vx"] == 0.0
+    rec.command_changes.append((6.0, (0.8, 0.0, 0.0)))
+    s = summarize(rec, **kwargs)
+    assert s["rmse_vx"] == pytest.approx(math.sqrt(400 * 0.09 / 700))
+    assert s["rmse_vy"] == 0.0 and s["command"] == [0.5, 0.0, 0.0]
+    assert s["command_changes"] == [[6.0, [0.8, 0.0, 0.0]]]
+    assert "The command changed 1 time(s) on /cmd_vel, last at t = 6.00 s to vx 0.8 m/s" in describe(s)
 
 
 def test_deadline_report_in_percent_of_ticks():
