@@ -33,7 +33,12 @@ Behaviour, and what differs from rosbag2:
   the bag metadata, as rosbag2 does.
 * A topic is subscribed once it has a publisher; topics are re-discovered every
   ``discovery_period`` s (rosbag2's ``--polling-interval``), so topics that appear later
-  are recorded.  Types that are not importable in this environment are skipped with a
+  are recorded.  Unlike rosbag2, a subscription whose QoS a later publisher does not
+  offer is replaced (checked every ``QOS_CHECK_PERIOD_S``): a ``ros2 topic pub
+  /cmd_vel`` (volatile) next to bringup's latched /cmd_vel publisher was otherwise not
+  matched and its messages were missing from the bag.  The new subscription is made
+  before the old one goes, so a message in flight then may be written twice; the bag
+  metadata keeps the offered profiles seen at the first subscription.  Types that are not importable in this environment are skipped with a
   warning (rclpy needs the type support even for raw subscriptions).
 * Timestamps: receive time on the node's clock (``node.get_clock().now()``), as rosbag2
   does.  That is system time unless the node has ``use_sim_time`` (``ros2 bag record
@@ -63,6 +68,9 @@ from typing import Callable, Iterable
 from . import interfaces, lean_wait
 
 STORAGE_IDS = ("mcap", "sqlite3")
+#: How often the recorder checks that every publisher of a recorded topic matches its
+#: subscription's QoS, s (each check queries the graph once per topic).
+QOS_CHECK_PERIOD_S = 1.0
 
 
 def _storage_plugin(storage: str):
@@ -239,6 +247,7 @@ class BagRecorder:
         self._lean = False
         self._waiter: lean_wait.LeanWaiter | None = None  # lean mode (spin_once)
         self._next_discovery = self._next_flush = 0.0
+        self._next_qos_check = 0.0
 
     @staticmethod
     def _absolute(name: str) -> str:
@@ -376,6 +385,28 @@ class BagRecorder:
                 if not publishers:
                     continue  # subscribe once a publisher exists, so QoS can be adapted
                 self._subscribe(topic, types, publishers)
+            now = time.monotonic()
+            if now >= self._next_qos_check:
+                self._next_qos_check = now + QOS_CHECK_PERIOD_S
+                for topic in list(self._subscriptions):
+                    self._readapt(topic)
+
+    def _readapt(self, topic: str) -> None:
+        """Replace ``topic``'s subscription if a publisher does not offer its QoS."""
+        from .qos import adapted_qos, refused_by
+
+        old = self._subscriptions[topic]
+        publishers = self.node.get_publishers_info_by_topic(topic)
+        refused = refused_by(old.qos_profile, publishers)
+        if not refused:
+            return
+        qos = adapted_qos(publishers, depth=self.qos_depth)
+        self._subscriptions[topic] = self.node.create_subscription(old.msg_type, topic, old.callback,
+                                                                   qos, raw=True)
+        self.node.destroy_subscription(old)
+        self._log(f"Re-subscribed to topic '{topic}' with {qos.reliability.name.lower()} / "
+                  f"{qos.durability.name.lower()} QoS: a new publisher does not offer "
+                  f"the {' and '.join(refused)} of the old subscription")
 
     def _subscribe(self, topic: str, types: list[str], publishers) -> None:
         from .qos import adapted_qos, to_rosbags

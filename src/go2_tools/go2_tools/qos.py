@@ -43,6 +43,22 @@ def adapted_qos(endpoints, depth: int = 10) -> QoSProfile:
     return profile
 
 
+def refused_by(requested: QoSProfile, endpoints) -> list[str]:
+    """The policies of ``requested`` (a subscription's profile) that some publisher in
+    ``endpoints`` does not offer -- DDS then does not match the two, and that
+    publisher's messages never arrive: RELIABLE from a best-effort writer,
+    TRANSIENT_LOCAL from a volatile one.  ``[]``: every publisher matches."""
+    offered = [e.qos_profile for e in endpoints]
+    refused = []
+    if requested.reliability == ReliabilityPolicy.RELIABLE and any(
+            p.reliability == ReliabilityPolicy.BEST_EFFORT for p in offered):
+        refused.append("reliability")
+    if requested.durability == DurabilityPolicy.TRANSIENT_LOCAL and any(
+            p.durability == DurabilityPolicy.VOLATILE for p in offered):
+        refused.append("durability")
+    return refused
+
+
 def apply_overrides(profile: QoSProfile, *, preset: str | None = None,
                     reliability: str | None = None, durability: str | None = None,
                     history: str | None = None, depth: int | None = None) -> QoSProfile:
