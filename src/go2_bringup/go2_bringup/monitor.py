@@ -17,12 +17,12 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.serialization import deserialize_message
 from std_msgs.msg import String
 
 from go2_common import conversions as cv
 from go2_common.constants import CONTROL_DT
-from go2_common.fast_cdr import decode_estimated_state, read_mpc_output_status, read_stamp
+from go2_common.fast_cdr import (decode_estimated_state, decode_ground_truth, read_mpc_output_status,
+                                 read_stamp)
 from go2_common.ros_support import COMMAND_QOS, LATCHED_QOS, STATUS_LOG_QOS, STREAM_QOS
 from go2_common.rotations import quaternion_to_rotation_matrix
 from go2_common.scenario import Scenario
@@ -103,9 +103,14 @@ class RunMonitor(TickNode):
             self.get_logger().info(f"t={self.last_sim_time:.2f} s: /cmd_vel changed to {list(command)}")
 
     def _on_truth(self, raw: bytes) -> None:
-        if _sampled(raw) is None:
+        try:
+            if _sampled(raw) is None:
+                return
+            truth = decode_ground_truth(raw)
+        except ValueError as exc:  # fast_cdr.CdrLayoutError: not the bridge's Odometry
+            self.get_logger().warn(f"undecodable /sim/ground_truth ignored: {exc}",
+                                   throttle_duration_sec=1.0)
             return
-        truth = cv.odometry_to_ground_truth(deserialize_message(raw, Odometry))
         rec = self.record
         if rec.truth_t and truth.stamp <= rec.truth_t[-1]:
             return  # the bridge republishes tick 0 until the controller answers

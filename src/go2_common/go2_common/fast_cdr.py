@@ -1,5 +1,6 @@
 """Fast CDR encoding/decoding of the hot 500 Hz messages: LowState, LowCmd, MpcOutput,
-EstimatedState (and the 50 Hz PolicyAction).
+EstimatedState (and the 50 Hz PolicyAction), and of nav_msgs/Odometry for ground truth
+(the bridge's /sim/ground_truth, 100 Hz) and the estimator's /odom.
 
 Why: rclpy turns a LowState or LowCmd (12 nested motor structs) into Python
 objects at ~75-90 us per message and back at ~100 us, several times per tick in
@@ -31,9 +32,9 @@ import struct
 import numpy as np
 
 from go2_common import constants as C
-from go2_common.rotations import quaternion_to_rpy, rpy_to_quaternion
-from go2_common.types import (EstimatedStateData, LowStateData, MotorCommand, MpcOutputData,
-                              PolicyActionData)
+from go2_common.rotations import quaternion_to_rotation_matrix, quaternion_to_rpy, rpy_to_quaternion
+from go2_common.types import (EstimatedStateData, GroundTruthData, LowStateData, MotorCommand,
+                              MpcOutputData, PolicyActionData)
 
 _ENCAPSULATION_LE = b"\x00\x01\x00\x00"
 
@@ -329,6 +330,99 @@ def encode_policy_action(data: PolicyActionData, frame_id: str = "base") -> byte
     f[:12] = _f64(data.action, 12)
     f[12] = float(data.inference_time_ms)
     return _message(data.stamp, frame_id, data.tick, f)
+
+
+# ----------------------------------------------------------------------------- Odometry
+
+#: float64 of nav_msgs/Odometry after its two strings (header.frame_id, child_frame_id):
+#: pose position 3, orientation x y z w, covariance 36; twist linear 3, angular 3,
+#: covariance 36.
+_ODOM_FLOATS = 3 + 4 + 36 + 3 + 3 + 36
+_ODOM_POS, _ODOM_QUAT_XYZW, _ODOM_POSE_COV = slice(0, 3), slice(3, 7), slice(7, 43)
+_ODOM_LIN, _ODOM_ANG, _ODOM_TWIST_COV = slice(43, 46), slice(46, 49), slice(49, 85)
+#: Positions 3..6 of the float block take w, x, y, z from these indices of (w, x, y, z).
+_XYZW_FROM_WXYZ = np.array([1, 2, 3, 0])
+
+
+def _string_bytes(text: bytes) -> bytes:
+    """A CDR string: uint32 length (with the NUL), the bytes, NUL (placed 4-aligned)."""
+    return struct.pack("<I", len(text) + 1) + text + b"\x00"
+
+
+def encode_odometry(stamp: float, position, quaternion_wxyz, linear, angular, *,
+                    pose_covariance=None, twist_covariance=None, frame_id: str = "odom",
+                    child_frame_id: str = "base") -> bytes:
+    """A serialized nav_msgs/Odometry: pose (position m, orientation w, x, y, z) in
+    ``frame_id``, twist (linear m/s, angular rad/s) in ``child_frame_id``; covariances
+    (36,) row-major, zero when None."""
+    nanoseconds = int(round(stamp * 1e9))
+    head = struct.pack("<ii", nanoseconds // 1_000_000_000, nanoseconds % 1_000_000_000)
+    head += _string_bytes(frame_id.encode())
+    head += b"\x00" * (_align(len(head), 4) - len(head))
+    head += _string_bytes(child_frame_id.encode())
+    head += b"\x00" * (_align(len(head), 8) - len(head))
+    f = np.zeros(_ODOM_FLOATS)
+    f[_ODOM_POS] = _f64(position, 3)
+    f[_ODOM_QUAT_XYZW] = _f64(quaternion_wxyz, 4)[_XYZW_FROM_WXYZ]
+    f[_ODOM_LIN], f[_ODOM_ANG] = _f64(linear, 3), _f64(angular, 3)
+    if pose_covariance is not None:
+        f[_ODOM_POSE_COV] = _f64(pose_covariance, 36)
+    if twist_covariance is not None:
+        f[_ODOM_TWIST_COV] = _f64(twist_covariance, 36)
+    return b"".join((_ENCAPSULATION_LE, head, f.tobytes()))
+
+
+def _read_string(buf: bytes, offset: int, name: str) -> tuple[bytes, int]:
+    """(bytes without the NUL, payload offset after it) of the CDR string at ``offset``."""
+    if len(buf) < 4 + offset + 4:
+        raise CdrLayoutError(f"{name} cut off")
+    (length,) = struct.unpack_from("<I", buf, 4 + offset)
+    end = 4 + offset + 4 + length
+    if not 1 <= length <= 256 or len(buf) < end or buf[end - 1] != 0:
+        raise CdrLayoutError(f"{name} of {length} bytes or not NUL-terminated")
+    return buf[4 + offset + 4:end - 1], end - 4
+
+
+def _odometry_floats(buf: bytes) -> tuple[float, np.ndarray]:
+    """(stamp s, the ``_ODOM_FLOATS`` float64) of a serialized nav_msgs/Odometry."""
+    stamp, _ = _read_header(buf)
+    _, offset = _read_string(buf, 8, "frame_id")
+    _, offset = _read_string(buf, _align(offset, 4), "child_frame_id")
+    start = 4 + _align(offset, 8)
+    end = start + 8 * _ODOM_FLOATS
+    if not end <= len(buf) < end + 4:
+        raise CdrLayoutError(f"Odometry of {len(buf)} bytes (expected {end})")
+    return stamp, np.frombuffer(buf, "<f8", _ODOM_FLOATS, start).copy()
+
+
+def encode_ground_truth(data: GroundTruthData, frame_id: str = "odom") -> bytes:
+    """GroundTruthData -> serialized nav_msgs/Odometry, as ``conversions.ground_truth_to_odometry``:
+    pose in ``frame_id``; twist in the body frame (REP-105 child frame ``base``): the world
+    linear velocity rotated into it, covariances zero."""
+    rot = quaternion_to_rotation_matrix(data.quaternion)
+    return encode_odometry(data.stamp, data.position, data.quaternion,
+                           rot.T @ np.asarray(data.linear_velocity_world), data.angular_velocity_body,
+                           frame_id=frame_id)
+
+
+def decode_ground_truth(buf: bytes, tick: int = 0) -> GroundTruthData:
+    """Serialized nav_msgs/Odometry (as ``encode_ground_truth`` writes it) -> GroundTruthData,
+    as ``conversions.odometry_to_ground_truth``: the body-frame linear velocity rotated back
+    into the world frame."""
+    stamp, f = _odometry_floats(buf)
+    quat = f[_ODOM_QUAT_XYZW][_WXYZ_FROM_XYZW]
+    rot = quaternion_to_rotation_matrix(quat)
+    return GroundTruthData(tick=tick, stamp=stamp, position=f[_ODOM_POS].copy(), quaternion=quat,
+                           linear_velocity_world=rot @ f[_ODOM_LIN], angular_velocity_body=f[_ODOM_ANG].copy())
+
+
+def encode_estimate_odometry(data: EstimatedStateData) -> bytes:
+    """The estimate as serialized nav_msgs/Odometry, as ``conversions.estimated_state_to_odometry``:
+    pose in odom with the position variances on the covariance diagonal, twist in the body frame."""
+    cov = np.zeros((6, 6))
+    cov[:3, :3] = np.diag(np.asarray(data.covariance_diagonal)[:3])
+    return encode_odometry(data.stamp, data.position, data.quaternion, data.linear_velocity_body,
+                           data.angular_velocity_body, pose_covariance=cov.reshape(36))
 
 
 # ----------------------------------------------------------------------------- partial reads

@@ -31,7 +31,7 @@ from rosgraph_msgs.msg import Clock
 
 from go2_common import constants as C
 from go2_common import conversions as cv
-from go2_common.fast_cdr import decode_lowcmd, encode_lowstate
+from go2_common.fast_cdr import decode_lowcmd, encode_ground_truth, encode_lowstate
 from go2_common.ros_support import CONTROL_QOS, STREAM_QOS, declare_config, run_tick_node
 from go2_common.scenario import parse_scenario
 from go2_common.tick_node import TickNode
@@ -169,13 +169,14 @@ class SimBridgeNode(TickNode):
 
     def publish_state(self) -> None:
         state = self.sim.read_state()
-        stamp = cv.seconds_to_time(state.stamp)
-        if state.tick % self.cfg.clock_every == 0:
-            self._pub_clock.publish(Clock(clock=stamp))
+        # /lowstate first: the controllers wait for it; /clock and ground truth feed no
+        # control loop (the nodes use the stamps in the messages, not their ROS clock).
         self._pub_state.publish(encode_lowstate(state))
+        if state.tick % self.cfg.clock_every == 0:
+            self._pub_clock.publish(Clock(clock=cv.seconds_to_time(state.stamp)))
         if state.tick % self.cfg.ground_truth_every == 0:
             pos, quat, lin, ang = self.sim.ground_truth()
-            self._pub_truth.publish(cv.ground_truth_to_odometry(GroundTruthData(
+            self._pub_truth.publish(encode_ground_truth(GroundTruthData(
                 tick=state.tick, stamp=state.stamp, position=pos, quaternion=quat,
                 linear_velocity_world=lin, angular_velocity_body=ang)))
         if self._video is not None:

@@ -35,9 +35,8 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nav_msgs.msg import Odometry
 from std_msgs.msg import String
 
-from go2_common import conversions as cv
 from go2_common.fast_cdr import (decode_lowstate, decode_mpc_output, decode_policy_action,
-                                 encode_estimated_state, encode_lowcmd)
+                                 encode_estimate_odometry, encode_estimated_state, encode_lowcmd)
 from go2_common.ros_support import CONTROL_QOS, LATCHED_QOS, STREAM_QOS, declare_config, run_tick_node
 from go2_common.tick_node import TickNode
 from go2_common.types import MpcOutputData, PolicyActionData
@@ -246,7 +245,7 @@ class StateEstimatorNode(TickNode):
         self._last_tick = state.tick
         self.stats["ticks"] += 1
         if estimate is not None and state.tick % self.timing.odom_every_ticks == 0:
-            self._pub_odom.publish(cv.estimated_state_to_odometry(estimate))
+            self._pub_odom.publish(encode_estimate_odometry(estimate))
         for tr in self.core.safety.pop_transitions():
             text = f"{tr.to_state}: {tr.reason}"
             self.get_logger().info(f"t={tr.time:.3f} s {tr.from_state} -> {text}")
