@@ -60,6 +60,21 @@ class NodeProcess:
         return self.log_path.read_text() if self.log_path and self.log_path.exists() else ""
 
 
+def end_helper(proc: subprocess.Popen, timeout: float = 10.0, sig: int | None = signal.SIGTERM) -> int:
+    """Stop a test's helper process (a publisher, an echo): ``sig`` (None: it is ending on
+    its own, e.g. its stdin was closed), then SIGKILL if it is still there after ``timeout``
+    s; its exit code.  Why the kill: Fast DDS 2.14 can deadlock tearing a participant down
+    (seen with gdb: destroying an entity while a participant that just left is removed), and
+    a helper hung in its exit is not what a test checks."""
+    if sig is not None and proc.poll() is None:
+        proc.send_signal(sig)
+    try:
+        return proc.wait(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        return proc.wait()
+
+
 def spin_until(node, predicate, timeout: float, executor=None) -> bool:
     """Spin ``node`` (a TickNode or Node) until ``predicate()`` or ``timeout`` seconds."""
     import rclpy  # noqa: PLC0415

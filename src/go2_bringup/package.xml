@@ -7,7 +7,9 @@
   <maintainer email="maintainers@go2-decoupled.dev">Go2 decoupled locomotion maintainers</maintainer>
   <license>BSD-3-Clause</license>
 
+  <exec_depend>go2_common</exec_depend>
   <exec_depend>go2_msgs</exec_depend>
+  <exec_depend>go2_tools</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
 

@@ -29,6 +29,7 @@ from std_msgs.msg import String  # noqa: E402
 
 from go2_tools.bag_reader import BagReader  # noqa: E402
 from go2_tools.bag_recorder import BagRecorder  # noqa: E402
+from harness import end_helper  # noqa: E402
 
 pytestmark = pytest.mark.dds
 
@@ -104,7 +105,7 @@ def test_a_volatile_publisher_joining_a_latched_topic_is_recorded(tmp_path):
         for proc in (latched, volatile):
             if proc is not None:
                 proc.stdin.close()
-                proc.wait(timeout=10)
+                end_helper(proc, sig=None)
         node.destroy_node()
         rclpy.try_shutdown()
 

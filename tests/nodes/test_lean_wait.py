@@ -23,6 +23,7 @@ from rclpy.serialization import deserialize_message  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 
 from go2_tools import lean_wait  # noqa: E402
+from harness import end_helper  # noqa: E402
 
 pytestmark = [pytest.mark.dds,
               pytest.mark.skipif(not lean_wait.AVAILABLE, reason="rclpy has no wait-set binding")]
@@ -83,7 +84,7 @@ def test_burst_is_taken_in_one_wait(node, raw):
         assert 0.15 <= time.monotonic() - start < 2.0
     finally:
         publisher.stdin.close()
-        publisher.wait(timeout=10)
+        end_helper(publisher, sig=None)
 
 
 def test_no_subscriptions_take_nothing(node):

@@ -22,6 +22,8 @@ go2_msgs_msg = pytest.importorskip("go2_msgs.msg")
 
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 
+from harness import end_helper  # noqa: E402
+
 pytestmark = pytest.mark.dds
 
 MESSAGE_NAMES = ["MotorCmd", "LowCmd", "MotorState", "IMUState", "LowState",
@@ -93,8 +95,7 @@ def echo_process():
         assert proc.stdout.readline().strip() == "ready"
         yield proc
     finally:
-        proc.terminate()
-        proc.wait(timeout=10)
+        end_helper(proc)
 
 
 @pytest.fixture(scope="module")

@@ -26,6 +26,7 @@ from go2_common.scenario import ScenarioError, parse_scenario
 from go2_bringup.launcher import LaunchError, NodeSpec, ProcessGroup
 from go2_bringup.monitor import RunMonitor
 from go2_bringup.summary import describe, fall_time, summarize
+from go2_tools.dds_teardown import TEARDOWN_TIMEOUT_S, finish_within
 
 CONTROLLERS = ("ours", "baseline", "baseline_dr", "mpc_pd")
 #: Node name (as in ``ros2 node list``) of each process, for the start-up wait.
@@ -380,20 +381,13 @@ def _bringup(argv: list[str], stop: "_StopRequest") -> int:
 
 
 #: Wall seconds bringup gives the monitor's DDS teardown before it exits without it.
-ROS_SHUTDOWN_TIMEOUT_S = 10.0
+ROS_SHUTDOWN_TIMEOUT_S = TEARDOWN_TIMEOUT_S
 
 
 def _shut_down_ros(monitor: RunMonitor | None, timeout_s: float | None = None) -> bool:
     """Destroy the monitor node and shut rclpy down; False if that did not finish within
-    ``timeout_s`` (default ``ROS_SHUTDOWN_TIMEOUT_S``).
-
-    Why a helper thread: Fast DDS 2.14 can deadlock there.  Seen once after a realtime run
-    (gdb): the main thread destroying a DataWriter waited for the DDS event thread, which
-    waited for the discovery lock held by a receive thread that was removing a node that
-    had just exited -- and that receive thread waited for the event thread.  bringup then
-    hung for good, deaf to SIGTERM (Python runs signal handlers only between bytecodes).
-    A thread keeps the main thread free to give up and exit."""
-    import threading  # noqa: PLC0415
+    ``timeout_s`` (default ``ROS_SHUTDOWN_TIMEOUT_S``): a Fast DDS 2.14 deadlock
+    (``go2_tools.dds_teardown``), after which bringup exits without waiting for it."""
 
     def teardown() -> None:
         try:
@@ -402,10 +396,7 @@ def _shut_down_ros(monitor: RunMonitor | None, timeout_s: float | None = None) -
         finally:
             rclpy.try_shutdown()
 
-    worker = threading.Thread(target=teardown, name="ros_shutdown", daemon=True)
-    worker.start()
-    worker.join(ROS_SHUTDOWN_TIMEOUT_S if timeout_s is None else timeout_s)
-    return not worker.is_alive()
+    return finish_within(teardown, ROS_SHUTDOWN_TIMEOUT_S if timeout_s is None else timeout_s)
 
 
 def _start_recorder(args, group: ProcessGroup, env: dict) -> str:

@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import os
+import sys
 import time
 from contextlib import contextmanager
 from typing import Callable, Iterator
+
+from ..dds_teardown import TEARDOWN_TIMEOUT_S, finish_within
 
 #: Default upper bound for waiting on DDS discovery.  There is no ros2 daemon holding
 #: the graph, so every command discovers it afresh; waits return early once the graph
@@ -14,6 +17,8 @@ from typing import Callable, Iterator
 #: the others' next periodic announcement, i.e. after up to 3 s (Fast DDS's default
 #: announcement period), hence 4 s.
 DEFAULT_SPIN_TIME = 4.0
+
+_TEARDOWN = {"hung": False}  # see teardown_hung()
 
 
 class CliError(Exception):
@@ -67,12 +72,25 @@ def ros_node(kind: str = "ros2cli", *, use_sim_time: bool = False,
                                  parameter_overrides=overrides)
         yield node
     finally:
-        if node is not None:
+        def teardown() -> None:
             try:
-                node.destroy_node()
-            except Exception:  # noqa: BLE001
+                if node is not None:
+                    node.destroy_node()
+            except Exception:  # noqa: BLE001 - nothing to do about it at exit
                 pass
-        rclpy.try_shutdown()
+            finally:
+                rclpy.try_shutdown()
+
+        if not finish_within(teardown):
+            _TEARDOWN["hung"] = True
+            print(f"ros2: the DDS shutdown did not finish within {TEARDOWN_TIMEOUT_S:g} s (a Fast DDS "
+                  "deadlock, see go2_tools/dds_teardown.py); exiting without it", file=sys.stderr, flush=True)
+
+
+def teardown_hung() -> bool:
+    """Whether a ``ros_node`` teardown was given up on: the process must then leave with
+    ``os._exit`` (a normal exit would wait in DDS's own destructors again)."""
+    return _TEARDOWN["hung"]
 
 
 def spin_until(node, predicate: Callable[[], bool], timeout: float | None,

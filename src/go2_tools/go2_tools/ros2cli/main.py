@@ -18,7 +18,7 @@ import sys
 from pathlib import Path
 
 from . import bag, interface, node, pkg, run, topic
-from ._common import CliError
+from ._common import CliError, teardown_hung
 
 COMMANDS = (bag, interface, node, pkg, run, topic)
 FORCE_BUILTIN = "GO2_ROS2CLI"
@@ -93,6 +93,15 @@ def main(argv: list[str] | None = None) -> int:
         pass
     args = build_parser().parse_args(argv)
     _install_signal_handlers()
+    code = _run(args)
+    if teardown_hung():  # the command is done; DDS's destructors would hang the exit again
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    return code
+
+
+def _run(args) -> int:
     try:
         return int(args.func(args) or 0)
     except CliError as exc:
