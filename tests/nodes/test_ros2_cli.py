@@ -32,6 +32,8 @@ import pytest
 pytest.importorskip("rclpy", reason="needs the ROS environment (run via scripts/test.py)")
 pytest.importorskip("go2_msgs.msg")
 
+from harness import end_helper  # noqa: E402
+
 pytestmark = pytest.mark.dds
 
 REPO = Path(__file__).resolve().parents[2]
@@ -114,7 +116,7 @@ def talker():
         assert proc.wait_for(lambda p: "ready" in p.lines, 20), proc.stderr
         yield proc
     finally:
-        proc.finish(10, signal.SIGINT)
+        end_helper(proc.popen, sig=signal.SIGINT)  # a helper: killed if its DDS exit hangs
 
 
 # ----------------------------------------------------------------------------- graph commands
@@ -143,7 +145,7 @@ def graph(talker):
     codes = {}
     hz = procs["hz"]
     hz.wait_for(lambda p: sum("average rate" in ln for ln in p.lines) >= 3, 20)
-    codes["hz"] = hz.finish(10, signal.SIGINT)
+    codes["hz"] = hz.finish(20, signal.SIGINT)  # > the 10 s teardown limit
     for name, proc in procs.items():
         if name != "hz":
             codes[name] = proc.finish(30)
@@ -276,7 +278,7 @@ def bags(talker, tmp_path_factory):
     late = Proc("topic", "pub", "/cli/late", "std_msgs/msg/String", "{data: late}", "-r", "20")
     late_seen = rec["mcap"].wait_for(lambda p: _subscribed(p, ["/cli/late"]), 20)
     time.sleep(2.0)
-    late.finish(10, signal.SIGINT)
+    late.finish(20, signal.SIGINT)
     codes = {"mcap": rec["mcap"].finish(20, signal.SIGINT),
              "sqlite3": rec["sqlite3"].finish(20, signal.SIGTERM),
              "killed": rec["killed"].finish(20, signal.SIGKILL)}
