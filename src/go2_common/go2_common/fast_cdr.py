@@ -356,7 +356,7 @@ def encode_odometry(stamp: float, position, quaternion_wxyz, linear, angular, *,
     ``frame_id``, twist (linear m/s, angular rad/s) in ``child_frame_id``; covariances
     (36,) row-major, zero when None."""
     nanoseconds = int(round(stamp * 1e9))
-    head = struct.pack("<ii", nanoseconds // 1_000_000_000, nanoseconds % 1_000_000_000)
+    head = struct.pack("<iI", nanoseconds // 1_000_000_000, nanoseconds % 1_000_000_000)
     head += _string_bytes(frame_id.encode())
     head += b"\x00" * (_align(len(head), 4) - len(head))
     head += _string_bytes(child_frame_id.encode())

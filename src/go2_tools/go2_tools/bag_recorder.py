@@ -38,8 +38,9 @@ Behaviour, and what differs from rosbag2:
   /cmd_vel`` (volatile) next to bringup's latched /cmd_vel publisher was otherwise not
   matched and its messages were missing from the bag.  The new subscription is made
   before the old one goes, so a message in flight then may be written twice; the bag
-  metadata keeps the offered profiles seen at the first subscription.  Types that are not importable in this environment are skipped with a
-  warning (rclpy needs the type support even for raw subscriptions).
+  metadata keeps the offered profiles seen at the first subscription.  Types that are
+  not importable in this environment are skipped with a warning (rclpy needs the type
+  support even for raw subscriptions).
 * Timestamps: receive time on the node's clock (``node.get_clock().now()``), as rosbag2
   does.  That is system time unless the node has ``use_sim_time`` (``ros2 bag record
   --use-sim-time``), then it is the ``/clock`` time; while sim time is still 0 (no
