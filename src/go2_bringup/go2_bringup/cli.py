@@ -102,6 +102,11 @@ def build_parser() -> argparse.ArgumentParser:
                    metavar=("VX", "VY", "WZ"), help="velocity command, body frame (m/s, m/s, rad/s)")
     p.add_argument("--duration", type=float, default=20.0, metavar="SECONDS", help="sim time")
     p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
+    p.add_argument("--realtime-factor", type=float, default=1.0, metavar="F",
+                   help="realtime mode: sim time runs at F x wall-clock speed (the bridge's "
+                        "realtime_factor; every deadline is in 2 ms ticks, so it stretches "
+                        "with 1/F). Below 1 for a machine too slow for 500 Hz: on the 2-core "
+                        "VM in a slow phase, 0.7 kept the deadlines where 1.0 did not")
     p.add_argument("--scenario", action="append", default=[], metavar="SPEC",
                    help="flat; push:fx=..,fy=..,t=..,dur=..; payload:kg=..,y=..; uneven:h=..,seed=..; "
                         "slope:deg=..; friction:mu=.. (join with + or repeat the option)")
@@ -133,6 +138,20 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+#: --realtime-factor range: slower than 0.1x is no realtime test; faster than 4x, no machine.
+REALTIME_FACTOR_RANGE = (0.1, 4.0)
+
+
+def _realtime_factor_problem(args) -> str | None:
+    """Why ``--realtime-factor`` cannot be used as given, or None."""
+    low, high = REALTIME_FACTOR_RANGE
+    if not low <= args.realtime_factor <= high:
+        return f"{args.realtime_factor:g} is outside [{low:g}, {high:g}]"
+    if args.mode != "realtime" and args.realtime_factor != 1.0:
+        return "applies to --mode realtime only (lockstep runs as fast as the stack answers)"
+    return None
+
+
 def _node_specs(args, controller: str) -> list[NodeSpec]:
     scenario_spec = "+".join(args.scenario) or "flat"
     common = {"mode": args.mode}
@@ -154,7 +173,8 @@ def _node_specs(args, controller: str) -> list[NodeSpec]:
                               {**common, "use_sim_time": True, "policy_path": str(policy),
                                "cmd_vel": list(args.cmd_vel)}))
     bridge_params = {**common, "duration_s": float(args.duration), "scenario": scenario_spec,
-                     "seed": args.seed, "sensor_noise": bool(args.sensor_noise)}
+                     "seed": args.seed, "sensor_noise": bool(args.sensor_noise),
+                     "realtime_factor": float(args.realtime_factor)}
     if args.render:
         bridge_params["render_path"] = str(Path(args.render).resolve())
     specs.append(NodeSpec("bridge", "sim_bridge_node", "sim_bridge_node",
@@ -288,6 +308,10 @@ def _bringup(argv: list[str], stop: "_StopRequest") -> int:
     if args.duration <= 0:
         print("bringup: --duration must be > 0", file=sys.stderr)
         return 2
+    problem = _realtime_factor_problem(args)
+    if problem:
+        print(f"bringup: --realtime-factor: {problem}", file=sys.stderr)
+        return 2
     if args.record:
         problem = _record_problem(Path(args.record))
         if problem:
@@ -361,6 +385,8 @@ def _bringup(argv: list[str], stop: "_StopRequest") -> int:
                             wall_s=wall, bridge_stats=monitor.bridge_stats, bag=bag,
                             estimator_stats=monitor.estimator_stats)
         summary["scheduling"] = args.sched
+        if args.mode == "realtime":
+            summary["realtime_factor_target"] = args.realtime_factor
         summary["cpu_affinity"] = {name: list(cpus) for name, cpus in pinned.items()}
         summary["cpu_s"] = {name: round(value, 2) for name, value in cpu.items()}
         summary["cpu_s"]["bringup_monitor"] = round(time.process_time() - cpu_start, 2)

@@ -235,7 +235,9 @@ def describe(summary: dict) -> str:
     lines.append(f"Rates: MPC {summary['mpc_rate_hz']:.0f} Hz"
                  + (f" (cycle p50 {p50:.2f} ms, p99 {summary['mpc_cycle_ms_p99']:.2f} ms)" if p50 is not None else "")
                  + f", policy {summary['policy_rate_hz']:.0f} Hz, LLC {summary['llc_rate_hz']:.0f} Hz; "
-                 f"real-time factor {summary['rtf']} ({summary['mode']}).")
+                 f"real-time factor {summary['rtf']} ({summary['mode']}"
+                 + (f", paced at {pace:g}x wall-clock speed" if (pace := summary.get("realtime_factor_target"))
+                    not in (None, 1.0) else "") + ").")
     d = summary.get("deadline_misses_detail") or {}
     if summary["mode"] == "realtime" and d.get("ticks"):
         lines.append(f"Deadline misses over {d['ticks']} ticks: LLC /lowcmd late {d['lowcmd_late']} "
@@ -249,8 +251,9 @@ def describe(summary: dict) -> str:
             lines.append(f"That is more than the {REALTIME_MISS_TARGET_PCT:g} % of missed deadlines the stack "
                          "is meant to stay under: this machine, or what else runs on it, leaves the stack too "
                          "little CPU for realtime (see "
-                         "README, Status and measured figures). Lockstep mode (the default) runs the same "
-                         "controllers without deadlines.")
+                         "README, Status and measured figures). --realtime-factor below 1 (e.g. 0.7) "
+                         "slows the simulated clock for such a machine; lockstep mode (the default) runs "
+                         "the same controllers without deadlines.")
     if summary["bag"]:
         lines.append(f"Recorded to {summary['bag']}.")
     return "\n".join(lines)

@@ -93,3 +93,28 @@ def test_a_ros_teardown_that_hangs_is_given_up_after_its_timeout():
     assert _shut_down_ros(Monitor(hang=True), timeout_s=0.3) is False
     assert 0.3 <= time.monotonic() - start < 2.0
     assert _shut_down_ros(None, timeout_s=5.0)  # stopped before the monitor existed
+
+
+def test_realtime_factor_reaches_the_bridge_and_is_checked():
+    from go2_bringup import cli
+
+    def parse(*argv):
+        args = cli.build_parser().parse_args(["--controller", "mpc_pd", *argv])
+        args.sched = "none"
+        return args
+
+    args = parse("--mode", "realtime", "--realtime-factor", "0.7")
+    assert cli._realtime_factor_problem(args) is None
+    bridge = next(s for s in cli._node_specs(args, "mpc_pd") if s.name == "bridge")
+    assert bridge.params["realtime_factor"] == 0.7
+    assert cli._realtime_factor_problem(parse()) is None  # the default, lockstep
+    assert "realtime only" in cli._realtime_factor_problem(parse("--realtime-factor", "0.5"))
+    for bad in ("0", "-1", "0.05", "5", "nan"):
+        assert "outside" in cli._realtime_factor_problem(parse("--mode", "realtime", "--realtime-factor", bad))
+
+
+def test_bad_realtime_factor_exits_2_before_anything_starts(capsys):
+    from go2_bringup import cli
+
+    assert cli._bringup(["--mode", "realtime", "--realtime-factor", "9"], cli._StopRequest()) == 2
+    assert "--realtime-factor: 9 is outside [0.1, 4]" in capsys.readouterr().err

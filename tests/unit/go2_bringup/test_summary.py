@@ -161,3 +161,12 @@ def test_rates_are_taken_over_the_window_the_monitor_saw():
     assert observed_rate(255, None, 5.1) == 50.0 and observed_rate(1, [2.0, 2.0], 4.0) == 0.25
     # Messages lost inside the window still lower it: 200 over the same 5.08 s.
     assert observed_rate(200, [0.40, 5.48], 5.5) == pytest.approx(199 / 5.08, abs=0.01)
+
+
+def test_describe_says_the_pacing_of_a_slowed_realtime_run():
+    rec = RunRecord()
+    s = summarize(rec, controller="mpc_pd", mode="realtime", command=(0.5, 0.0, 0.0),
+                  sim_duration_s=10.0, wall_s=14.3, bridge_stats={"rtf": 0.6993}, bag=None)
+    assert "real-time factor 0.6993 (realtime)." in describe(s)
+    s["realtime_factor_target"] = 0.7
+    assert "real-time factor 0.6993 (realtime, paced at 0.7x wall-clock speed)." in describe(s)
