@@ -6,12 +6,31 @@ need the environment of ``scripts/test.py`` (venv + sourced ros2_ws).
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
 import os
 import sys
 from pathlib import Path
 
-# Offscreen rendering in tests (mujoco reads this when it is first imported).
-os.environ.setdefault("MUJOCO_GL", "osmesa")
+
+def _osmesa_loads() -> bool:
+    """Whether libOSMesa can be loaded here (found *and* dlopen-able)."""
+    name = ctypes.util.find_library("OSMesa")
+    if name is None:
+        return False
+    try:
+        ctypes.CDLL(name)
+    except OSError:
+        return False
+    return True
+
+
+#: Offscreen rendering for the render test only.  MUJOCO_GL=osmesa makes every
+#: ``import mujoco`` fail where libOSMesa is missing, so it is set only where the
+#: library loads; elsewhere the render test skips (tests/unit/sim_bridge_node/test_video.py).
+OSMESA_AVAILABLE = _osmesa_loads()
+if OSMESA_AVAILABLE:
+    os.environ.setdefault("MUJOCO_GL", "osmesa")
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 # tests/ itself, for the shared helpers (harness.py).

@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import datetime
 import json
+import math
 import os
 import signal
 import sys
@@ -92,17 +93,60 @@ def default_controller() -> str:
     return "ours" if trained_policy("ours") else "mpc_pd"
 
 
+#: Largest |command| bringup accepts: (vx, vy) m/s, wz rad/s.  Beyond the Go2's top speed
+#: (about 3.7 m/s) a command is a typo; the policy clamps it further to its training grid.
+CMD_VEL_LIMITS = (3.0, 3.0, 4.0)
+
+
+def _number(kind: str):
+    """An argparse ``type`` for a finite float: ``any``, ``positive`` (> 0) or
+    ``non_negative`` (>= 0).  argparse turns the ValueError into exit 2 naming the option."""
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+        if not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
+        if kind == "positive" and value <= 0:
+            raise argparse.ArgumentTypeError(f"{text!r} must be > 0")
+        if kind == "non_negative" and value < 0:
+            raise argparse.ArgumentTypeError(f"{text!r} must be >= 0")
+        return value
+    parse.__name__ = f"{kind} number"
+    return parse
+
+
+def _seed(text: str) -> int:
+    """An argparse ``type`` for a seed: an integer in [0, 2**32) (numpy's range)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if not 0 <= value < 2**32:
+        raise argparse.ArgumentTypeError(f"{text!r} must be in [0, 2**32)")
+    return value
+
+
+def cmd_vel_problem(cmd_vel) -> str | None:
+    """Why ``--cmd-vel`` is out of range, or None."""
+    for name, value, limit in zip(("VX", "VY", "WZ"), cmd_vel, CMD_VEL_LIMITS):
+        if abs(value) > limit:
+            return f"{name} = {value:g} is outside [-{limit:g}, {limit:g}]"
+    return None
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="bringup.py", description=__doc__.splitlines()[0])
     p.add_argument("--controller", choices=CONTROLLERS, default=None,
                    help="ours (policy + MPC feed-forward), baseline, baseline_dr (policy only), "
                         "mpc_pd (MPC alone, a = q_ref). Default: ours once trained policies "
                         "exist, else mpc_pd")
-    p.add_argument("--cmd-vel", nargs=3, type=float, default=(0.5, 0.0, 0.0),
+    p.add_argument("--cmd-vel", nargs=3, type=_number("any"), default=(0.5, 0.0, 0.0),
                    metavar=("VX", "VY", "WZ"), help="velocity command, body frame (m/s, m/s, rad/s)")
-    p.add_argument("--duration", type=float, default=20.0, metavar="SECONDS", help="sim time")
+    p.add_argument("--duration", type=_number("positive"), default=20.0, metavar="SECONDS", help="sim time")
     p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
-    p.add_argument("--realtime-factor", type=float, default=1.0, metavar="F",
+    p.add_argument("--realtime-factor", type=_number("positive"), default=1.0, metavar="F",
                    help="realtime mode: sim time runs at F x wall-clock speed (the bridge's "
                         "realtime_factor; every deadline is in 2 ms ticks, so it stretches "
                         "with 1/F). Below 1 for a machine too slow for 500 Hz: on the 2-core "
@@ -110,7 +154,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scenario", action="append", default=[], metavar="SPEC",
                    help="flat; push:fx=..,fy=..,t=..,dur=..; payload:kg=..,y=..; uneven:h=..,seed=..; "
                         "slope:deg=..; friction:mu=.. (join with + or repeat the option)")
-    p.add_argument("--seed", type=int, default=0,
+    p.add_argument("--seed", type=_seed, default=0,
                    help="seed of the bridge's sensor noise (and of uneven terrain without its own)")
     p.add_argument("--sensor-noise", action="store_true",
                    help="Gaussian noise on joint encoders, gyro and accelerometer (the bridge's "
@@ -133,7 +177,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "the estimator/LLC to another (the policy to a third where there is one; "
                         "needs 2 CPUs, else nothing is pinned); none leaves placement to the "
                         "kernel. Lockstep never pins. Default: auto")
-    p.add_argument("--start-timeout", type=float, default=60.0,
+    p.add_argument("--start-timeout", type=_number("positive"), default=60.0,
                    help="wall seconds to wait for each node to come up")
     return p
 
@@ -305,8 +349,9 @@ def _bringup(argv: list[str], stop: "_StopRequest") -> int:
     except ScenarioError as exc:
         print(f"bringup: bad --scenario: {exc}", file=sys.stderr)
         return 2
-    if args.duration <= 0:
-        print("bringup: --duration must be > 0", file=sys.stderr)
+    problem = cmd_vel_problem(args.cmd_vel)
+    if problem:
+        print(f"bringup: --cmd-vel: {problem}", file=sys.stderr)
         return 2
     problem = _realtime_factor_problem(args)
     if problem:

@@ -19,6 +19,7 @@ Times are sim time from the start of the run.  At most one terrain item
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Iterable, Literal
 
 
@@ -73,7 +74,22 @@ _KEYS = {
     "push": {"fx": float, "fy": float, "fz": float, "t": float, "dur": float},
     "payload": {"kg": float, "x": float, "y": float, "z": float, "t": float},
 }
+#: Accepted range of each key (inclusive); the stricter checks (h >= 0, mu > 0, ...)
+#: follow in parse_scenario.  Forces beyond 1 kN or payloads beyond 50 kg (3x the
+#: robot) are typos; seeds are numpy's range; times are sim seconds from the start.
+_RANGES = {
+    "uneven": {"h": (0.0, 0.3), "seed": (0, 2**32 - 1)},
+    "friction": {"mu": (0.0, 5.0)},
+    "push": {"fx": (-1000.0, 1000.0), "fy": (-1000.0, 1000.0), "fz": (-1000.0, 1000.0),
+             "t": (0.0, math.inf), "dur": (0.0, math.inf)},
+    "payload": {"kg": (0.0, 50.0), "x": (-1.0, 1.0), "y": (-1.0, 1.0), "z": (-1.0, 1.0),
+                "t": (0.0, math.inf)},
+}
 _REQUIRED = {"uneven": {"h"}, "slope": {"deg"}, "friction": {"mu"}, "payload": {"kg"}}
+
+
+def _show(value: float | int) -> str:
+    return str(value) if isinstance(value, int) else f"{value:g}"
 
 
 def _parse_item(item: str) -> tuple[str, dict]:
@@ -93,6 +109,12 @@ def _parse_item(item: str) -> tuple[str, dict]:
             expected = {"int": "an integer", "float": "a number"}.get(_KEYS[kind][key].__name__,
                                                                     _KEYS[kind][key].__name__)
             raise ScenarioError(f"{item!r}: {key}={raw!r} is not {expected}") from None
+        if isinstance(values[key], float) and not math.isfinite(values[key]):
+            raise ScenarioError(f"{item!r}: {key}={raw!r} is not a finite number")
+    for key, (low, high) in _RANGES.get(kind, {}).items():
+        if key in values and not low <= values[key] <= high:
+            raise ScenarioError(f"{item!r}: {key}={_show(values[key])} is outside "
+                                f"[{_show(low)}, {_show(high)}]")
     missing = _REQUIRED.get(kind, set()) - set(values)
     if missing:
         raise ScenarioError(f"{item!r}: missing {', '.join(sorted(missing))}")

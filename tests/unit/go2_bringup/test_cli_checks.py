@@ -109,7 +109,7 @@ def test_realtime_factor_reaches_the_bridge_and_is_checked():
     assert bridge.params["realtime_factor"] == 0.7
     assert cli._realtime_factor_problem(parse()) is None  # the default, lockstep
     assert "realtime only" in cli._realtime_factor_problem(parse("--realtime-factor", "0.5"))
-    for bad in ("0", "-1", "0.05", "5", "nan"):
+    for bad in ("0.05", "5"):
         assert "outside" in cli._realtime_factor_problem(parse("--mode", "realtime", "--realtime-factor", bad))
 
 
@@ -118,3 +118,55 @@ def test_bad_realtime_factor_exits_2_before_anything_starts(capsys):
 
     assert cli._bringup(["--mode", "realtime", "--realtime-factor", "9"], cli._StopRequest()) == 2
     assert "--realtime-factor: 9 is outside [0.1, 4]" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("argv, fragment", [
+    (["--cmd-vel", "0.5", "nan", "0"], "argument --cmd-vel: 'nan' is not a finite number"),
+    (["--cmd-vel", "inf", "0", "0"], "argument --cmd-vel: 'inf' is not a finite number"),
+    (["--cmd-vel", "0.5", "x", "0"], "argument --cmd-vel: 'x' is not a number"),
+    (["--duration", "nan"], "argument --duration: 'nan' is not a finite number"),
+    (["--duration", "0"], "argument --duration: '0' must be > 0"),
+    (["--duration", "-3"], "argument --duration: '-3' must be > 0"),
+    (["--realtime-factor", "nan"], "argument --realtime-factor: 'nan' is not a finite number"),
+    (["--realtime-factor", "-1"], "argument --realtime-factor: '-1' must be > 0"),
+    (["--start-timeout", "0"], "argument --start-timeout: '0' must be > 0"),
+    (["--start-timeout", "inf"], "argument --start-timeout: 'inf' is not a finite number"),
+    (["--seed", "-1"], "argument --seed: '-1' must be in [0, 2**32)"),
+    (["--seed", "1.5"], "argument --seed: '1.5' is not an integer"),
+    (["--seed", str(2**32)], "must be in [0, 2**32)"),
+    (["--mode", "fast"], "argument --mode: invalid choice: 'fast'"),
+])
+def test_a_bad_option_exits_2_naming_the_value(argv, fragment, capsys):
+    from go2_bringup.cli import build_parser
+
+    with pytest.raises(SystemExit) as err:
+        build_parser().parse_args(argv)
+    assert err.value.code == 2
+    assert fragment in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("cmd_vel, fragment", [
+    ((3.5, 0.0, 0.0), "VX = 3.5 is outside [-3, 3]"),
+    ((0.0, -3.2, 0.0), "VY = -3.2 is outside [-3, 3]"),
+    ((0.0, 0.0, 5.0), "WZ = 5 is outside [-4, 4]"),
+])
+def test_a_cmd_vel_beyond_the_robot_is_refused(cmd_vel, fragment):
+    from go2_bringup.cli import cmd_vel_problem
+
+    assert fragment in cmd_vel_problem(cmd_vel)
+    assert cmd_vel_problem((0.5, 0.0, 0.0)) is None and cmd_vel_problem((-3.0, 3.0, -4.0)) is None
+
+
+@pytest.mark.parametrize("argv, fragment", [
+    (["--cmd-vel", "0.5", "nan", "0"], "'nan' is not a finite number"),
+    (["--cmd-vel", "9", "0", "0"], "--cmd-vel: VX = 9 is outside"),
+    (["--scenario", "push:fx=nan"], "bad --scenario"),
+])
+def test_bringup_main_exits_2_before_starting_anything(argv, fragment, capsys):
+    from go2_bringup.cli import main
+
+    with pytest.raises(SystemExit) as err:  # argparse's own exit
+        code = main(argv)
+        raise SystemExit(code)
+    assert err.value.code == 2
+    assert fragment in capsys.readouterr().err

@@ -2,13 +2,21 @@
 
 from __future__ import annotations
 
+import os
+
 import imageio.v2 as imageio
 import numpy as np
+import pytest
 
 from go2_common import constants as C
 from go2_common.types import MotorCommand
 from sim_bridge_node.simulator import Go2Simulator, SimulatorConfig
 from sim_bridge_node.video import FollowCameraVideo
+
+pytestmark = pytest.mark.skipif(
+    os.environ.get("MUJOCO_GL") not in ("osmesa", "egl"),
+    reason="offscreen rendering needs libOSMesa (Debian/Ubuntu: apt-get install libosmesa6) "
+           "or MUJOCO_GL=egl with libEGL; not found on this machine")
 
 
 def test_video_has_one_frame_per_period_and_shows_the_robot(tmp_path):
