@@ -32,13 +32,19 @@ and the nominal footprint are defined; the world-frame pyramid rows are rotated
 into it (``g_yaw = Rz^T g``) and the covariance is carried from one step's frame
 to the next.
 
-Feedback gain: a time-varying LQR gain of the velocity sub-model over the
-horizon's contact sequence (finite-horizon Riccati recursion, ``S_N = Q_lqr``),
-computed in the yaw frame for the nominal footprint.  It depends only on the
-contact sequence, so it is cached.  (The
-reference implementation solves a DARE per solve; with two stance feet the
-moment about the support diagonal is not controllable, so a stabilising DARE
-solution need not exist, whereas the finite-horizon recursion always does.)
+Feedback gain (``ChanceConfig.feedback_gain``), in the yaw frame for the
+nominal footprint, cached:
+
+* ``"dare"`` (default, as the reference implementation): per step, the
+  stationary LQR gain of ``y+ = y + B u`` for that step's contact pattern, i.e.
+  the fixed point of the Riccati recursion (``dare_gain``).  With two stance
+  feet the moment about the support diagonal is not controllable, so the
+  algebraic equation has no stabilising solution; the recursion is iterated
+  until the *gain* stops changing (the uncontrollable direction only grows ``S``
+  along itself, where ``B^T`` does not see it), as the reference code's
+  structure-preserving doubling does.
+* ``"finite_horizon"``: a time-varying gain over the horizon's contact
+  sequence (backward recursion from ``S_N = Q_lqr``).
 
 Analytic ``C_k`` (``R = Rz(psi_k)``, ``I_b`` body inertia, ``tau = sum r_i x f_i``)::
 
@@ -131,6 +137,33 @@ def finite_horizon_lqr(B: np.ndarray, Q: np.ndarray, R: np.ndarray) -> np.ndarra
     return K
 
 
+def dare_gain(B: np.ndarray, Q: np.ndarray, R: np.ndarray, tol: float = 1e-9,
+              max_iter: int = 100_000) -> np.ndarray:
+    """Stationary LQR gain ``K`` (m, n) of ``y+ = y + B u`` with costs ``Q``, ``R``.
+
+    Iterates ``S <- Q + A_cl^T S A_cl + K^T R K`` (``A = I``) until ``K`` changes
+    by less than ``tol`` (max-abs, relative to ``|K|``); see the module docstring
+    for why the gain converges where ``S`` need not.  Raises ``RuntimeError`` if
+    it does not converge within ``max_iter``.
+    """
+    n_x = B.shape[0]
+    if not np.any(B):
+        return np.zeros((B.shape[1], n_x))
+    S = Q.copy()
+    K = np.zeros((B.shape[1], n_x))
+    eye = np.eye(n_x)
+    for _ in range(max_iter):
+        BtS = B.T @ S
+        K_new = np.linalg.solve(R + BtS @ B, BtS)
+        Acl = eye - B @ K_new
+        S = Q + Acl.T @ S @ Acl + K_new.T @ R @ K_new
+        S = 0.5 * (S + S.T)
+        if np.max(np.abs(K_new - K)) <= tol * max(1.0, np.max(np.abs(K_new))):
+            return K_new
+        K = K_new
+    raise RuntimeError("the DARE gain did not converge")
+
+
 class ChanceTightener:
     """Computes the tightening ``t`` (N, 4, 5) for one MPC solve.
 
@@ -169,6 +202,7 @@ class ChanceTightener:
         self.R_lqr = cfg.lqr_force_weight * np.eye(3 * NUM_LEGS)
         self.max_tightening = float(cfg.max_tightening)
         self._cache: dict[bytes, np.ndarray] = {}
+        self._pattern_gains: dict[bytes, np.ndarray] = {}
         self._cache_size = int(cache_size)
         # Nominal yaw-frame input matrix of the velocity sub-model (all feet in stance).
         B = np.zeros((SUB_DIM, 3 * NUM_LEGS))
@@ -199,10 +233,22 @@ class ChanceTightener:
         if K is None:
             mask = np.repeat(contact_seq.astype(float), 3, axis=1)  # (N, 12)
             B = self._B_nominal[None, :, :] * mask[:, None, :]
-            K = finite_horizon_lqr(B, self.Q_lqr, self.R_lqr)
+            if self.cfg.feedback_gain == "dare":
+                K = np.stack([self._pattern_gain(step, Bk) for step, Bk in zip(contact_seq, B)])
+            else:
+                K = finite_horizon_lqr(B, self.Q_lqr, self.R_lqr)
             if len(self._cache) >= self._cache_size:
                 self._cache.clear()
             self._cache[key] = K
+        return K
+
+    def _pattern_gain(self, contact: np.ndarray, B: np.ndarray) -> np.ndarray:
+        """DARE gain (12, 6) of one contact pattern (4,), cached (16 patterns at most)."""
+        key = np.ascontiguousarray(contact, dtype=bool).tobytes()
+        K = self._pattern_gains.get(key)
+        if K is None:
+            K = dare_gain(B, self.Q_lqr, self.R_lqr)
+            self._pattern_gains[key] = K
         return K
 
     # ------------------------------------------------------------- tightening

@@ -15,22 +15,27 @@ Units: SI (m, s, kg, N, rad).  Leg order everywhere: FR, FL, RR, RL
 
 Where the defaults come from
 ----------------------------
-* Gait, horizon, dt, swing apex: the paper / DESIGN.md (trot, 0.4 s cycle, duty
-  0.5, N = 10, dt = 0.02 s, apex 0.08 m).
-* State weights: MIT Cheetah convex MPC (Di Carlo et al. 2018,
-  ``Q = diag(0.25, 0.25, 10, 2, 2, 50, 0, 0, 0.3, 0.2, 0.2, 0.1)``) re-tuned for
-  the Go2 on one-cycle roll-outs of the nonlinear SRBD over the command grid:
-  roll/pitch 2 (0.25 gives 3.4 deg peak roll/pitch over the grid, 2 gives
-  2.6 deg), omega_xy 0.1, v_xy 1.0 (was 0.2; 0.5 gave a 0.22 m/s worst
-  cycle-mean velocity error, 1.0 gives 0.17 m/s at the grid corners such as
-  vx 1, wz -1, and 0.055 m/s on average) at 0.288..0.314 m base height; see
-  ``MpcConfig.state_weights``.
-* Chance constraints (Trivedi et al. 2025, RA-L, and their public reference
-  implementation): alpha = 0.95, maximum uncertainties taken as 3 sigma,
-  additive velocity errors (0.5, 0.2, 0.01) rad/s and m/s, inertia
-  (0.02, 0.06, 0.06) kg m^2.  Mass and foot-position ranges are ours (Go2
-  payload of up to +5 kg; +-6 cm foot placement / terrain height errors); see
-  ``ChanceConfig``.
+* Gait, horizon, dt, swing apex: the paper (trot, 0.4 s cycle, duty 0.5, N = 10,
+  dt = 0.02 s to match the policy step, apex 0.08 m).
+* State weights: MIT Cheetah convex MPC (Di Carlo et al. 2018) re-tuned for the
+  Go2 on one-cycle roll-outs of the nonlinear SRBD over the command grid
+  (roll/pitch 2, omega_xy 0.1, v_xy 1.0); friction 0.6, f_max 150 N.
+* Chance constraints (Trivedi et al. 2025, RA-L): alpha = 0.95, maxima as
+  3 sigma, additive velocity errors (0.5, 0.2, 0.01) rad/s and m/s, inertia
+  (0.02, 0.06, 0.06) kg m^2; mass 5 kg and foot position 6 cm are ours;
+  finite-horizon LQR feedback gains.
+
+The paper says it uses "the code and parameters of CCMPC the same as in the
+original work".  Those values (the reference implementation's
+``controller_configs.py``, trot) are ``ORIGINAL_CCMPC_OVERRIDES``, also as
+``src/ccmpc_node/config/original_ccmpc.yaml``: ``Q = diag(0.2, 0.2, 0, 0, 0,
+500, 0.2, 0.2, 1, 20, 5, 1e-6, 0)``, ``R = 1e-6 I``, friction 0.4, fz <= 10 m g,
+mass error 15 kg, foot-position error 0.36 m, DARE gain with ``Q = diag(1e-6,
+1e-6, 1e-6, 10, 1e-6, 1e-6)``, ``R = 1e-3 I``.  They are not the default yet:
+transplanted to the Go2 at dt 0.02 s, their pyramid margins (28-49 N over the
+horizon at 0.5 m/s) exceed the friction room of a trot stance (mu m g / 2 =
+30 N), and the SRBD roll-out pitches to 34 deg within 2 s at 0.5 m/s (nominal,
+without the tightening: 4.6 deg).  See docs/ccmpc.md.
 """
 
 from __future__ import annotations
@@ -167,12 +172,21 @@ class MpcConfig:
     force_reference: Literal["static", "zero"] = "static"
     #: Friction-pyramid coefficient (|fx|, |fy| <= mu fz).
     friction_coefficient: float = 0.6
-    #: Normal-force bounds of a stance foot, N.
+    #: Normal-force lower bound of a stance foot, N.
     f_min: float = 0.0
+    #: Normal-force upper bound of a stance foot, N; 0 = ``f_max_weight_multiple`` m g.
     f_max: float = 150.0
+    #: Upper bound as a multiple of the robot's weight when ``f_max`` is 0 (the
+    #: original's ``fz_max_scale``).
+    f_max_weight_multiple: float = 10.0
     discretization: Literal["zoh", "euler"] = "zoh"
     #: Gravity magnitude, m/s^2.
     gravity: float = GRAVITY
+
+    def f_max_newton(self, mass: float) -> float:
+        """The normal-force upper bound for a robot of ``mass`` kg, N."""
+        bound = self.f_max if self.f_max > 0.0 else self.f_max_weight_multiple * mass * self.gravity
+        return max(bound, self.f_min)
 
     def __post_init__(self) -> None:
         self.state_weights = tuple(float(x) for x in self.state_weights)
@@ -183,8 +197,11 @@ class MpcConfig:
         _check(all(w >= 0.0 and math.isfinite(w) for w in self.state_weights), "mpc.state_weights must be >= 0")
         _check(_finite(self.force_weight) and self.force_weight > 0.0, "mpc.force_weight must be > 0")
         _check(_finite(self.friction_coefficient) and self.friction_coefficient > 0.0, "mpc.friction_coefficient must be > 0")
-        _check(_finite(self.f_min, self.f_max), "mpc.f_min/f_max must be finite")
-        _check(0.0 <= self.f_min <= self.f_max, "need 0 <= mpc.f_min <= mpc.f_max")
+        _check(_finite(self.f_min, self.f_max, self.f_max_weight_multiple), "mpc.f_min/f_max must be finite")
+        _check(self.f_min >= 0.0 and self.f_max >= 0.0, "mpc.f_min and mpc.f_max must be >= 0")
+        _check(self.f_max == 0.0 or self.f_min <= self.f_max, "need mpc.f_min <= mpc.f_max")
+        _check(self.f_max > 0.0 or self.f_max_weight_multiple > 0.0,
+               "mpc.f_max_weight_multiple must be > 0 when mpc.f_max is 0")
         _check(self.discretization in ("zoh", "euler"), "mpc.discretization must be 'zoh' or 'euler'")
         _check(self.force_reference in ("static", "zero"), "mpc.force_reference must be 'static' or 'zero'")
         _check(_finite(self.gravity) and self.gravity > 0.0, "mpc.gravity must be > 0")
@@ -223,7 +240,7 @@ class ChanceConfig:
     sigma_multiplier: float = 3.0
     #: Max error of the body-frame diagonal inertia, kg m^2 (Trivedi et al. reference code).
     max_inertia_error: tuple[float, float, float] = (0.02, 0.06, 0.06)
-    #: Max mass error (unknown payload), kg.
+    #: Max mass error (unknown payload), kg (the original's max_additional_mass).
     max_mass_error: float = 5.0
     #: Max foot position error x, y, z, m (foot placement / terrain height).
     max_foot_position_error: tuple[float, float, float] = (0.06, 0.06, 0.06)
@@ -231,6 +248,10 @@ class ChanceConfig:
     max_angular_velocity_error: tuple[float, float, float] = (0.5, 0.2, 0.01)
     #: Max additive linear-velocity error per MPC step, m/s (Trivedi et al.).
     max_linear_velocity_error: tuple[float, float, float] = (0.5, 0.2, 0.01)
+    #: Feedback gain of the covariance propagation: "dare" (the original: the
+    #: stationary LQR gain of the velocity sub-model per contact pattern) or
+    #: "finite_horizon" (time-varying Riccati recursion over the horizon).
+    feedback_gain: Literal["dare", "finite_horizon"] = "finite_horizon"
     #: LQR state weights of the covariance feedback gain: wx, wy, wz, vx, vy, vz.
     lqr_state_weights: tuple[float, float, float, float, float, float] = (1.0, 1.0, 1.0, 10.0, 10.0, 10.0)
     #: LQR force weight (per N^2).
@@ -265,6 +286,8 @@ class ChanceConfig:
         _check(_finite(self.max_mass_error) and self.max_mass_error >= 0.0, "chance.max_mass_error must be >= 0")
         _check(_finite(self.lqr_force_weight) and self.lqr_force_weight > 0.0, "chance.lqr_force_weight must be > 0")
         _check(self.max_tightening >= 0.0, "chance.max_tightening must be >= 0")
+        _check(self.feedback_gain in ("dare", "finite_horizon"),
+               "chance.feedback_gain must be 'dare' or 'finite_horizon'")
 
     def sigma_theta_diag(self) -> np.ndarray:
         """Diagonal of Sigma_theta (16,): inertia 3, mass 1, 4 x foot xyz."""
@@ -389,6 +412,28 @@ class CcmpcConfig:
 
     def __post_init__(self) -> None:
         _check(_finite(self.fallback_max_age) and self.fallback_max_age >= 0.0, "fallback_max_age must be >= 0")
+
+
+#: The original CCMPC's trot parameters (Trivedi et al. 2025, reference
+#: implementation), as nested overrides of the defaults (``config_from_dict``
+#: layout); the module docstring says why they are not the default yet.
+ORIGINAL_CCMPC_OVERRIDES: dict[str, Any] = {
+    "mpc": {
+        "state_weights": [0.2, 0.2, 0.0, 0.0, 0.0, 500.0, 0.2, 0.2, 1.0, 20.0, 5.0, 1e-6, 0.0],
+        "force_weight": 1e-6,
+        "friction_coefficient": 0.4,
+        "f_max": 0.0,
+        "f_max_weight_multiple": 10.0,
+    },
+    "chance": {
+        "max_mass_error": 15.0,
+        "max_foot_position_error": [0.36, 0.36, 0.36],
+        "feedback_gain": "dare",
+        "lqr_state_weights": [1e-6, 1e-6, 1e-6, 10.0, 1e-6, 1e-6],
+        "lqr_force_weight": 1e-3,
+        "max_tightening": 60.0,
+    },
+}
 
 
 @dataclass(frozen=True)

@@ -257,6 +257,7 @@ class CcmpcController:
         self.dt = mpc.dt
         self.g = mpc.gravity
         self.mass = robot.mass
+        self.f_max = mpc.f_max_newton(robot.mass)
         self.com_b = np.asarray(robot.com_offset_base, dtype=float)
         self._kin = _PinocchioKinematics(model) if model is not None else _AnalyticKinematics()
         self.gait = GaitScheduler(config.gait, self.N, self.dt)
@@ -273,7 +274,7 @@ class CcmpcController:
             zoh=(mpc.discretization == "zoh"),
             qp_cfg=config.qp,
             f_min=mpc.f_min,
-            f_max=mpc.f_max,
+            f_max=self.f_max,
             box_rows=False,
             weight=robot.mass * mpc.gravity if mpc.force_reference == "static" else 0.0,
         )
@@ -343,7 +344,7 @@ class CcmpcController:
         f = np.zeros((NUM_LEGS, 3))
         n = int(np.count_nonzero(contact))
         if n:
-            fz = min(self.mass * self.g / n, self.cfg.mpc.f_max)
+            fz = min(self.mass * self.g / n, self.f_max)
             f[contact, 2] = max(fz, self.cfg.mpc.f_min)
         return f
 
@@ -351,7 +352,7 @@ class CcmpcController:
         n = contact_seq.sum(axis=1, keepdims=True)
         fz = np.where(n > 0, self.mass * self.g / np.maximum(n, 1), 0.0)
         U = np.zeros((self.N, NUM_LEGS, 3))
-        U[:, :, 2] = np.where(contact_seq, np.minimum(fz, self.cfg.mpc.f_max), 0.0)
+        U[:, :, 2] = np.where(contact_seq, np.minimum(fz, self.f_max), 0.0)
         return U
 
     # ------------------------------------------------------------------- step
@@ -481,7 +482,7 @@ class CcmpcController:
         if res.usable(cfg.qp.max_accepted_residual):
             states, U = self.qp.unpack(res.x)  # fresh arrays (res.x is a copy)
             U[~cseq] = 0.0  # swing feet: exactly zero (they are zero to solver tolerance)
-            grf = project_forces(U[0], contact, mpc.friction_coefficient, mpc.f_min, mpc.f_max,
+            grf = project_forces(U[0], contact, mpc.friction_coefficient, mpc.f_min, self.f_max,
                                  None if tight is None else tight[0])
             status = MpcStatus.SOLVED if res.status == QpStatus.SOLVED else MpcStatus.SOLVED_INACCURATE
             self._last_U = U.copy()
@@ -563,7 +564,7 @@ class CcmpcController:
             if j < self.N:
                 f = self._last_U[j].copy()
                 if np.all(np.isfinite(f)):
-                    f = project_forces(f, contact, mpc.friction_coefficient, mpc.f_min, mpc.f_max, None)
+                    f = project_forces(f, contact, mpc.friction_coefficient, mpc.f_min, self.f_max, None)
                     return f, MpcStatus.FALLBACK_PREVIOUS
         return self.static_forces(contact), MpcStatus.FALLBACK_STATIC
 
