@@ -120,6 +120,8 @@ class RunMonitor(TickNode):
         rec.truth_tilt.append(math.acos(max(-1.0, min(1.0, rot[2, 2]))))
         rec.truth_v_body.append(rot.T @ truth.linear_velocity_world)
         rec.truth_w_body.append(truth.angular_velocity_body)
+        rec.truth_xy.append((truth.position[0], truth.position[1]))
+        rec.truth_yaw.append(math.atan2(rot[1, 0], rot[0, 0]))
         rec.truth_v_world[round(truth.stamp, 6)] = truth.linear_velocity_world
         self.last_sim_time = truth.stamp
 

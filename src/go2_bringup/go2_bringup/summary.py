@@ -27,6 +27,8 @@ class RunRecord:
     truth_tilt: list = dataclasses.field(default_factory=list)  #: angle of body z from vertical, rad
     truth_v_body: list = dataclasses.field(default_factory=list)  #: (3,) linear velocity, body, m/s
     truth_w_body: list = dataclasses.field(default_factory=list)  #: (3,) angular velocity, body, rad/s
+    truth_xy: list = dataclasses.field(default_factory=list)  #: (2,) base position x, y, world, m
+    truth_yaw: list = dataclasses.field(default_factory=list)  #: base yaw (Z-Y-X), world, rad
     truth_v_world: dict = dataclasses.field(default_factory=dict)  #: stamp -> (3,) world velocity
     estimate_v_world: dict = dataclasses.field(default_factory=dict)  #: stamp -> (3,) estimated
     mpc_solve_ms: list = dataclasses.field(default_factory=list)
@@ -41,6 +43,39 @@ class RunRecord:
     #: (t, (vx, vy, wz)) for each /cmd_vel that differed from the one in force (e.g. a
     #: user's ``ros2 topic pub``); t: the sim time of the newest ground truth then.
     command_changes: list = dataclasses.field(default_factory=list)
+
+
+def wrap_angle(angle: float | np.ndarray) -> float | np.ndarray:
+    """Angle(s) wrapped to [-pi, pi), rad."""
+    return (np.asarray(angle) + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def drift(t: np.ndarray, xy: np.ndarray, yaw: np.ndarray, start_s: float | None,
+          end_s: float | None) -> dict:
+    """World-frame progress of the locomotion window ``[start_s, end_s]`` (end: the fall
+    or the run's end), in the frame of the heading at ``start_s``:
+
+    * ``progress_m``: displacement along the start heading, m;
+    * ``lateral_drift_m``: displacement to its left (+) or right (-), m;
+    * ``heading_drift_deg``: yaw change, unwrapped over the window, deg (+: left).
+
+    None values when the window holds fewer than two samples.
+    """
+    empty = {"progress_m": None, "lateral_drift_m": None, "heading_drift_deg": None}
+    t = np.asarray(t, dtype=float)
+    if start_s is None or t.size < 2 or len(xy) != t.size or len(yaw) != t.size:
+        return empty
+    mask = t >= start_s
+    if end_s is not None:
+        mask &= t <= end_s
+    if np.count_nonzero(mask) < 2:
+        return empty
+    xy = np.asarray(xy, dtype=float).reshape(-1, 2)[mask]
+    yaw = np.unwrap(np.asarray(yaw, dtype=float)[mask])
+    c, s = math.cos(yaw[0]), math.sin(yaw[0])
+    dx, dy = xy[-1] - xy[0]
+    return {"progress_m": float(c * dx + s * dy), "lateral_drift_m": float(-s * dx + c * dy),
+            "heading_drift_deg": float(math.degrees(yaw[-1] - yaw[0]))}
 
 
 def command_series(t: np.ndarray, initial: tuple[float, float, float],
@@ -181,6 +216,7 @@ def summarize(record: RunRecord, *, controller: str, mode: str, command: tuple[f
         "locomotion_start_s": start,
         "safety_stop": safety_stop(record.controller_states, start),
         **rmse,
+        **drift(t, record.truth_xy, record.truth_yaw, start, fell_at),
         "rtf": _rtf(mode, sim_duration_s, wall_s, bridge_stats),
         "mpc_cycle_ms_p50": float(np.percentile(solve, 50)) if solve.size else None,
         "mpc_cycle_ms_p99": float(np.percentile(solve, 99)) if solve.size else None,
@@ -229,6 +265,10 @@ def describe(summary: dict) -> str:
     if summary["rmse_vx"] is not None:
         lines.append(f"Velocity tracking RMSE: vx {summary['rmse_vx']:.3f} m/s, vy {summary['rmse_vy']:.3f} m/s, "
                      f"wz {summary['rmse_wz']:.3f} rad/s.")
+    if summary.get("progress_m") is not None:
+        lines.append(f"Walked {summary['progress_m']:.2f} m along the start heading, "
+                     f"{summary['lateral_drift_m']:+.2f} m to its left, heading drift "
+                     f"{summary['heading_drift_deg']:+.1f} deg.")
     if summary["estimator_vel_rmse"] is not None:
         lines.append(f"Estimator velocity RMSE: {summary['estimator_vel_rmse']:.3f} m/s.")
     p50 = summary["mpc_cycle_ms_p50"]

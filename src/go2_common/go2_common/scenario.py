@@ -7,8 +7,11 @@ options); each item is ``kind`` or ``kind:key=value,key=value``:
 * ``uneven:h=0.04,seed=1``                   height field, height range h (m), seed
 * ``slope:deg=10``                           plane tilted about the world y axis
 * ``friction:mu=0.5``                        ground friction coefficient
-* ``push:fx=50,fy=0,fz=0,t=5,dur=0.2``       force on the base CoM (world frame, N) from
-                                             t (s, sim time) for dur s (omit dur: continuous)
+* ``push:fx=50,fy=0,fz=0,t=5,dur=0.2,frame=body``  force on the base CoM (N) from t (s,
+                                             sim time) for dur s (omit dur: continuous);
+                                             frame ``world`` (default) or ``body``: the
+                                             robot's heading frame (x forward, y left, z up,
+                                             yaw only), turning with the robot
 * ``payload:kg=5,x=0,y=0.07,z=0,t=0``        payload (kg) at a base-frame offset (m),
                                              attached at t (s)
 
@@ -29,9 +32,11 @@ class ScenarioError(ValueError):
 
 @dataclasses.dataclass(frozen=True)
 class PushEvent:
-    force_world: tuple[float, float, float]  #: N, world frame, on the base CoM
+    force: tuple[float, float, float]  #: N, in ``frame``, on the base CoM
     start_s: float  #: sim time, s
     duration_s: float | None  #: s; None = continuous until the end
+    #: "world", or "body": the robot's heading frame (yaw only), turning with it.
+    frame: str = "world"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -60,7 +65,8 @@ class Scenario:
             parts.append(f"friction {self.friction:g}")
         for p in self.pushes:
             dur = "continuous" if p.duration_s is None else f"for {p.duration_s:g} s"
-            parts.append(f"push ({', '.join(f'{f:g}' for f in p.force_world)}) N at {p.start_s:g} s {dur}")
+            parts.append(f"push ({', '.join(f'{f:g}' for f in p.force)}) N ({p.frame} frame) "
+                         f"at {p.start_s:g} s {dur}")
         for p in self.payloads:
             parts.append(f"{p.mass_kg:g} kg payload at ({', '.join(f'{o:g}' for o in p.offset_base)}) m")
         return ", ".join(parts)
@@ -71,7 +77,7 @@ _KEYS = {
     "uneven": {"h": float, "seed": int},
     "slope": {"deg": float},
     "friction": {"mu": float},
-    "push": {"fx": float, "fy": float, "fz": float, "t": float, "dur": float},
+    "push": {"fx": float, "fy": float, "fz": float, "t": float, "dur": float, "frame": str},
     "payload": {"kg": float, "x": float, "y": float, "z": float, "t": float},
 }
 #: Accepted range of each key (inclusive); the stricter checks (h >= 0, mu > 0, ...)
@@ -85,6 +91,8 @@ _RANGES = {
     "payload": {"kg": (0.0, 50.0), "x": (-1.0, 1.0), "y": (-1.0, 1.0), "z": (-1.0, 1.0),
                 "t": (0.0, math.inf)},
 }
+#: Accepted words of each text key.
+_CHOICES = {"push": {"frame": ("world", "body")}}
 _REQUIRED = {"uneven": {"h"}, "slope": {"deg"}, "friction": {"mu"}, "payload": {"kg"}}
 
 
@@ -111,6 +119,9 @@ def _parse_item(item: str) -> tuple[str, dict]:
             raise ScenarioError(f"{item!r}: {key}={raw!r} is not {expected}") from None
         if isinstance(values[key], float) and not math.isfinite(values[key]):
             raise ScenarioError(f"{item!r}: {key}={raw!r} is not a finite number")
+    for key, choices in _CHOICES.get(kind, {}).items():
+        if key in values and values[key] not in choices:
+            raise ScenarioError(f"{item!r}: {key}={values[key]!r} is not one of {', '.join(choices)}")
     for key, (low, high) in _RANGES.get(kind, {}).items():
         if key in values and not low <= values[key] <= high:
             raise ScenarioError(f"{item!r}: {key}={_show(values[key])} is outside "
@@ -150,7 +161,7 @@ def parse_scenario(specs: str | Iterable[str]) -> Scenario:
             if dur is not None and dur <= 0:
                 raise ScenarioError(f"{item!r}: dur must be > 0 (omit it for a continuous push)")
             pushes.append(PushEvent((v.get("fx", 0.0), v.get("fy", 0.0), v.get("fz", 0.0)),
-                                    v.get("t", 0.0), dur))
+                                    v.get("t", 0.0), dur, v.get("frame", "world")))
         elif kind == "payload":
             if v["kg"] < 0:
                 raise ScenarioError(f"{item!r}: kg must be >= 0")

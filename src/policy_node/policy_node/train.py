@@ -59,6 +59,18 @@ CSV_FIELDS = ("iteration", "env_steps", "wall_time_s", "mean_reward", "mean_epis
               "learning_rate", "action_std", "value_loss", "surrogate_loss", "entropy")
 
 
+def repo_relative(path: str | Path) -> str:
+    """``path`` relative to the repository root where it lies inside it (model cards
+    must not name a machine's absolute paths); other paths and "synthetic" unchanged."""
+    if str(path) == "synthetic":
+        return "synthetic"
+    resolved = Path(path).resolve()
+    try:
+        return resolved.relative_to(REPO_ROOT.resolve()).as_posix()
+    except ValueError:
+        return str(path)
+
+
 @dataclasses.dataclass
 class PPOConfig:
     """legged_gym's PPO / runner defaults (see the module docstring)."""
@@ -324,7 +336,7 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, install
     meta = policy_meta(cfg.method, env_cfg.observation, env_cfg.action, reference.command_range,
                        iterations=total_iters, env_steps=state["env_steps"],
                        wall_time_s=round(state["wall"], 1), final_mean_reward=final_reward,
-                       dataset=str(cfg.dataset), dataset_sha256=dataset_sha, seed=cfg.seed,
+                       dataset=repo_relative(cfg.dataset), dataset_sha256=dataset_sha, seed=cfg.seed,
                        num_envs=cfg.num_envs, physics_dt=env_cfg.physics_dt, substeps=env_cfg.substeps)
     result.policy_path = export_policy(runner.alg.get_policy(), out / "policy.pt", meta)
     (out / "MODEL_CARD.md").write_text(model_card(meta, rows))

@@ -375,17 +375,24 @@ class Go2Simulator:
         return scene_mod.total_mass(self.model)
 
     # ------------------------------------------------------------ disturbances
-    def apply_push(self, force_world, torque_world=(0.0, 0.0, 0.0), duration_s: float | None = None) -> None:
-        """Apply a wrench at the base's centre of mass (world frame: N (3,), N m (3,)).
+    def apply_push(self, force_world, torque_world=(0.0, 0.0, 0.0), duration_s: float | None = None,
+                   frame: str = "world") -> None:
+        """Apply a wrench at the base's centre of mass (N (3,), N m (3,)).
 
-        Lasts ``duration_s`` (rounded to whole physics steps) or, with None, until
-        ``clear_push``.  Replaces any push in progress.
+        ``frame``: "world", or "body" for the robot's heading frame (x forward, y
+        left, z up; yaw only, so a horizontal push stays horizontal), which turns
+        with the robot: the wrench is rotated by the base yaw before every physics
+        step.  Lasts ``duration_s`` (rounded to whole physics steps) or, with None,
+        until ``clear_push``.  Replaces any push in progress.
         """
         wrench = np.concatenate([np.asarray(force_world, dtype=float), np.asarray(torque_world, dtype=float)])
         if wrench.shape != (6,) or not np.all(np.isfinite(wrench)):
             raise ValueError("force_world and torque_world must be 3 finite numbers each")
         if duration_s is not None and not duration_s > 0:
             raise ValueError("duration_s must be > 0 or None")
+        if frame not in ("world", "body"):
+            raise ValueError(f"frame must be 'world' or 'body', got {frame!r}")
+        self._push_frame = frame
         self._push_wrench = wrench
         self._push_steps_left = None if duration_s is None else int(round(duration_s / self.config.physics_dt))
 
@@ -394,6 +401,7 @@ class Go2Simulator:
         self._clear_push_state()
 
     def _clear_push_state(self) -> None:
+        self._push_frame = "world"
         self._push_wrench = np.zeros(6)
         self._push_steps_left = 0
         self.data.xfrc_applied[self.indices.base_body_id] = 0.0
@@ -402,7 +410,14 @@ class Go2Simulator:
         """Before a physics step: apply the push for this step, or end it."""
         steps_left = self._push_steps_left
         if steps_left is None or steps_left > 0:
-            self.data.xfrc_applied[self.indices.base_body_id] = self._push_wrench
+            wrench = self._push_wrench
+            if self._push_frame == "body":
+                w, x, y, z = self.data.xquat[self.indices.base_body_id]
+                yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+                c, s = math.cos(yaw), math.sin(yaw)
+                rot = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+                wrench = np.concatenate([rot @ wrench[:3], rot @ wrench[3:]])
+            self.data.xfrc_applied[self.indices.base_body_id] = wrench
             if steps_left is not None:
                 self._push_steps_left = steps_left - 1
         elif self._push_wrench.any():
@@ -435,7 +450,7 @@ def scenario_events(sim: "Go2Simulator", scenario) -> dict[int, list]:
     events: dict[int, list] = {}
     for push in scenario.pushes:
         events.setdefault(int(round(push.start_s / C.CONTROL_DT)), []).append(
-            lambda p=push: sim.apply_push(p.force_world, (0.0, 0.0, 0.0), p.duration_s))
+            lambda p=push: sim.apply_push(p.force, (0.0, 0.0, 0.0), p.duration_s, p.frame))
     for payload in scenario.payloads:
         events.setdefault(int(round(payload.start_s / C.CONTROL_DT)), []).append(
             lambda p=payload: sim.set_payload(p.mass_kg, p.offset_base))

@@ -57,8 +57,33 @@ def test_trial_metrics_of_a_push_run():
     summary = {"fell": True, "fall_time_s": 14.0, "locomotion_start_s": 2.5, "rmse_vx": 0.3,
                "rmse_vy": 0.4, "rmse_wz": 0.1, "duration_s": 15.0}
     rec = A.trial_metrics(spec, summary, None)
-    assert rec["max_force_n"] == 15.0
+    assert rec["max_force_no_fall_n"] == 15.0
+    assert rec["max_force_n"] is None  # the walking criterion needs the trial's path (bag)
+    assert rec["push_frame"] == "body"
     assert rec["planar_rmse"] == pytest.approx(0.5)  # hypot(0.3, 0.4)
+
+
+def test_a_dragged_robot_holds_no_level_under_the_walking_criterion():
+    """Walks 0.5 m/s until 7.5 s, then is pushed backwards at 0.3 m/s without falling:
+    the paper's criterion holds every level, the walking criterion only the first."""
+    spec = P.chains_for("push", ["ours"], 1, 0, P.ProtocolSettings(push_max_n=20.0))[1][0][0]
+    t = np.arange(0.0, 17.5, 0.01)
+    speed = np.where(t < 7.5, 0.5, -0.3)
+    pos = np.zeros((t.size, 3))
+    pos[1:, 0] = np.cumsum(np.diff(t) * speed[:-1])
+    series = _series(t.size)
+    series.truth_t, series.position = t, pos
+    summary = {"fell": False, "fall_time_s": None, "locomotion_start_s": 2.5, "rmse_vx": 0.3,
+               "rmse_vy": 0.0, "rmse_wz": 0.0, "duration_s": 17.5}
+    rec = A.trial_metrics(spec, summary, series)
+    assert rec["max_force_no_fall_n"] == 20.0
+    assert rec["max_force_n"] == 10.0
+
+
+def test_yaw_of_quaternions():
+    a = math.radians(70.0)
+    quats = np.array([[math.cos(a / 2), 0.0, 0.0, math.sin(a / 2)], [1.0, 0.0, 0.0, 0.0]])
+    np.testing.assert_allclose(A.yaw_of(quats), [a, 0.0], atol=1e-12)
 
 
 def _rec(exp, controller, condition, level, trial, fell, **extra):
@@ -67,17 +92,17 @@ def _rec(exp, controller, condition, level, trial, fell, **extra):
             "duration_s": 12.5, "scenario": ["flat"]}
     return {"trial_id": f"{exp}/{controller}/{condition}_{level}/trial{trial:02d}", "spec": spec,
             "status": "ok", "fell": fell, "rmse_vx": extra.pop("rmse_vx", 0.1), "rmse_vy": 0.05,
-            **extra}
+            "progress_m": extra.pop("progress_m", 4.0), "heading_drift_deg": 0.0, **extra}
 
 
 def test_hardest_terrain_level_stops_at_the_first_failure():
-    recs = [_rec("terrain", "ours", "uneven", 0.03, 0, False, distance_x_m=4.0),
-            _rec("terrain", "ours", "uneven", 0.04, 0, False, distance_x_m=1.0),  # stuck: fails
-            _rec("terrain", "ours", "uneven", 0.05, 0, False, distance_x_m=4.0),  # never counted
-            _rec("terrain", "ours", "uneven", 0.03, 1, True, distance_x_m=0.5)]
+    recs = [_rec("terrain", "ours", "uneven", 0.03, 0, False, progress_m=4.0),
+            _rec("terrain", "ours", "uneven", 0.04, 0, False, progress_m=1.0),  # stuck: fails
+            _rec("terrain", "ours", "uneven", 0.05, 0, False, progress_m=4.0),  # never counted
+            _rec("terrain", "ours", "uneven", 0.03, 1, True, progress_m=0.5)]
     assert R.hardest_levels(recs, "uneven") == {("ours", 0): 0.03, ("ours", 1): None}
     # A chain cut by a run that failed to run has no known level.
-    broken = [_rec("terrain", "ours", "uneven", 0.03, 2, False, distance_x_m=4.0),
+    broken = [_rec("terrain", "ours", "uneven", 0.03, 2, False, progress_m=4.0),
               {**_rec("terrain", "ours", "uneven", 0.04, 2, False), "status": "error"}]
     assert R.hardest_levels(broken, "uneven") == {}
     row = R.terrain_rows(recs)[0]

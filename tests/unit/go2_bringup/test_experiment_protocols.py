@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import dataclasses
 
+import numpy as np
+
 import pytest
 
 from go2_bringup.experiments import protocols as P
@@ -22,11 +24,13 @@ def test_push_trial_is_one_run_of_continuous_pushes_along_the_direction():
     specs = [stage[0] for chain in chains for stage in chain]
     assert [s.condition for s in specs] == ["push(1,0)", "push(-1,0)", "push(0,1)"]
     back = specs[1]
-    assert back.scenario == ("push:fx=-10,fy=0,t=2.5", "push:fx=-15,fy=0,t=7.5", "push:fx=-20,fy=0,t=12.5")
+    assert back.scenario == ("push:fx=-10,fy=0,t=2.5,frame=body", "push:fx=-15,fy=0,t=7.5,frame=body",
+                             "push:fx=-20,fy=0,t=12.5,frame=body")
     assert back.duration_s == pytest.approx(17.5)  # last level starts at 12.5 s and lasts 5 s
     scenario = parse_scenario(list(back.scenario))
-    assert [p.force_world for p in scenario.pushes] == [(-10.0, 0.0, 0.0), (-15.0, 0.0, 0.0), (-20.0, 0.0, 0.0)]
-    assert all(p.duration_s is None for p in scenario.pushes)
+    assert [p.force for p in scenario.pushes] == [(-10.0, 0.0, 0.0), (-15.0, 0.0, 0.0), (-20.0, 0.0, 0.0)]
+    assert all(p.duration_s is None and p.frame == "body" for p in scenario.pushes)
+    assert P.push_frame(back) == "body"
 
 
 @pytest.mark.parametrize("fall, expected", [
@@ -79,18 +83,54 @@ def test_repeats_of_a_condition_differ_in_seed_and_have_noise():
     assert "--sensor-noise" not in quiet.bringup_args()
 
 
-def test_terrain_success_needs_half_the_commanded_distance():
+def test_terrain_success_is_the_walking_criterion():
     spec = P.chains_for("terrain", ["ours"], 1, 0)[0][0][0]
-    # 10 s of locomotion, measured from 1 s after its start: 0.5 * 0.5 m/s * 9 s = 2.25 m.
-    assert P.trial_succeeded(spec, {"status": "ok", "fell": False, "distance_x_m": 2.3})
-    assert not P.trial_succeeded(spec, {"status": "ok", "fell": False, "distance_x_m": 2.2})
-    assert not P.trial_succeeded(spec, {"status": "ok", "fell": True, "distance_x_m": 4.0})
+    # 10 s of locomotion at 0.5 m/s: at least 0.5 * 0.5 m/s * 10 s = 2.5 m, heading within 30 deg.
+    ok = {"status": "ok", "fell": False, "progress_m": 2.6, "heading_drift_deg": -29.0}
+    assert P.trial_succeeded(spec, ok)
+    assert not P.trial_succeeded(spec, {**ok, "progress_m": 2.4})
+    assert not P.trial_succeeded(spec, {**ok, "heading_drift_deg": 31.0})
+    assert not P.trial_succeeded(spec, {**ok, "fell": True})
+    assert not P.trial_succeeded(spec, {**ok, "progress_m": None})
     assert not P.trial_succeeded(spec, {"status": "error"})
+
+
+def _path(t, speed_x, yaw_deg=0.0):
+    """A straight path at ``speed_x(t)`` m/s along world x (integrated), constant yaw."""
+    x = np.concatenate([[0.0], np.cumsum(np.diff(t) * speed_x(t[:-1]))])
+    return np.stack([x, np.zeros_like(x)], axis=1), np.full(t.size, np.radians(yaw_deg))
+
+
+def test_level_walked_needs_half_the_speed_along_the_command_and_the_heading():
+    t = np.arange(0.0, 20.0, 0.01)
+    xy, yaw = _path(t, lambda s: np.where(s < 10.0, 0.5, 0.2))
+    assert P.level_walked(t, xy, yaw, 2.5, 7.5, (0.5, 0.0, 0.0), 0.0)
+    assert not P.level_walked(t, xy, yaw, 12.5, 17.5, (0.5, 0.0, 0.0), 0.0)  # 0.2 < 0.25 m/s
+    # The command's direction is taken in the start heading: heading0 90 deg asks for +y.
+    facing_y = np.full(t.size, np.radians(90.0))
+    assert not P.level_walked(t, xy, facing_y, 2.5, 7.5, (0.5, 0.0, 0.0), np.radians(90.0))
+    assert P.level_walked(t, xy, facing_y, 2.5, 7.5, (0.0, -0.5, 0.0), np.radians(90.0))  # +x: its right
+    # Dragged backwards: negative progress never holds.
+    back, _ = _path(t, lambda s: -0.5 + 0.0 * s)
+    assert not P.level_walked(t, back, yaw, 2.5, 7.5, (0.5, 0.0, 0.0), 0.0)
+    # Turned away by more than 30 deg at some point of the level.
+    turning = np.radians(np.where(t > 5.0, 35.0, 0.0))
+    assert not P.level_walked(t, xy, turning, 2.5, 7.5, (0.5, 0.0, 0.0), 0.0)
+    assert not P.level_walked(t, xy, yaw, 30.0, 35.0, (0.5, 0.0, 0.0), 0.0)  # no samples
+
+
+def test_max_force_walking_stops_at_the_first_level_not_walked():
+    spec = P.chains_for("push", ["ours"], 1, 0, P.ProtocolSettings(push_max_n=20.0))[0][0][0]
+    walked = {(2.5, 7.5): True, (7.5, 12.5): False, (12.5, 17.5): True}
+    assert P.max_force_held(spec, None, walked=lambda a, b: walked[(a, b)]) == 20.0
+    assert P.max_force_held(spec, 14.0, walked=lambda a, b: walked[(a, b)]) == 10.0
+    assert P.max_force_held(spec, None) == 20.0
 
 
 def test_a_stage_passes_when_any_trial_succeeded():
     stage = P.chains_for("payload", ["ours"], 2, 0)[0][0]
-    ok, fell = {"status": "ok", "fell": False}, {"status": "ok", "fell": True}
+    ok = {"status": "ok", "fell": False, "progress_m": 3.0, "heading_drift_deg": 1.0}
+    fell = {**ok, "fell": True}
     assert P.stage_passed([(stage[0], fell), (stage[1], ok)])
     assert not P.stage_passed([(stage[0], fell), (stage[1], {"status": "error"})])
 

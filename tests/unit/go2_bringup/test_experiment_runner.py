@@ -23,7 +23,9 @@ def _fake_trials(fail_from_kg: float):
         with lock:
             calls.append(spec.trial_id)
             slots.add(slot)
-        return {"trial_id": spec.trial_id, "status": "ok", "fell": spec.level >= fail_from_kg}
+        fell = spec.level >= fail_from_kg
+        return {"trial_id": spec.trial_id, "status": "ok", "fell": fell,
+                "progress_m": 0.0 if fell else 10.0, "heading_drift_deg": 0.0}
 
     return trial_fn, calls, slots
 

@@ -170,3 +170,43 @@ def test_describe_says_the_pacing_of_a_slowed_realtime_run():
     assert "real-time factor 0.6993 (realtime)." in describe(s)
     s["realtime_factor_target"] = 0.7
     assert "real-time factor 0.6993 (realtime, paced at 0.7x wall-clock speed)." in describe(s)
+
+
+def test_drift_in_the_frame_of_the_start_heading():
+    """A robot starting at yaw 90 deg (facing +y) that walks 3 m along +y and 1 m along
+    -x, turning to 100 deg: 3 m progress, 1 m to its left, +10 deg drift."""
+    from go2_bringup.summary import drift
+
+    t = np.array([0.0, 1.0, 2.0, 3.0])
+    xy = np.array([[5.0, 5.0], [5.0, 5.0], [4.5, 6.5], [4.0, 8.0]])
+    yaw = np.radians([0.0, 90.0, 95.0, 100.0])
+    d = drift(t, xy, yaw, start_s=1.0, end_s=None)
+    assert d["progress_m"] == pytest.approx(3.0)
+    assert d["lateral_drift_m"] == pytest.approx(1.0)
+    assert d["heading_drift_deg"] == pytest.approx(10.0)
+    # The window ends at the fall; the yaw is unwrapped across +-pi.
+    d = drift(t, xy, np.radians([0.0, 175.0, -175.0, 0.0]), start_s=1.0, end_s=2.0)
+    assert d["heading_drift_deg"] == pytest.approx(10.0)
+    c, s = np.cos(np.radians(175.0)), np.sin(np.radians(175.0))
+    assert d["progress_m"] == pytest.approx(c * -0.5 + s * 1.5)
+    assert drift(t, xy, yaw, start_s=None, end_s=None)["progress_m"] is None
+    assert drift(t, xy, yaw, start_s=2.5, end_s=2.6)["progress_m"] is None
+
+
+def test_summary_reports_the_drift():
+    rec = RunRecord()
+    for i in range(500):
+        t = i * 0.01
+        rec.truth_t.append(t)
+        rec.truth_height.append(0.3)
+        rec.truth_tilt.append(0.0)
+        rec.truth_v_body.append(np.array([0.5, 0.0, 0.0]))
+        rec.truth_w_body.append(np.zeros(3))
+        rec.truth_xy.append((0.5 * t, 0.0))
+        rec.truth_yaw.append(0.0)
+    rec.locomotion_start_s = 1.0
+    s = summarize(rec, controller="mpc_pd", mode="lockstep", command=(0.5, 0.0, 0.0),
+                  sim_duration_s=5.0, wall_s=5.0, bridge_stats={}, bag=None)
+    assert s["progress_m"] == pytest.approx(0.5 * 3.99)
+    assert s["lateral_drift_m"] == pytest.approx(0.0) and s["heading_drift_deg"] == pytest.approx(0.0)
+    assert "Walked 2.00 m along the start heading" in describe(s)

@@ -81,3 +81,14 @@ def test_export_of_a_fresh_actor_and_metadata_checks(tmp_path):
     export_policy(actor, tmp_path / "bad.pt", bad)
     with pytest.raises(PolicyLoadError, match="48"):
         load_policy(tmp_path / "bad.pt")
+
+
+def test_the_model_card_names_the_dataset_relative_to_the_repo():
+    from policy_node.train import REPO_ROOT, repo_relative
+
+    assert repo_relative(REPO_ROOT / "data" / "reference_dataset.npz") == "data/reference_dataset.npz"
+    assert repo_relative("synthetic") == "synthetic"
+    assert repo_relative("/elsewhere/d.npz") == "/elsewhere/d.npz"
+    for method in ("ours", "baseline", "baseline_dr"):
+        card = (REPO_ROOT / "src/policy_node/policies" / method / "MODEL_CARD.md").read_text()
+        assert "| dataset | `data/reference_dataset.npz` |" in card

@@ -173,6 +173,31 @@ def test_push_changes_velocity_by_impulse_over_mass():
     assert sim.ground_truth()[2][0] - v0 == pytest.approx(expected, rel=0.03)
 
 
+def test_a_body_frame_push_turns_with_the_robot():
+    """A push of (30, 0, 0) N in the heading frame on a robot yawed by 60 deg acts along
+    (cos 60, sin 60) in the world, and follows the robot's yaw as it changes; the
+    world-frame push stays put."""
+    sim = Go2Simulator()
+    sim.reset(initial="dropped", drop_height=1.0)
+    sim.model.opt.gravity[:] = 0.0
+    sim.set_motor_command(MotorCommand.hold(C.DEFAULT_JOINT_POSITIONS, kp=50.0, kd=1.5))
+    base = sim.indices.base_body_id
+    free = sim.model.jnt_qposadr[sim.model.body_jntadr[base]]
+    for yaw_deg in (60.0, -120.0):
+        a = math.radians(yaw_deg)
+        sim.data.qpos[free + 3:free + 7] = [math.cos(a / 2), 0.0, 0.0, math.sin(a / 2)]
+        mujoco.mj_forward(sim.model, sim.data)
+        sim.apply_push([30.0, 0.0, 0.0], torque_world=(0.0, 0.0, 2.0), frame="body")
+        sim.step_tick()
+        np.testing.assert_allclose(sim.data.xfrc_applied[base],
+                                   [30.0 * math.cos(a), 30.0 * math.sin(a), 0.0, 0.0, 0.0, 2.0], atol=0.05)
+    sim.apply_push([30.0, 0.0, 0.0], frame="world")
+    sim.step_tick()
+    np.testing.assert_allclose(sim.data.xfrc_applied[base], [30.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    with pytest.raises(ValueError, match="frame"):
+        sim.apply_push([1.0, 0.0, 0.0], frame="base")
+
+
 def test_garbage_commands_are_rejected_counted_and_the_previous_command_is_held():
     sim = Go2Simulator()
     good = MotorCommand.hold(C.DEFAULT_JOINT_POSITIONS, kp=40.0, kd=1.0)

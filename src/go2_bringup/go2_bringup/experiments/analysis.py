@@ -148,17 +148,43 @@ def series_metrics(series: TrialSeries, start_s: float, end_s: float | None) -> 
     return out
 
 
+def yaw_of(quaternions_wxyz: np.ndarray) -> np.ndarray:
+    """(n,) yaw (Z-Y-X) of (n, 4) w-x-y-z quaternions, rad."""
+    q = np.asarray(quaternions_wxyz, dtype=float).reshape(-1, 4)
+    w, x, y, z = q.T
+    return np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def path_criterion(series: TrialSeries, locomotion_start_s: float, command):
+    """``(start_s, end_s) -> bool``: ``protocols.level_walked`` on the trial's ground truth,
+    with the heading at the start of locomotion as the reference."""
+    yaw = yaw_of(series.quaternion)
+    xy = series.position[:, :2]
+    i0 = int(np.searchsorted(series.truth_t, locomotion_start_s))
+    heading0 = float(yaw[min(i0, yaw.size - 1)])
+    return lambda start, end: P.level_walked(series.truth_t, xy, yaw, start, end, command, heading0)
+
+
 def trial_metrics(spec: P.TrialSpec, summary: dict, series: TrialSeries | None) -> dict:
     """The flat record of one finished trial: the summary's figures plus the
     protocol's own (``planar_rmse``, push ``max_force_n``, window metrics)."""
     rec = {key: summary.get(key) for key in ("fell", "fall_time_s", "locomotion_start_s", "rmse_vx",
                                              "rmse_vy", "rmse_wz", "estimator_vel_rmse", "rtf",
-                                             "wall_s", "duration_s", "mpc_fallbacks")}
+                                             "wall_s", "duration_s", "mpc_fallbacks", "progress_m",
+                                             "heading_drift_deg", "lateral_drift_m")}
     if rec["rmse_vx"] is not None and rec["rmse_vy"] is not None:
         rec["planar_rmse"] = math.hypot(rec["rmse_vx"], rec["rmse_vy"])
     start = rec["locomotion_start_s"]
     if spec.experiment == "push":
-        rec["max_force_n"] = None if start is None else P.max_force_held(spec, rec["fall_time_s"])
+        rec["push_frame"] = P.push_frame(spec)
+        rec["max_force_no_fall_n"] = None if start is None else P.max_force_held(spec, rec["fall_time_s"])
+        rec["max_force_n"] = None
+        if start is not None and series is not None and series.truth_t.size:
+            rec["max_force_n"] = P.max_force_held(spec, rec["fall_time_s"], walked=path_criterion(
+                series, start, spec.cmd_vel))
+    elif spec.experiment in ("terrain", "payload", "biased_payload"):
+        rec["walked"] = P.walked_the_level(spec, {**summary, **rec})
+        rec["no_fall"] = not rec["fell"] if rec["fell"] is not None else None
     if series is not None and start is not None:
         # Skip the first second of locomotion (the gait starting), as the summary's RMSE does.
         rec.update(series_metrics(series, start + 1.0, rec["fall_time_s"]))

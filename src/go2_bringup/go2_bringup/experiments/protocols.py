@@ -12,10 +12,17 @@ here all in simulation, through the full ROS stack in lockstep):
 
 * ``tracking``        0.5 m/s on flat ground for 20 s; velocity RMSE.
 * ``push``            continuous horizontal force on the base CoM along (1, 0),
-                      (-1, 0) and (0, 1) (world frame; the robot heads along +x),
+                      (-1, 0) and (0, 1) of the robot's heading frame (``frame=body``:
+                      it turns with the robot, "from the front, side, and back"),
                       10 N from the start of locomotion plus ``PUSH_STEP_N`` every
                       ``PUSH_INTERVAL_S``, until the robot falls (or
-                      ``PUSH_MAX_N``); one run per trial, command 0.5 m/s.
+                      ``PUSH_MAX_N``); one run per trial, command 0.5 m/s.  A level
+                      is held under the *walking* criterion (``level_walked``) when
+                      for its whole interval the robot did not fall, kept at least
+                      ``WALKING_MIN_SPEED_FRACTION`` of the commanded speed along the
+                      commanded direction and kept its heading within
+                      ``WALKING_MAX_HEADING_DEG`` of the start; the paper's own
+                      criterion (no fall) is reported beside it.
 * ``terrain``         uneven ground of increasing height range and slopes of
                       increasing angle, 10 s of locomotion at 0.5 m/s per level;
                       a chain per (controller, terrain kind, trial).
@@ -36,6 +43,8 @@ import dataclasses
 import math
 import re
 
+import numpy as np
+
 #: Sim time at which the controller enters LOCOMOTION (stand-up finished), s.
 LOCOMOTION_START_S = 2.5
 #: Locomotion time each terrain / payload level must survive, s (the paper's 10 s).
@@ -51,12 +60,16 @@ PUSH_INTERVAL_S = 5.0
 #: The highest force tried; a run that holds it ends there (the paper's best is 105 N).
 PUSH_MAX_N = 130.0
 
+#: Frame of the protocol's pushes (``--scenario push:...,frame=``).
+PUSH_FRAME = "body"
+#: Walking criterion of a level: mean velocity along the commanded direction at least
+#: this fraction of the command ...
+WALKING_MIN_SPEED_FRACTION = 0.5
+#: ... and the heading within this of the heading at the start of locomotion, deg.
+WALKING_MAX_HEADING_DEG = 30.0
+
 UNEVEN_HEIGHTS_M = (0.03, 0.04, 0.05, 0.06, 0.07, 0.08, 0.09, 0.10, 0.12)
 SLOPES_DEG = (3.0, 5.0, 7.0, 9.0, 11.0, 13.0, 15.0, 17.0, 19.0)
-#: A terrain level counts as traversed when the robot did not fall and advanced at
-#: least this fraction of the commanded distance over the measured window (from 1 s
-#: after the start of locomotion; a robot stuck in place has not traversed anything).
-TERRAIN_MIN_PROGRESS = 0.5
 
 PAYLOADS_KG = (2.5, 5.0, 7.5, 10.0, 12.5, 15.0, 17.5, 20.0)
 BIASED_PAYLOAD_OFFSET_Y_M = 0.07
@@ -144,21 +157,63 @@ def push_schedule(max_n: float = PUSH_MAX_N) -> list[tuple[float, float]]:
 def push_scenario(direction: tuple[float, float], max_n: float = PUSH_MAX_N) -> tuple[str, ...]:
     """Continuous pushes, each replacing the previous one (the bridge holds one push)."""
     dx, dy = direction
-    return tuple(f"push:fx={dx * f:g},fy={dy * f:g},t={t:g}" for t, f in push_schedule(max_n))
+    return tuple(f"push:fx={dx * f:g},fy={dy * f:g},t={t:g},frame={PUSH_FRAME}"
+                 for t, f in push_schedule(max_n))
 
 
-def max_force_held(spec: TrialSpec, fall_time_s: float | None) -> float:
-    """Largest push force of ``spec`` held for its whole interval before the fall, N (0: none).
-
-    The levels are read back from the spec's scenario: level k lasts from its start
-    to the start of level k + 1 (the last one to ``spec.duration_s``); it counts when
-    that interval ended before the fall, or the robot did not fall."""
+def push_levels(spec: TrialSpec) -> list[tuple[float, float, float]]:
+    """``[(start_s, end_s, force_n), ...]`` of a push trial, read back from its scenario:
+    level k lasts from its start to the start of level k + 1 (the last to the run's end)."""
     from go2_common.scenario import parse_scenario  # noqa: PLC0415
 
     pushes = sorted(parse_scenario(list(spec.scenario)).pushes, key=lambda p: p.start_s)
     ends = [p.start_s for p in pushes[1:]] + [spec.duration_s]
+    return [(p.start_s, end, math.hypot(*p.force[:2])) for p, end in zip(pushes, ends)]
+
+
+def push_frame(spec: TrialSpec) -> str | None:
+    """The frame of a push trial's forces (``body`` / ``world``), None without pushes."""
+    from go2_common.scenario import parse_scenario  # noqa: PLC0415
+
+    frames = {p.frame for p in parse_scenario(list(spec.scenario)).pushes}
+    return "+".join(sorted(frames)) if frames else None
+
+
+def level_walked(t: np.ndarray, xy: np.ndarray, yaw: np.ndarray, start_s: float, end_s: float,
+                 command: tuple[float, float, float], heading0: float) -> bool:
+    """The walking criterion over ``[start_s, end_s]`` (see the module docstring).
+
+    ``t`` (n,) s, ``xy`` (n, 2) world m, ``yaw`` (n,) rad: the ground-truth path;
+    ``command``: (vx, vy, wz) in the body frame; ``heading0``: yaw at the start of
+    locomotion, rad, which also sets the world direction of the command.  False
+    when the window holds fewer than two samples.
+    """
+    mask = (t >= start_s) & (t <= end_s)
+    if np.count_nonzero(mask) < 2:
+        return False
+    speed = math.hypot(command[0], command[1])
+    drift = np.abs((np.unwrap(yaw[mask]) - heading0 + math.pi) % (2 * math.pi) - math.pi)
+    if np.degrees(drift.max()) > WALKING_MAX_HEADING_DEG:
+        return False
+    if speed < 1e-9:
+        return True
+    c, s = math.cos(heading0), math.sin(heading0)
+    direction = np.array([c * command[0] - s * command[1], s * command[0] + c * command[1]]) / speed
+    tw, pw = t[mask], xy[mask]
+    velocity_along = float((pw[-1] - pw[0]) @ direction) / max(tw[-1] - tw[0], 1e-9)
+    return velocity_along >= WALKING_MIN_SPEED_FRACTION * speed
+
+
+def max_force_held(spec: TrialSpec, fall_time_s: float | None, walked=None) -> float:
+    """Largest push force of ``spec`` held for its whole interval, N (0: none).
+
+    Without ``walked`` the paper's criterion: the interval ended before the fall, or
+    the robot did not fall.  With ``walked`` (a function ``(start_s, end_s) -> bool``,
+    e.g. ``level_walked`` on the trial's path) the level must also pass it.
+    """
     limit = math.inf if fall_time_s is None else fall_time_s
-    held = [math.hypot(*p.force_world[:2]) for p, end in zip(pushes, ends) if end <= limit + 1e-6]
+    held = [force for start, end, force in push_levels(spec)
+            if end <= limit + 1e-6 and (walked is None or walked(start, end))]
     return max(held, default=0.0)
 
 
@@ -228,12 +283,22 @@ def trial_succeeded(spec: TrialSpec, result: dict) -> bool:
     ``result`` holds the trial metrics (``go2_bringup.experiments.analysis``)."""
     if result.get("status") != "ok" or result.get("fell", True):
         return False
-    if spec.experiment == "terrain":
-        # distance_x_m is measured from 1 s after the start of locomotion (analysis).
-        walked_s = spec.duration_s - LOCOMOTION_START_S - 1.0
-        wanted = TERRAIN_MIN_PROGRESS * spec.cmd_vel[0] * walked_s
-        return (result.get("distance_x_m") or 0.0) >= wanted
+    if spec.experiment in ("terrain", "payload", "biased_payload"):
+        return walked_the_level(spec, result)
     return True
+
+
+def walked_the_level(spec: TrialSpec, result: dict) -> bool:
+    """The walking criterion for a terrain or payload level, from the summary's drift
+    figures over the whole locomotion window: progress along the start heading at
+    least ``WALKING_MIN_SPEED_FRACTION`` of the commanded distance, and the final
+    heading within ``WALKING_MAX_HEADING_DEG``."""
+    progress, heading = result.get("progress_m"), result.get("heading_drift_deg")
+    if progress is None or heading is None:
+        return False
+    walked_s = spec.duration_s - LOCOMOTION_START_S
+    wanted = WALKING_MIN_SPEED_FRACTION * spec.cmd_vel[0] * walked_s
+    return progress >= wanted and abs(heading) <= WALKING_MAX_HEADING_DEG
 
 
 def stage_passed(spec_results: list[tuple[TrialSpec, dict]]) -> bool:

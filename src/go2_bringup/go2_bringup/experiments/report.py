@@ -23,6 +23,8 @@ LABELS = {"ours": "Ours", "baseline": "Baseline", "baseline_dr": "Baseline-DR", 
 ORDER = ("baseline", "baseline_dr", "ours", "mpc_pd")
 CSV_FIELDS = ("trial_id", "experiment", "controller", "condition", "level", "trial", "seed", "status",
               "fell", "fall_time_s", "rmse_vx", "rmse_vy", "rmse_wz", "planar_rmse", "max_force_n",
+              "max_force_no_fall_n", "push_frame", "progress_m", "heading_drift_deg", "lateral_drift_m",
+              "walked", "no_fall",
               "distance_x_m", "calf_tau_ff_mean_nm", "gravity_x_mean", "gravity_y_mean",
               "gravity_x_std", "gravity_y_std", "tilt_deg_mean", "estimator_vel_rmse", "rtf",
               "wall_s", "error")
@@ -119,6 +121,7 @@ def push_rows(records: list[dict]) -> list[dict]:
             rows.append({"direction": d, "controller": c, "trials": len(ok), "errors": len(rs) - len(ok),
                          "max_force": mean_std(forces),
                          "max_force_min": min((f for f in forces if f is not None), default=None),
+                         "max_force_no_fall": mean_std(r.get("max_force_no_fall_n") for r in ok),
                          "rmse": mean_std(r.get("planar_rmse") for r in ok)})
     return rows
 
@@ -197,12 +200,17 @@ def markdown_table(experiment: str, records: list[dict]) -> str:
             lines.append(f"| {LABELS.get(r['controller'], r['controller'])} | {r['trials']} | {r['falls']} | "
                          f"{fmt(r['rmse_vx'], 3)} | {fmt(r['rmse_vy'], 3)} | {fmt(r['rmse_wz'], 3)} |")
     elif experiment == "push":
-        lines += ["| Direction (x, y) | Method | Trials | Max. force (N) | RMSE (m/s) |",
-                  "| --- | --- | --- | --- | --- |"]
+        lines += ["Forces in the robot's heading frame. *Walking*: the level's whole interval without "
+                  f"a fall, at >= {P.WALKING_MIN_SPEED_FRACTION:.0%} of the commanded speed along the "
+                  f"commanded direction, heading within {P.WALKING_MAX_HEADING_DEG:g} deg of the start. "
+                  "*No fall*: the paper's criterion.", "",
+                  "| Direction (x, y) | Method | Trials | Max. force, walking (N) | Max. force, no fall (N) "
+                  "| RMSE (m/s) |",
+                  "| --- | --- | --- | --- | --- | --- |"]
         for r in push_rows(records):
             d = f"({r['direction'][0]:g}, {r['direction'][1]:g})"
             lines.append(f"| {d} | {LABELS.get(r['controller'], r['controller'])} | {r['trials']} | "
-                         f"{fmt(r['max_force'], 0)} | {fmt(r['rmse'])} |")
+                         f"{fmt(r['max_force'], 0)} | {fmt(r['max_force_no_fall'], 0)} | {fmt(r['rmse'])} |")
     elif experiment == "terrain":
         lines += ["| Method | Uneven: max. height range (m) | trials | Slope: max. slope (deg) | trials |",
                   "| --- | --- | --- | --- | --- |"]
