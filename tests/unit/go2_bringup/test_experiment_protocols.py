@@ -19,8 +19,12 @@ def test_push_schedule_starts_at_10_n_and_rises_5_n_every_5_s():
     assert len(P.push_schedule()) == 25
 
 
+#: The protocols without their per-trial draws (exact schedules).
+FIXED = P.ProtocolSettings(randomize=False)
+
+
 def test_push_trial_is_one_run_of_continuous_pushes_along_the_direction():
-    chains = P.chains_for("push", ["ours"], trials=1, seed=0, settings=P.ProtocolSettings(push_max_n=20.0))
+    chains = P.chains_for("push", ["ours"], trials=1, seed=0, settings=P.ProtocolSettings(push_max_n=20.0, randomize=False))
     specs = [stage[0] for chain in chains for stage in chain]
     assert [s.condition for s in specs] == ["push(1,0)", "push(-1,0)", "push(0,1)"]
     back = specs[1]
@@ -41,12 +45,12 @@ def test_push_trial_is_one_run_of_continuous_pushes_along_the_direction():
     (5.0, 0.0),     # fell during the first level
 ])
 def test_max_force_held_counts_whole_intervals_before_the_fall(fall, expected):
-    spec = P.chains_for("push", ["ours"], 1, 0, P.ProtocolSettings(push_max_n=20.0))[2][0][0]  # (0, 1)
+    spec = P.chains_for("push", ["ours"], 1, 0, P.ProtocolSettings(push_max_n=20.0, randomize=False))[2][0][0]  # (0, 1)
     assert P.max_force_held(spec, fall) == expected
 
 
 def test_terrain_chains_escalate_per_controller_kind_and_trial():
-    chains = P.chains_for("terrain", ["ours", "baseline"], trials=2, seed=3)
+    chains = P.chains_for("terrain", ["ours", "baseline"], trials=2, seed=3, settings=FIXED)
     assert len(chains) == 2 * 2 * 2
     uneven = chains[0]
     assert [stage[0].level for stage in uneven] == list(P.UNEVEN_HEIGHTS_M)
@@ -58,20 +62,20 @@ def test_terrain_chains_escalate_per_controller_kind_and_trial():
 
 
 def test_payload_chain_has_one_stage_per_mass_with_all_trials():
-    chains = P.chains_for("biased_payload", ["ours"], trials=3, seed=0)
+    chains = P.chains_for("biased_payload", ["ours"], trials=3, seed=0, settings=FIXED)
     assert len(chains) == 1 and len(chains[0]) == len(P.PAYLOADS_KG)
     stage = chains[0][1]
     assert [s.trial for s in stage] == [0, 1, 2]
-    assert stage[0].scenario == ("payload:kg=5,y=0.07,t=2.5",)
+    assert stage[0].scenario == ("payload:kg=5,x=0,y=0.07,t=2.5",)
     assert stage[0].cmd_vel == (0.3, 0.0, 0.0)
     assert stage[2].seed == 2
 
 
 def test_bringup_arguments_of_a_trial():
-    spec = P.chains_for("payload", ["baseline"], 1, 0)[0][0][0]
+    spec = P.chains_for("payload", ["baseline"], 1, 0, FIXED)[0][0][0]
     assert spec.bringup_args() == ["--controller", "baseline", "--duration", "12.5", "--seed", "0",
                                    "--cmd-vel", "0.3", "0", "0", "--sensor-noise",
-                                   "--scenario", "payload:kg=2.5,y=0,t=2.5"]
+                                   "--scenario", "payload:kg=2.5,x=0,y=0,t=2.5"]
 
 
 def test_repeats_of_a_condition_differ_in_seed_and_have_noise():
@@ -120,7 +124,7 @@ def test_level_walked_needs_half_the_speed_along_the_command_and_the_heading():
 
 
 def test_max_force_walking_stops_at_the_first_level_not_walked():
-    spec = P.chains_for("push", ["ours"], 1, 0, P.ProtocolSettings(push_max_n=20.0))[0][0][0]
+    spec = P.chains_for("push", ["ours"], 1, 0, P.ProtocolSettings(push_max_n=20.0, randomize=False))[0][0][0]
     walked = {(2.5, 7.5): True, (7.5, 12.5): False, (12.5, 17.5): True}
     assert P.max_force_held(spec, None, walked=lambda a, b: walked[(a, b)]) == 20.0
     assert P.max_force_held(spec, 14.0, walked=lambda a, b: walked[(a, b)]) == 10.0
@@ -147,3 +151,22 @@ def test_bad_arguments_are_rejected():
         P.chains_for("swimming", ["ours"], 1, 0)
     with pytest.raises(ValueError, match="trials"):
         P.chains_for("tracking", ["ours"], 0, 0)
+
+
+def test_trials_draw_friction_push_onset_and_payload_placement_from_their_seed():
+    draws = [P.trial_draws(P._trial_seed(0, k)) for k in range(10)]
+    assert draws == [P.trial_draws(P._trial_seed(0, k)) for k in range(10)]  # a rerun draws the same
+    assert len({d.friction for d in draws}) == 10 and len({d.push_delay_s for d in draws}) == 10
+    assert all(0.6 <= d.friction <= 1.0 and 0.0 <= d.push_delay_s < 0.4 for d in draws)
+    assert all(max(map(abs, d.payload_offset_xy_m)) <= 0.01 for d in draws)
+    # The draws reach the trials' scenarios.
+    push = [ch[0][0] for ch in P.chains_for("push", ["ours"], 2, 0, P.ProtocolSettings(push_max_n=15.0))[:2]]
+    for spec, d in zip(push, draws):
+        assert spec.scenario[0] == f"friction:mu={d.friction:g}"
+        assert spec.scenario[1] == f"push:fx=10,fy=0,t={2.5 + d.push_delay_s:g},frame=body"
+        assert spec.duration_s == pytest.approx(12.5 + d.push_delay_s)
+    biased = P.chains_for("biased_payload", ["ours"], 1, 0)[0][0][0]
+    x, y = draws[0].payload_offset_xy_m
+    assert biased.scenario[0] == f"payload:kg=2.5,x={x:g},y={0.07 + y:g},t=2.5"
+    tracking = P.chains_for("tracking", ["ours"], 1, 0)[0][0][0]
+    assert tracking.scenario == ("flat", f"friction:mu={draws[0].friction:g}")

@@ -76,6 +76,36 @@ BIASED_PAYLOAD_OFFSET_Y_M = 0.07
 
 EXPERIMENTS = ("tracking", "push", "terrain", "payload", "biased_payload")
 
+#: Per-trial randomisation on top of the sensor noise, drawn from the trial's seed
+#: (``trial_draws``): ground friction, the push onset within a gait cycle, and the
+#: payload's placement.
+FRICTION_RANGE = (0.6, 1.0)
+#: Gait cycle (s) over which the push onset is drawn (the CCMPC's trot).
+GAIT_CYCLE_S = 0.4
+PAYLOAD_JITTER_M = 0.01
+
+
+@dataclasses.dataclass(frozen=True)
+class TrialDraws:
+    """The random conditions of one trial (see ``trial_draws``)."""
+
+    friction: float | None  #: ground friction coefficient; None: the scene's
+    push_delay_s: float  #: added to every push start, s, in [0, GAIT_CYCLE_S)
+    payload_offset_xy_m: tuple[float, float]  #: added to the payload's base-frame x, y, m
+
+
+#: No randomisation (``ProtocolSettings(randomize=False)``).
+NO_DRAWS = TrialDraws(None, 0.0, (0.0, 0.0))
+
+
+def trial_draws(seed: int) -> TrialDraws:
+    """Draws of a trial from its seed alone (so a rerun draws the same)."""
+    rng = np.random.default_rng((seed, 17))
+    friction = float(np.round(rng.uniform(*FRICTION_RANGE), 3))
+    delay = float(np.round(rng.uniform(0.0, GAIT_CYCLE_S), 3))
+    jitter = np.round(rng.uniform(-PAYLOAD_JITTER_M, PAYLOAD_JITTER_M, 2), 4)
+    return TrialDraws(friction, delay, (float(jitter[0]), float(jitter[1])))
+
 
 @dataclasses.dataclass(frozen=True)
 class TrialSpec:
@@ -133,6 +163,8 @@ class ProtocolSettings:
     slopes_deg: tuple[float, ...] = SLOPES_DEG
     payloads_kg: tuple[float, ...] = PAYLOADS_KG
     push_directions: tuple[tuple[float, float], ...] = PUSH_DIRECTIONS
+    #: Per-trial draws (``trial_draws``) on top of the sensor noise.
+    randomize: bool = True
 
     @classmethod
     def reduced(cls) -> "ProtocolSettings":
@@ -154,11 +186,21 @@ def push_schedule(max_n: float = PUSH_MAX_N) -> list[tuple[float, float]]:
     return levels
 
 
-def push_scenario(direction: tuple[float, float], max_n: float = PUSH_MAX_N) -> tuple[str, ...]:
-    """Continuous pushes, each replacing the previous one (the bridge holds one push)."""
+def push_scenario(direction: tuple[float, float], max_n: float = PUSH_MAX_N,
+                  delay_s: float = 0.0) -> tuple[str, ...]:
+    """Continuous pushes, each replacing the previous one (the bridge holds one push),
+    every start ``delay_s`` later than the schedule (the onset's gait phase)."""
     dx, dy = direction
-    return tuple(f"push:fx={dx * f:g},fy={dy * f:g},t={t:g},frame={PUSH_FRAME}"
+    return tuple(f"push:fx={dx * f:g},fy={dy * f:g},t={t + delay_s:g},frame={PUSH_FRAME}"
                  for t, f in push_schedule(max_n))
+
+
+def _friction_item(draws: TrialDraws) -> tuple[str, ...]:
+    return () if draws.friction is None else (f"friction:mu={draws.friction:g}",)
+
+
+def _draws(cfg: "ProtocolSettings", seed: int) -> TrialDraws:
+    return trial_draws(seed) if cfg.randomize else NO_DRAWS
 
 
 def push_levels(spec: TrialSpec) -> list[tuple[float, float, float]]:
@@ -222,16 +264,23 @@ def direction_label(direction: tuple[float, float]) -> str:
 
 
 def tracking(controllers, trials: int, seed: int, cfg: ProtocolSettings = PAPER) -> list[Chain]:
-    return [[[TrialSpec("tracking", c, "flat", None, k, _trial_seed(seed, k), TRACKING_COMMAND,
-                        cfg.tracking_duration_s, ("flat",))]]
-            for c in controllers for k in range(trials)]
+    return [[[TrialSpec("tracking", c, "flat", None, k, s, TRACKING_COMMAND, cfg.tracking_duration_s,
+                        ("flat", *_friction_item(_draws(cfg, s))))]]
+            for c in controllers for k in range(trials) for s in [_trial_seed(seed, k)]]
 
 
 def push(controllers, trials: int, seed: int, cfg: ProtocolSettings = PAPER) -> list[Chain]:
-    duration = push_schedule(cfg.push_max_n)[-1][0] + PUSH_INTERVAL_S
-    return [[[TrialSpec("push", c, direction_label(d), None, k, _trial_seed(seed, k),
-                        TRACKING_COMMAND, duration, push_scenario(d, cfg.push_max_n))]]
-            for d in cfg.push_directions for c in controllers for k in range(trials)]
+    chains = []
+    for d in cfg.push_directions:
+        for c in controllers:
+            for k in range(trials):
+                s = _trial_seed(seed, k)
+                draws = _draws(cfg, s)
+                duration = push_schedule(cfg.push_max_n)[-1][0] + PUSH_INTERVAL_S + draws.push_delay_s
+                scenario = (*_friction_item(draws), *push_scenario(d, cfg.push_max_n, draws.push_delay_s))
+                chains.append([[TrialSpec("push", c, direction_label(d), None, k, s, TRACKING_COMMAND,
+                                          duration, scenario)]])
+    return chains
 
 
 def terrain(controllers, trials: int, seed: int, cfg: ProtocolSettings = PAPER) -> list[Chain]:
@@ -240,20 +289,27 @@ def terrain(controllers, trials: int, seed: int, cfg: ProtocolSettings = PAPER) 
     for c in controllers:
         for k in range(trials):
             s = _trial_seed(seed, k)
+            mu = _friction_item(_draws(cfg, s))
             chains.append([[TrialSpec("terrain", c, "uneven", h, k, s, TRACKING_COMMAND, duration,
-                                      (f"uneven:h={h:g},seed={s}",))] for h in cfg.uneven_heights_m])
+                                      (f"uneven:h={h:g},seed={s}", *mu))] for h in cfg.uneven_heights_m])
             chains.append([[TrialSpec("terrain", c, "slope", d, k, s, TRACKING_COMMAND, duration,
-                                      (f"slope:deg={d:g}",))] for d in cfg.slopes_deg])
+                                      (f"slope:deg={d:g}", *mu))] for d in cfg.slopes_deg])
     return chains
 
 
 def _payload(experiment: str, offset_y: float, controllers, trials: int, seed: int,
              cfg: ProtocolSettings) -> list[Chain]:
     duration = LOCOMOTION_START_S + cfg.level_duration_s
-    return [[[TrialSpec(experiment, c, "payload", kg, k, _trial_seed(seed, k), PAYLOAD_COMMAND,
-                        duration, (f"payload:kg={kg:g},y={offset_y:g},t={LOCOMOTION_START_S:g}",))
-              for k in range(trials)] for kg in cfg.payloads_kg]
-            for c in controllers]
+
+    def spec(c: str, kg: float, k: int) -> TrialSpec:
+        s = _trial_seed(seed, k)
+        draws = _draws(cfg, s)
+        x, y = draws.payload_offset_xy_m[0], offset_y + draws.payload_offset_xy_m[1]
+        return TrialSpec(experiment, c, "payload", kg, k, s, PAYLOAD_COMMAND, duration,
+                         (f"payload:kg={kg:g},x={x:g},y={y:g},t={LOCOMOTION_START_S:g}",
+                          *_friction_item(draws)))
+
+    return [[[spec(c, kg, k) for k in range(trials)] for kg in cfg.payloads_kg] for c in controllers]
 
 
 def payload(controllers, trials: int, seed: int, cfg: ProtocolSettings = PAPER) -> list[Chain]:
