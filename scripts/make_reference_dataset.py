@@ -1,23 +1,27 @@
 #!/usr/bin/env python3
 """Generate the CCMPC reference dataset over the paper's command grid.
 
-One gait cycle per command (vx in [-0.5, 1], vy in [-0.5, 0.5], wz in [-1, 1],
-step 0.1: 3696 commands x 20 steps) rolled out on the single-rigid-body model
-from the desired state; schema in ``ccmpc_node/dataset.py``.  The robot's mass
+One periodic gait cycle per command (vx in [-0.5, 1], vy in [-0.5, 0.5], wz in
+[-1, 1], step 0.1: 3696 commands x 20 steps), rolled out on the single-rigid-body
+model from the desired state after one warm-up cycle; schema in
+``ccmpc_node/dataset.py``.  The robot's mass
 and inertia come from the pinocchio model of the packaged MJCF.
 
 Usage (from the repository root)::
 
     python scripts/make_reference_dataset.py [--out data/reference_dataset.npz]
-        [--nominal] [--config ccmpc.yaml] [--step 0.1] [--no-progress]
+        [--nominal] [--config ccmpc.yaml] [--step 0.1] [--workers N]
+        [--warmup-cycles 1] [--no-progress]
 
-Prints the output path, size, sha256 and the generation time.
+Prints the output path, size, sha256, the generation time and how periodic the
+cycles are (mean velocity against the command).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -38,7 +42,8 @@ from go2_common.config import load_config  # noqa: E402
 
 from ccmpc_node.config import CcmpcConfig  # noqa: E402
 from ccmpc_node.controller import CcmpcController  # noqa: E402
-from ccmpc_node.dataset import command_grid, dataset_meta, generate_reference_dataset, save_dataset  # noqa: E402
+from ccmpc_node.dataset import (WARMUP_CYCLES, command_grid, dataset_meta,  # noqa: E402
+                                generate_reference_dataset, periodicity_report, save_dataset)
 
 
 def main() -> int:
@@ -47,6 +52,10 @@ def main() -> int:
     ap.add_argument("--config", help="ros__parameters YAML of the CCMPC node (default: built-in defaults)")
     ap.add_argument("--nominal", action="store_true", help="nominal MPC instead of chance-constrained")
     ap.add_argument("--step", type=float, default=0.1, help="grid step (default 0.1)")
+    ap.add_argument("--workers", type=int, default=os.cpu_count() or 1,
+                    help="processes rolling out the commands (default: one per CPU)")
+    ap.add_argument("--warmup-cycles", type=int, default=WARMUP_CYCLES,
+                    help=f"gait cycles dropped before the stored one (default {WARMUP_CYCLES})")
     ap.add_argument("--no-progress", action="store_true")
     args = ap.parse_args()
 
@@ -57,11 +66,16 @@ def main() -> int:
     lim = cfg.command_limits
     gx, gy, gw, cmds = command_grid(lim.vx, lim.vy, lim.wz, args.step)
     t0 = time.time()
-    data = generate_reference_dataset(ctrl, cmds, (gx, gy, gw), progress=not args.no_progress)
+    if args.workers < 1 or args.warmup_cycles < 0:
+        ap.error("--workers must be >= 1 and --warmup-cycles >= 0")
+    data = generate_reference_dataset(ctrl, cmds, (gx, gy, gw), progress=not args.no_progress,
+                                      warmup_cycles=args.warmup_cycles, workers=args.workers)
     elapsed = time.time() - t0
     fallbacks = int((data["status"] >= 2).sum())
+    periodicity = periodicity_report(data)
     # (No timing in the stored meta: the file is a pure function of code + config.)
-    meta = dataset_meta(ctrl, grid_step=args.step, fallback_steps=fallbacks)
+    meta = dataset_meta(ctrl, grid_step=args.step, fallback_steps=fallbacks,
+                        warmup_cycles=args.warmup_cycles, periodicity=periodicity)
     digest = save_dataset(args.out, data, meta)
     out = Path(args.out)
     print(json.dumps({
@@ -73,6 +87,7 @@ def main() -> int:
         "generation_time_s": round(elapsed, 1),
         "fallback_steps": fallbacks,
         "chance_constrained": cfg.chance.chance_constrained,
+        "periodicity": periodicity,
     }))
     return 0
 

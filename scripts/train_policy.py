@@ -46,6 +46,8 @@ def main() -> int:
     ap.add_argument("--dataset", default=str(ROOT / "data" / "reference_dataset.npz"),
                     help='reference dataset (.npz), or "synthetic" (smoke tests only)')
     ap.add_argument("--save-interval", type=int, default=50, help="checkpoint every N iterations")
+    ap.add_argument("--keep-checkpoints", type=int, default=0,
+                    help="keep only the newest N checkpoints in --out (default 0: all)")
     ap.add_argument("--steps-per-env", type=int, default=24, help="rollout length per iteration")
     ap.add_argument("--threads", type=int, default=2, help="rollout and torch threads")
     ap.add_argument("--no-install", action="store_true",
@@ -65,7 +67,8 @@ def main() -> int:
     ppo = PPOConfig(save_interval=args.save_interval, num_steps_per_env=args.steps_per_env)
     env = EnvConfig(method=args.method, num_envs=args.envs, seed=args.seed, nthread=args.threads)
     cfg = TrainConfig(method=args.method, iterations=args.iterations, num_envs=args.envs, seed=args.seed,
-                      out_dir=args.out, dataset=args.dataset, torch_threads=args.threads, ppo=ppo, env=env)
+                      out_dir=args.out, dataset=args.dataset, torch_threads=args.threads, ppo=ppo, env=env,
+                      keep_checkpoints=args.keep_checkpoints)
     result = train(cfg, resume=args.resume, install=not args.no_install)
     summary = {k: (str(v) if isinstance(v, Path) else v) for k, v in dataclasses.asdict(result).items()
                if k != "rows"}

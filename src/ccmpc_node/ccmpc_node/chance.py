@@ -35,14 +35,12 @@ to the next.
 Feedback gain (``ChanceConfig.feedback_gain``), in the yaw frame for the
 nominal footprint, cached:
 
-* ``"dare"`` (default, as the reference implementation): per step, the
-  stationary LQR gain of ``y+ = y + B u`` for that step's contact pattern, i.e.
-  the fixed point of the Riccati recursion (``dare_gain``).  With two stance
-  feet the moment about the support diagonal is not controllable, so the
-  algebraic equation has no stabilising solution; the recursion is iterated
-  until the *gain* stops changing (the uncontrollable direction only grows ``S``
-  along itself, where ``B^T`` does not see it), as the reference code's
-  structure-preserving doubling does.
+* ``"dare"`` (as the reference implementation): one stationary LQR gain of
+  ``y+ = y + B u`` for the whole horizon, with ``B`` the input matrix of *all
+  four* feet (the reference code takes the velocity rows of its discretised
+  ``B``, which carries every foot whatever the contact plan; contacts enter only
+  through the bounds), by ``dare_gain``.  The feedback is thus spread over four
+  feet, and the margins apply to the stance feet's rows only.
 * ``"finite_horizon"``: a time-varying gain over the horizon's contact
   sequence (backward recursion from ``S_N = Q_lqr``).
 
@@ -202,7 +200,7 @@ class ChanceTightener:
         self.R_lqr = cfg.lqr_force_weight * np.eye(3 * NUM_LEGS)
         self.max_tightening = float(cfg.max_tightening)
         self._cache: dict[bytes, np.ndarray] = {}
-        self._pattern_gains: dict[bytes, np.ndarray] = {}
+        self._stationary_gain: np.ndarray | None = None
         self._cache_size = int(cache_size)
         # Nominal yaw-frame input matrix of the velocity sub-model (all feet in stance).
         B = np.zeros((SUB_DIM, 3 * NUM_LEGS))
@@ -234,7 +232,7 @@ class ChanceTightener:
             mask = np.repeat(contact_seq.astype(float), 3, axis=1)  # (N, 12)
             B = self._B_nominal[None, :, :] * mask[:, None, :]
             if self.cfg.feedback_gain == "dare":
-                K = np.stack([self._pattern_gain(step, Bk) for step, Bk in zip(contact_seq, B)])
+                K = np.broadcast_to(self._dare_gain(), (contact_seq.shape[0],) + self._dare_gain().shape)
             else:
                 K = finite_horizon_lqr(B, self.Q_lqr, self.R_lqr)
             if len(self._cache) >= self._cache_size:
@@ -242,14 +240,11 @@ class ChanceTightener:
             self._cache[key] = K
         return K
 
-    def _pattern_gain(self, contact: np.ndarray, B: np.ndarray) -> np.ndarray:
-        """DARE gain (12, 6) of one contact pattern (4,), cached (16 patterns at most)."""
-        key = np.ascontiguousarray(contact, dtype=bool).tobytes()
-        K = self._pattern_gains.get(key)
-        if K is None:
-            K = dare_gain(B, self.Q_lqr, self.R_lqr)
-            self._pattern_gains[key] = K
-        return K
+    def _dare_gain(self) -> np.ndarray:
+        """The DARE gain (12, 6) of the nominal four-foot input matrix (computed once)."""
+        if self._stationary_gain is None:
+            self._stationary_gain = dare_gain(self._B_nominal, self.Q_lqr, self.R_lqr)
+        return self._stationary_gain
 
     # ------------------------------------------------------------- tightening
     def process_noise(self, r_yaw: np.ndarray, u_yaw: np.ndarray, Bw_yaw: np.ndarray | None = None) -> np.ndarray:

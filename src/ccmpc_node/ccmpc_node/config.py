@@ -15,27 +15,28 @@ Units: SI (m, s, kg, N, rad).  Leg order everywhere: FR, FL, RR, RL
 
 Where the defaults come from
 ----------------------------
-* Gait, horizon, dt, swing apex: the paper (trot, 0.4 s cycle, duty 0.5, N = 10,
-  dt = 0.02 s to match the policy step, apex 0.08 m).
-* State weights: MIT Cheetah convex MPC (Di Carlo et al. 2018) re-tuned for the
-  Go2 on one-cycle roll-outs of the nonlinear SRBD over the command grid
-  (roll/pitch 2, omega_xy 0.1, v_xy 1.0); friction 0.6, f_max 150 N.
-* Chance constraints (Trivedi et al. 2025, RA-L): alpha = 0.95, maxima as
-  3 sigma, additive velocity errors (0.5, 0.2, 0.01) rad/s and m/s, inertia
-  (0.02, 0.06, 0.06) kg m^2; mass 5 kg and foot position 6 cm are ours;
-  finite-horizon LQR feedback gains.
+The paper uses "the code and parameters of CCMPC the same as in the original
+work" (Trivedi et al. 2025, RA-L; their reference implementation,
+``convex_mpc_controller/controller_configs.py``, trot).  The defaults are those
+values, except where the paper itself says otherwise or the robot differs:
 
-The paper says it uses "the code and parameters of CCMPC the same as in the
-original work".  Those values (the reference implementation's
-``controller_configs.py``, trot) are ``ORIGINAL_CCMPC_OVERRIDES``, also as
-``src/ccmpc_node/config/original_ccmpc.yaml``: ``Q = diag(0.2, 0.2, 0, 0, 0,
-500, 0.2, 0.2, 1, 20, 5, 1e-6, 0)``, ``R = 1e-6 I``, friction 0.4, fz <= 10 m g,
-mass error 15 kg, foot-position error 0.36 m, DARE gain with ``Q = diag(1e-6,
-1e-6, 1e-6, 10, 1e-6, 1e-6)``, ``R = 1e-3 I``.  They are not the default yet:
-transplanted to the Go2 at dt 0.02 s, their pyramid margins (28-49 N over the
-horizon at 0.5 m/s) exceed the friction room of a trot stance (mu m g / 2 =
-30 N), and the SRBD roll-out pitches to 34 deg within 2 s at 0.5 m/s (nominal,
-without the tightening: 4.6 deg).  See docs/ccmpc.md.
+* Gait, horizon, dt, swing apex: the paper (trot, 0.4 s cycle, duty 0.5, N = 10,
+  dt = 0.02 s to match the policy step, apex 0.08 m).  The original runs
+  dt = 0.025 s and a 0.364 s trot on a 12 kg Go1.
+* Cost: ``Q = diag(0.2, 0.2, 0, 0, 0, 500, 0.2, 0.2, 1, 20, 5, 1e-6, 0)``
+  (roll, pitch, yaw, x, y, z, wx, wy, wz, vx, vy, vz, g), ``R = 1e-6 I``.
+* Friction 0.4; ``fz`` in ``[0, 10 m g]`` (``f_max_weight_multiple``).
+* Chance constraints: alpha = 0.95, maxima as 3 sigma; inertia errors (0.02,
+  0.06, 0.06) kg m^2, mass 15 kg, foot position 0.36 m per axis, additive
+  velocity errors (0.5, 0.2, 0.01) rad/s and m/s; the feedback gain is the DARE
+  gain of the four-foot velocity sub-model with ``Q = diag(1e-6, 1e-6, 1e-6,
+  10, 1e-6, 1e-6)``, ``R = 1e-3 I`` (``chance.ChanceTightener``).
+* Desired height 0.30 m: the Go2's (the original's 0.32 m is the Go1's).
+
+``V1_TUNED_OVERRIDES`` (``src/ccmpc_node/config/ablations/v1_tuned.yaml``) are
+the values this project used before: MIT Cheetah weights re-tuned for the Go2,
+friction 0.6, f_max 150 N, 5 kg / 6 cm errors, finite-horizon LQR gains per
+contact plan.  docs/ccmpc.md compares the two.
 """
 
 from __future__ import annotations
@@ -156,26 +157,27 @@ class MpcConfig:
     dt: float = 0.02
     #: Desired height of the base origin above the ground, m.
     desired_height: float = 0.30
-    #: Diagonal of Q: roll, pitch, yaw, x, y, z, wx, wy, wz, vx, vy, vz, g_state.
+    #: Diagonal of Q: roll, pitch, yaw, x, y, z, wx, wy, wz, vx, vy, vz, g_state
+    #: (the original CCMPC's trot weights).
     state_weights: tuple[float, ...] = (
-        2.0, 2.0, 10.0,
-        2.0, 2.0, 50.0,
-        0.1, 0.1, 0.3,
-        1.0, 1.0, 0.2,
+        0.2, 0.2, 0.0,
+        0.0, 0.0, 500.0,
+        0.2, 0.2, 1.0,
+        20.0, 5.0, 1e-6,
         0.0,
     )
     #: R = force_weight * I (per N^2).
-    force_weight: float = 1e-5
+    force_weight: float = 1e-6
     #: Force cost ``|u - u_ref|^2_R``: "static" (``u_ref`` = m g / n_stance on each
     #: stance foot's fz; removes the finite-horizon bias that otherwise plans to
     #: "drop" the robot at the horizon end) or "zero" (the paper's ``|u|^2_R``).
     force_reference: Literal["static", "zero"] = "static"
     #: Friction-pyramid coefficient (|fx|, |fy| <= mu fz).
-    friction_coefficient: float = 0.6
+    friction_coefficient: float = 0.4
     #: Normal-force lower bound of a stance foot, N.
     f_min: float = 0.0
     #: Normal-force upper bound of a stance foot, N; 0 = ``f_max_weight_multiple`` m g.
-    f_max: float = 150.0
+    f_max: float = 0.0
     #: Upper bound as a multiple of the robot's weight when ``f_max`` is 0 (the
     #: original's ``fz_max_scale``).
     f_max_weight_multiple: float = 10.0
@@ -241,9 +243,9 @@ class ChanceConfig:
     #: Max error of the body-frame diagonal inertia, kg m^2 (Trivedi et al. reference code).
     max_inertia_error: tuple[float, float, float] = (0.02, 0.06, 0.06)
     #: Max mass error (unknown payload), kg (the original's max_additional_mass).
-    max_mass_error: float = 5.0
-    #: Max foot position error x, y, z, m (foot placement / terrain height).
-    max_foot_position_error: tuple[float, float, float] = (0.06, 0.06, 0.06)
+    max_mass_error: float = 15.0
+    #: Max foot position error x, y, z, m (the original's obstacle height, 36 cm).
+    max_foot_position_error: tuple[float, float, float] = (0.36, 0.36, 0.36)
     #: Max additive angular-velocity error per MPC step, rad/s (Trivedi et al.).
     max_angular_velocity_error: tuple[float, float, float] = (0.5, 0.2, 0.01)
     #: Max additive linear-velocity error per MPC step, m/s (Trivedi et al.).
@@ -251,14 +253,15 @@ class ChanceConfig:
     #: Feedback gain of the covariance propagation: "dare" (the original: the
     #: stationary LQR gain of the velocity sub-model per contact pattern) or
     #: "finite_horizon" (time-varying Riccati recursion over the horizon).
-    feedback_gain: Literal["dare", "finite_horizon"] = "finite_horizon"
+    feedback_gain: Literal["dare", "finite_horizon"] = "dare"
     #: LQR state weights of the covariance feedback gain: wx, wy, wz, vx, vy, vz.
-    lqr_state_weights: tuple[float, float, float, float, float, float] = (1.0, 1.0, 1.0, 10.0, 10.0, 10.0)
+    lqr_state_weights: tuple[float, float, float, float, float, float] = (1e-6, 1e-6, 1e-6, 10.0, 1e-6, 1e-6)
     #: LQR force weight (per N^2).
-    lqr_force_weight: float = 1e-2
+    lqr_force_weight: float = 1e-3
     #: Upper bound of any single tightening, N (keeps the tightened problem
-    #: feasible: the pyramid needs ``mu fz >= t`` with ``fz <= f_max``).
-    max_tightening: float = 30.0
+    #: feasible: the pyramid needs ``mu fz >= t`` with ``fz <= f_max``).  The
+    #: original has none; its margins on the Go2 reach ~30 N, so this rarely binds.
+    max_tightening: float = 60.0
     #: Start the propagation at ``Sigma_0 = Sigma_w`` (the state estimate's own
     #: uncertainty) instead of 0, so that the applied first-step forces are
     #: tightened too.  Off by default: Trivedi et al.'s reference implementation
@@ -414,24 +417,22 @@ class CcmpcConfig:
         _check(_finite(self.fallback_max_age) and self.fallback_max_age >= 0.0, "fallback_max_age must be >= 0")
 
 
-#: The original CCMPC's trot parameters (Trivedi et al. 2025, reference
-#: implementation), as nested overrides of the defaults (``config_from_dict``
-#: layout); the module docstring says why they are not the default yet.
-ORIGINAL_CCMPC_OVERRIDES: dict[str, Any] = {
+#: This project's CCMPC values before it took the original's (a named ablation), as
+#: nested overrides of the defaults (``config_from_dict`` layout).
+V1_TUNED_OVERRIDES: dict[str, Any] = {
     "mpc": {
-        "state_weights": [0.2, 0.2, 0.0, 0.0, 0.0, 500.0, 0.2, 0.2, 1.0, 20.0, 5.0, 1e-6, 0.0],
-        "force_weight": 1e-6,
-        "friction_coefficient": 0.4,
-        "f_max": 0.0,
-        "f_max_weight_multiple": 10.0,
+        "state_weights": [2.0, 2.0, 10.0, 2.0, 2.0, 50.0, 0.1, 0.1, 0.3, 1.0, 1.0, 0.2, 0.0],
+        "force_weight": 1e-5,
+        "friction_coefficient": 0.6,
+        "f_max": 150.0,
     },
     "chance": {
-        "max_mass_error": 15.0,
-        "max_foot_position_error": [0.36, 0.36, 0.36],
-        "feedback_gain": "dare",
-        "lqr_state_weights": [1e-6, 1e-6, 1e-6, 10.0, 1e-6, 1e-6],
-        "lqr_force_weight": 1e-3,
-        "max_tightening": 60.0,
+        "max_mass_error": 5.0,
+        "max_foot_position_error": [0.06, 0.06, 0.06],
+        "feedback_gain": "finite_horizon",
+        "lqr_state_weights": [1.0, 1.0, 1.0, 10.0, 10.0, 10.0],
+        "lqr_force_weight": 1e-2,
+        "max_tightening": 30.0,
     },
 }
 

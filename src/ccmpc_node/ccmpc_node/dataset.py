@@ -1,16 +1,22 @@
 """Offline reference dataset of the CCMPC over the command grid, and its loader.
 
 For every command of the grid (paper: vx in [-0.5, 1], vy in [-0.5, 0.5], wz in
-[-1, 1], step 0.1: 16 x 11 x 21 = 3696 commands) one gait cycle (0.4 s = 20 MPC
-steps of 0.02 s) is rolled out in closed loop on the nonlinear single-rigid-body
+[-1, 1], step 0.1: 16 x 11 x 21 = 3696 commands) gait cycles (0.4 s = 20 MPC
+steps of 0.02 s) are rolled out in closed loop on the nonlinear single-rigid-body
 model (``rollout.SrbdRollout``): the robot starts at exactly the desired state
 (base at (0, 0, desired height), zero roll/pitch/yaw, base velocity = the
 command, yaw rate = wz, feet under the nominal foot points), the controller
 runs at the MPC rate (one call per 0.02 s step), its first-step GRFs are held
-over the step.  Step ``k`` is stored at gait time ``t_k = k dt`` (the gait is a
-pure function of time, so the data line up with ``t mod cycle_time`` online).
+over the step.  The first ``warmup_cycles`` cycles are dropped: the first cycle
+from the desired state is a transient (at 0.5 m/s its mean velocity is
+(0.512, 0.056) m/s), the ones after it repeat (within 1 % of the command).  The
+stored cycle is re-expressed in the frame of its own start (base at (0, 0, z),
+yaw 0), and step ``k`` is stored at gait time ``t_k = k dt`` (the gait is a pure
+function of time with period ``cycle_time``, so the data line up with
+``t mod cycle_time`` online).  ``cycle_mean_velocity`` records how well each
+stored cycle tracks its command.
 
-Schema (``SCHEMA_VERSION`` 1; also stored in the file as the JSON string
+Schema (``SCHEMA_VERSION`` 2; also stored in the file as the JSON string
 ``schema``).  ``C`` commands, ``S`` steps per cycle; float32 unless noted;
 world frame = the roll-out's start frame (x forward at t = 0, z up); body frame
 = the base frame (x forward, y left, z up); leg order FR, FL, RR, RL; joints in
@@ -35,6 +41,8 @@ Unitree motor order::
     base_ang_vel_world  (C, S, 3)   angular velocity, world, rad/s
     base_ang_vel_body   (C, S, 3)   same in the body frame, rad/s
     status              (C, S) int8 ``controller.MpcStatus`` of each step
+    cycle_mean_velocity (C, 3) float64  mean body vx, vy (m/s) and wz (rad/s) over
+                        the stored cycle
     schema, meta        () str      JSON: this schema; generator settings
                                     (config, robot mass, chance-constrained ...)
 
@@ -63,7 +71,9 @@ from .controller import CcmpcController, MpcOutputData
 from .errors import DatasetError
 from .rollout import SrbdRollout
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
+#: Gait cycles rolled out and dropped before the stored one (see the module docstring).
+WARMUP_CYCLES = 1
 
 #: Per-step arrays: name -> (trailing shape, dtype).
 STEP_FIELDS: dict[str, tuple[tuple[int, ...], str]] = {
@@ -96,6 +106,7 @@ SCHEMA: dict[str, Any] = {
         "time": "(S,) float64 s",
         "dt": "() float64 s",
         "cycle_time": "() float64 s",
+        "cycle_mean_velocity": "(C, 3) float64 mean body vx, vy [m/s], wz [rad/s] of the stored cycle",
     },
     "per_step": {name: f"(C, S{''.join(', ' + str(d) for d in shape)}) {dtype}" for name, (shape, dtype) in
                  STEP_FIELDS.items()},
@@ -165,17 +176,33 @@ def _progress(total: int, enabled: bool) -> Callable[[int], None]:
         return update
 
 
-def rollout_cycle(controller: CcmpcController, command: np.ndarray, steps: int, substeps: int = 10
+def rollout_cycle(controller: CcmpcController, command: np.ndarray, steps: int, substeps: int = 10,
+                  warmup_cycles: int = WARMUP_CYCLES
                   ) -> list[tuple[MpcOutputData, np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
-    """One cycle from the desired state: per step (output, base pos, R, lin vel, ang vel)."""
+    """The cycle after ``warmup_cycles`` cycles from the desired state, in the frame of
+    its start (position (0, 0, z), yaw 0): per step (output, base pos, R, lin vel, ang
+    vel).  The output's world-frame fields (GRFs, foot positions, base reference) are
+    re-expressed the same way."""
     controller.reset()
     ro = SrbdRollout(controller, np.asarray(command, dtype=float), substeps=substeps)
     dt = controller.dt
+    for _ in range(warmup_cycles * steps):
+        ro.advance(ro.control(), dt)
+    origin = ro.state.position.copy()
+    yaw0 = math.atan2(ro.state.R[1, 0], ro.state.R[0, 0])
+    c, s_ = math.cos(yaw0), math.sin(yaw0)
+    Rz_T = np.array([[c, s_, 0.0], [-s_, c, 0.0], [0.0, 0.0, 1.0]])  # world -> cycle frame
+    shift = np.array([origin[0], origin[1], 0.0])
     rows = []
     for _ in range(steps):
         s = ro.state
         out = ro.control()
-        rows.append((out, s.position.copy(), s.R.copy(), s.lin_vel.copy(), s.ang_vel.copy()))
+        local = dataclasses.replace(
+            out,
+            grf_world=out.grf_world @ Rz_T.T,
+            foot_position_ref=(out.foot_position_ref - shift) @ Rz_T.T,
+        )
+        rows.append((local, Rz_T @ (s.position - shift), Rz_T @ s.R, Rz_T @ s.lin_vel, Rz_T @ s.ang_vel))
         ro.advance(out, dt)
     return rows
 
@@ -185,6 +212,8 @@ def generate_reference_dataset(
     commands: np.ndarray | None = None,
     grid: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
     progress: bool = True,
+    warmup_cycles: int = WARMUP_CYCLES,
+    workers: int = 1,
 ) -> dict[str, np.ndarray]:
     """Roll out one gait cycle per command (see the module docstring).
 
@@ -194,6 +223,9 @@ def generate_reference_dataset(
         grid: the grid axes matching ``commands`` (stored for the lookup); must be
             given with ``commands``.
         progress: show a progress bar on stderr.
+        warmup_cycles: cycles rolled out and dropped before the stored one.
+        workers: processes (> 1: each builds ``CcmpcController.from_model(controller.cfg)``,
+            i.e. the packaged robot model, whatever ``controller``'s robot is).
 
     Returns:
         The arrays of the schema (without ``schema``/``meta``).
@@ -214,29 +246,14 @@ def generate_reference_dataset(
     if abs(steps * dt - cycle) > 1e-9:
         raise ValueError("the gait cycle must be a whole number of MPC steps")
     C = commands.shape[0]
-    data: dict[str, np.ndarray] = {
-        name: np.zeros((C, steps) + shape, dtype=dtype) for name, (shape, dtype) in STEP_FIELDS.items()
-    }
     update = _progress(C, progress)
-    for c in range(C):
-        for k, (out, pos, R, v, w) in enumerate(rollout_cycle(controller, commands[c], steps)):
-            data["tau_ff"][c, k] = out.tau_ff
-            data["grf"][c, k] = out.grf_world.reshape(12)
-            data["q_ref"][c, k] = out.q_ref
-            data["dq_ref"][c, k] = out.dq_ref
-            data["contact"][c, k] = out.contact
-            data["phase_time_left"][c, k] = out.phase_time_left
-            data["foot_pos_ref"][c, k] = out.foot_position_ref
-            data["base_pos"][c, k] = pos
-            rpy = np.array([math.atan2(R[2, 1], R[2, 2]), math.asin(max(-1.0, min(1.0, -R[2, 0]))),
-                            math.atan2(R[1, 0], R[0, 0])])
-            data["base_rpy"][c, k] = rpy
-            data["base_lin_vel_world"][c, k] = v
-            data["base_lin_vel_body"][c, k] = R.T @ v
-            data["base_ang_vel_world"][c, k] = w
-            data["base_ang_vel_body"][c, k] = R.T @ w
-            data["status"][c, k] = int(out.status)
-        update(1)
+    if workers > 1 and C > 1:
+        data = _parallel_cycles(controller.cfg, commands, steps, warmup_cycles, workers, update)
+    else:
+        data = _empty_cycles(C, steps)
+        for c in range(C):
+            _store_cycle(data, c, rollout_cycle(controller, commands[c], steps, warmup_cycles=warmup_cycles))
+            update(1)
     data.update(
         commands=commands,
         grid_vx=gx,
@@ -247,6 +264,82 @@ def generate_reference_dataset(
         cycle_time=np.float64(cycle),
     )
     return data
+
+
+def _empty_cycles(n: int, steps: int) -> dict[str, np.ndarray]:
+    data = {name: np.zeros((n, steps) + shape, dtype=dtype) for name, (shape, dtype) in STEP_FIELDS.items()}
+    data["cycle_mean_velocity"] = np.zeros((n, 3))
+    return data
+
+
+def _store_cycle(data: dict[str, np.ndarray], c: int, rows) -> None:
+    """Write one command's ``rollout_cycle`` rows into index ``c`` of the arrays."""
+    for k, (out, pos, R, v, w) in enumerate(rows):
+        data["tau_ff"][c, k] = out.tau_ff
+        data["grf"][c, k] = out.grf_world.reshape(12)
+        data["q_ref"][c, k] = out.q_ref
+        data["dq_ref"][c, k] = out.dq_ref
+        data["contact"][c, k] = out.contact
+        data["phase_time_left"][c, k] = out.phase_time_left
+        data["foot_pos_ref"][c, k] = out.foot_position_ref
+        data["base_pos"][c, k] = pos
+        data["base_rpy"][c, k] = [math.atan2(R[2, 1], R[2, 2]), math.asin(max(-1.0, min(1.0, -R[2, 0]))),
+                                  math.atan2(R[1, 0], R[0, 0])]
+        data["base_lin_vel_world"][c, k] = v
+        data["base_lin_vel_body"][c, k] = R.T @ v
+        data["base_ang_vel_world"][c, k] = w
+        data["base_ang_vel_body"][c, k] = R.T @ w
+        data["status"][c, k] = int(out.status)
+    data["cycle_mean_velocity"][c] = [data["base_lin_vel_body"][c, :, 0].mean(),
+                                      data["base_lin_vel_body"][c, :, 1].mean(),
+                                      data["base_ang_vel_world"][c, :, 2].mean()]
+
+
+_WORKER_CONTROLLER: CcmpcController | None = None
+
+
+def _worker_init(cfg) -> None:
+    global _WORKER_CONTROLLER  # noqa: PLW0603  (one controller per worker process)
+    _WORKER_CONTROLLER = CcmpcController.from_model(cfg)
+
+
+def _worker_chunk(args) -> tuple[int, dict[str, np.ndarray]]:
+    start, commands, steps, warmup = args
+    data = _empty_cycles(len(commands), steps)
+    for c, command in enumerate(commands):
+        _store_cycle(data, c, rollout_cycle(_WORKER_CONTROLLER, command, steps, warmup_cycles=warmup))
+    return start, data
+
+
+def _parallel_cycles(cfg, commands: np.ndarray, steps: int, warmup: int, workers: int,
+                     update: Callable[[int], None], chunk: int = 24) -> dict[str, np.ndarray]:
+    """The cycles of ``commands`` on ``workers`` processes, each with its own controller
+    built by ``CcmpcController.from_model(cfg)`` (the packaged robot model)."""
+    import concurrent.futures  # noqa: PLC0415
+    import multiprocessing  # noqa: PLC0415
+
+    data = _empty_cycles(len(commands), steps)
+    jobs = [(i, commands[i:i + chunk], steps, warmup) for i in range(0, len(commands), chunk)]
+    with concurrent.futures.ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
+                                                initializer=_worker_init, initargs=(cfg,)) as pool:
+        for start, part in pool.map(_worker_chunk, jobs):
+            for name, array in part.items():
+                data[name][start:start + len(array)] = array
+            update(len(part["status"]))
+    return data
+
+
+def periodicity_report(data: dict[str, np.ndarray]) -> dict[str, float]:
+    """How well the stored cycles track their commands: the largest and the median
+    planar mean-velocity error relative to the command's planar speed (commands
+    below 0.1 m/s are taken as 0.1 m/s), and the largest yaw-rate error, rad/s."""
+    cmd = np.asarray(data["commands"], dtype=float)
+    mean = np.asarray(data["cycle_mean_velocity"], dtype=float)
+    speed = np.maximum(np.hypot(cmd[:, 0], cmd[:, 1]), 0.1)
+    rel = np.hypot(*(mean[:, :2] - cmd[:, :2]).T) / speed
+    return {"max_rel_velocity_error": float(rel.max()), "median_rel_velocity_error": float(np.median(rel)),
+            "share_within_1pct": float(np.mean(rel <= 0.01)),
+            "max_yaw_rate_error": float(np.abs(mean[:, 2] - cmd[:, 2]).max())}
 
 
 def dataset_meta(controller: CcmpcController, **extra: Any) -> dict[str, Any]:

@@ -28,11 +28,13 @@ from __future__ import annotations
 import numpy as np
 import rclpy
 from geometry_msgs.msg import Twist
+from std_msgs.msg import String
 
 from go2_common import conversions as cv
 from go2_common.fast_cdr import decode_estimated_state, encode_mpc_output
 from go2_common.kinematics import Go2Model
-from go2_common.ros_support import COMMAND_QOS, CONTROL_QOS, declare_config, run_tick_node
+from go2_common.heading import HeadingHold, LocomotionClock
+from go2_common.ros_support import COMMAND_QOS, CONTROL_QOS, STATUS_LOG_QOS, declare_config, run_tick_node
 from go2_common.tick_node import TickNode
 from go2_common.types import EstimatedStateData
 from go2_msgs.msg import EstimatedState, MpcOutput
@@ -55,6 +57,10 @@ class CcmpcNode(TickNode):
         self.create_decoded_subscription(EstimatedState, "/state_estimate", decode_estimated_state,
                                          self._on_estimate, CONTROL_QOS)
         self.create_subscription(Twist, "/cmd_vel", self._on_cmd_vel, COMMAND_QOS)
+        self.heading = HeadingHold(self.node_cfg.heading)
+        self.locomotion = LocomotionClock()
+        self.create_subscription(String, "/controller/status", lambda m: self.locomotion.on_status(m.data),
+                                 STATUS_LOG_QOS)
         self._estimates: dict[int, object] = {}
         self._last_solved = -1
         self._last_output: bytes | None = None  # the last /ccmpc/output, serialized
@@ -89,6 +95,7 @@ class CcmpcNode(TickNode):
         if tick < self._last_solved - 1000:  # the simulation restarted from tick 0
             self.get_logger().warn("ticks restarted; resetting the MPC")
             self.controller.reset()
+            self.heading.reset()
             self._last_solved = -1
             self._last_output = None
             self._estimates.clear()
@@ -122,8 +129,8 @@ class CcmpcNode(TickNode):
             ready = ready[-1:]
         for tick in ready:
             est = self._estimates.pop(tick)
-            out = self.controller.step(BaseState.from_estimate(est), est.joint_positions, self.command,
-                                       est.stamp)
+            command = self.heading.update(est.stamp, float(est.rpy[2]), self.command, self.locomotion(est.stamp))
+            out = self.controller.step(BaseState.from_estimate(est), est.joint_positions, command, est.stamp)
             self._last_solved = tick
             record = out.to_record(tick, est.stamp)
             record.solve_time_ms = 1e3 * out.cycle_time_s  # end-to-end: state in -> tau_ff out

@@ -11,7 +11,6 @@ fully decoded only every ``SAMPLE_EVERY_TICKS`` ticks (100 Hz; RMSEs over 100 Hz
 from __future__ import annotations
 
 import math
-import re
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist
@@ -23,6 +22,7 @@ from go2_common import conversions as cv
 from go2_common.constants import CONTROL_DT
 from go2_common.fast_cdr import (decode_estimated_state, decode_ground_truth, read_mpc_output_status,
                                  read_stamp)
+from go2_common.heading import LOCOMOTION_STATE, parse_controller_status, status_reason
 from go2_common.ros_support import COMMAND_QOS, LATCHED_QOS, STATUS_LOG_QOS, STREAM_QOS
 from go2_common.rotations import quaternion_to_rotation_matrix
 from go2_common.scenario import Scenario
@@ -31,8 +31,6 @@ from go2_common.types import MPC_STATUS_FALLBACK_PREVIOUS, MPC_STATUS_FALLBACK_S
 from go2_msgs.msg import EstimatedState, LowCmd, MpcOutput, PolicyAction
 from go2_bringup.summary import RunRecord
 
-#: /controller/status carries "STATE: reason"; this state means the gait controller runs.
-LOCOMOTION_STATE = "LOCOMOTION"
 #: Ground truth and estimates are decoded every this many ticks (2 ms each).
 SAMPLE_EVERY_TICKS = 5
 
@@ -169,31 +167,19 @@ class RunMonitor(TickNode):
 
     def _on_status(self, msg: String) -> None:
         state, t = parse_status(msg.data, self.last_sim_time)
-        reason = _STATUS_TIME.sub("", msg.data.partition(":")[2]).strip()  # the time is in t
+        reason = status_reason(msg.data)  # the time is in t
         self.record.controller_states.append((round(t, 4), state, reason))
         if state == LOCOMOTION_STATE and self.record.locomotion_start_s is None:
             self.record.locomotion_start_s = t
 
 
-_STATUS_TIME = re.compile(r"\(t=([-+0-9.eE]+) s\)\s*$")
-
-
 def parse_status(text: str, fallback_t: float) -> tuple[str, float]:
-    """(state, sim time) of a /controller/status text ``"STATE: reason (t=12.345 s)"``.
-
-    The estimator stamps each transition with the sim time of its tick; a status
-    without that stamp gets ``fallback_t`` (the monitor's newest ground-truth time,
-    which trails the transition by up to the monitor's lag)."""
-    state = text.partition(":")[0].strip()
-    match = _STATUS_TIME.search(text)
-    if match:
-        try:
-            t = float(match.group(1))
-            if math.isfinite(t):
-                return state, t
-        except ValueError:
-            pass
-    return state, fallback_t
+    """(state, sim time) of a /controller/status text ``"STATE: reason (t=12.345 s)"``
+    (``go2_common.heading.parse_controller_status``); a status without that stamp gets
+    ``fallback_t`` (the monitor's newest ground-truth time, which trails the transition
+    by up to the monitor's lag)."""
+    state, t = parse_controller_status(text)
+    return state, (fallback_t if t is None else t)
 
 
 def _number(text: str):

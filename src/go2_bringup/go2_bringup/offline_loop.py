@@ -1,7 +1,6 @@
 """The whole control stack in one process, without ROS: for tuning, studies and fast tests.
 
-Same parts and the same timing as the lockstep ROS pipeline (DESIGN.md,
-Timing): per tick k the bridge's simulator produces LowState k; the estimator
+Same parts and the same timing as the lockstep ROS pipeline: per tick k the bridge's simulator produces LowState k; the estimator
 + LLC (``ControlCore``) answers with the LowCmd of tick k using the MPC output
 of tick k - L (``TimingConfig.mpc_latency_ticks``); the CCMPC
 (``CcmpcController``) solves for tick k from the estimate and LowState of k.
@@ -20,6 +19,7 @@ import dataclasses
 import numpy as np
 
 from go2_common import constants as C
+from go2_common.heading import LOCOMOTION_STATE, HeadingConfig, HeadingHold
 from go2_common.kinematics import Go2Model
 from go2_common.rotations import quaternion_to_rotation_matrix
 from go2_common.scenario import Scenario, parse_scenario
@@ -40,6 +40,7 @@ class LoopResult:
     base_position: np.ndarray  #: (T, 3) ground truth, world
     base_velocity_body: np.ndarray  #: (T, 3) ground truth, body frame
     base_angular_velocity_body: np.ndarray  #: (T, 3)
+    base_yaw: np.ndarray  #: (T,) ground truth, rad
     estimate_velocity_world: np.ndarray  #: (T, 3) (NaN before the first estimate)
     estimate_position: np.ndarray  #: (T, 3) estimated base position, world (NaN before the first)
     truth_velocity_world: np.ndarray  #: (T, 3)
@@ -59,8 +60,9 @@ def _float32(state: LowStateData) -> LowStateData:
 
 def run_offline(duration_s: float, command=(0.5, 0.0, 0.0), scenario: str | Scenario = "flat",
                 ccmpc: CcmpcConfig | None = None, estimator: StateEstimatorConfig | None = None,
-                seed: int = 0) -> LoopResult:
-    """Run ``mpc_pd`` from lying for ``duration_s`` of sim time; return the series."""
+                seed: int = 0, heading: HeadingConfig | None = None) -> LoopResult:
+    """Run ``mpc_pd`` from lying for ``duration_s`` of sim time; return the series.
+    ``heading``: the MPC node's heading hold (default ``HeadingConfig()``, as the node)."""
     spec = scenario if isinstance(scenario, str) else None
     bridge_cfg = BridgeConfig(scenario=spec or "flat", seed=seed, initial_pose="lying")
     sim = Go2Simulator(simulator_config(bridge_cfg))
@@ -73,9 +75,10 @@ def run_offline(duration_s: float, command=(0.5, 0.0, 0.0), scenario: str | Scen
     core = ControlCore(est_cfg)
     mpc = CcmpcController.from_model(ccmpc or CcmpcConfig(), Go2Model())
     command = np.asarray(command, dtype=float)
+    hold = HeadingHold(heading or HeadingConfig())
 
     n = int(round(duration_s / C.CONTROL_DT))
-    out = {k: [] for k in ("t", "p", "vb", "wb", "ve", "pe", "vw", "tau")}
+    out = {k: [] for k in ("t", "p", "vb", "wb", "ve", "pe", "vw", "tau", "yaw")}
     latency = TimingConfig().mpc_latency_ticks
     states, fallbacks, pending_mpc, mpc_outputs = [], 0, None, {}
     for k in range(n):
@@ -94,20 +97,22 @@ def run_offline(duration_s: float, command=(0.5, 0.0, 0.0), scenario: str | Scen
         out["p"].append(pos)
         out["vb"].append(rot.T @ lin)
         out["wb"].append(ang)
+        out["yaw"].append(float(np.arctan2(rot[1, 0], rot[0, 0])))
         out["vw"].append(lin)
         out["ve"].append(est.linear_velocity_world if est is not None else np.full(3, np.nan))
         out["pe"].append(np.array(est.position) if est is not None else np.full(3, np.nan))
         out["tau"].append(np.zeros(12) if pending_mpc is None else np.asarray(pending_mpc.tau_ff))
         states.append(str(result.state))
         if est is not None:
-            mpc_out = mpc.step(BaseState.from_estimate(est), state.q, command, state.stamp)
+            held = hold.update(state.stamp, float(est.rpy[2]), command, states[-1] == LOCOMOTION_STATE)
+            mpc_out = mpc.step(BaseState.from_estimate(est), state.q, held, state.stamp)
             fallbacks += int(mpc_out.status.is_fallback)
             mpc_outputs[state.tick] = mpc_out.to_record(state.tick, state.stamp)
         sim.step_tick()
     start = next((out["t"][i] for i, s in enumerate(states) if s == "LOCOMOTION"), None)
     return LoopResult(t=np.array(out["t"]), base_position=np.array(out["p"]),
                       base_velocity_body=np.array(out["vb"]),
-                      base_angular_velocity_body=np.array(out["wb"]),
+                      base_angular_velocity_body=np.array(out["wb"]), base_yaw=np.array(out["yaw"]),
                       estimate_velocity_world=np.array(out["ve"]),
                       estimate_position=np.array(out["pe"]),
                       truth_velocity_world=np.array(out["vw"]), tau_ff=np.array(out["tau"]),

@@ -51,11 +51,13 @@ import numpy as np
 import rclpy
 import torch
 from geometry_msgs.msg import Twist
+from std_msgs.msg import String
 
 from go2_common import conversions as cv
 from go2_common.fast_cdr import (decode_lowstate, decode_mpc_output, encode_policy_action,
                                  read_lowstate_tick, read_mpc_output_tick)
-from go2_common.ros_support import COMMAND_QOS, CONTROL_QOS, declare_config, run_tick_node
+from go2_common.heading import HeadingHold, LocomotionClock, yaw_of_quaternion
+from go2_common.ros_support import COMMAND_QOS, CONTROL_QOS, STATUS_LOG_QOS, declare_config, run_tick_node
 from go2_common.tick_node import TickNode
 from go2_common.types import MpcOutputData, PolicyActionData
 from go2_msgs.msg import LowState, MpcOutput, PolicyAction
@@ -106,6 +108,10 @@ class PolicyNode(TickNode):
         self.create_decoded_subscription(MpcOutput, "/ccmpc/output", _peek_mpc_output, self._on_mpc,
                                          CONTROL_QOS, wakes=self.cfg.mode == "lockstep")
         self.create_subscription(Twist, "/cmd_vel", self._on_cmd_vel, COMMAND_QOS)
+        self.heading = HeadingHold(self.cfg.heading)
+        self.locomotion = LocomotionClock()
+        self.create_subscription(String, "/controller/status", lambda m: self.locomotion.on_status(m.data),
+                                 STATUS_LOG_QOS)
         self._mpc: dict[int, bytes] = {}  # serialized MpcOutput by tick (see _mpc_record)
         self._pending = None
         self._pending_since = 0.0
@@ -143,6 +149,7 @@ class PolicyNode(TickNode):
         if tick < self._last_tick - 1000:  # the simulation restarted from tick 0
             self.get_logger().warn("LowState ticks restarted; resetting the policy state")
             self.core.reset()
+            self.heading.reset()
             self._mpc.clear()
             self._pending = None
             self._last_tick = -1
@@ -207,7 +214,9 @@ class PolicyNode(TickNode):
         self._process(state, mpc)
 
     def _process(self, state, mpc: MpcOutputData | None) -> None:
-        result = self.core.step(state, mpc, self.command)
+        command = self.heading.update(state.stamp, yaw_of_quaternion(*state.quaternion), self.command,
+                                      self.locomotion(state.stamp))
+        result = self.core.step(state, mpc, command)
         if not result.ok:
             self.stats["fallbacks"] += 1
             self.get_logger().warn(f"tick {state.tick}: {result.reason}; publishing the last good action",

@@ -5,6 +5,8 @@ from __future__ import annotations
 import dataclasses
 from typing import Literal
 
+from go2_common.heading import HeadingConfig
+
 
 @dataclasses.dataclass
 class PolicyNodeConfig:
@@ -30,6 +32,8 @@ class PolicyNodeConfig:
     cmd_vel: tuple[float, float, float] = (0.0, 0.0, 0.0)
     #: Log the inference time statistics every this many wall seconds (0: never).
     timing_log_period_s: float = 10.0
+    #: Heading hold of the commanded yaw rate (go2_common.heading; the same rule as the MPC's).
+    heading: HeadingConfig = dataclasses.field(default_factory=HeadingConfig)
 
     def __post_init__(self) -> None:
         if self.policy_period_ticks < 1 or self.mpc_latency_ticks < 1:

@@ -107,6 +107,9 @@ class TrainConfig:
     #: Reference dataset file, or "synthetic" (tests / benchmarks only).
     dataset: str = str(DEFAULT_DATASET)
     torch_threads: int = 2
+    #: Keep only the newest this many ``model_<it>.pt`` files in ``out_dir`` (0: all), so
+    #: a long run's folder stays small enough to commit between sessions.
+    keep_checkpoints: int = 0
     ppo: PPOConfig = dataclasses.field(default_factory=PPOConfig)
     env: EnvConfig | None = None  # default: EnvConfig(method, num_envs, seed)
 
@@ -206,6 +209,16 @@ def latest_checkpoint(out_dir: Path) -> tuple[Path, int] | None:
     return best
 
 
+def prune_checkpoints(out_dir: Path, keep: int) -> list[Path]:
+    """Delete all but the newest ``keep`` ``model_<it>.pt`` of ``out_dir``; returns the deleted."""
+    found = sorted((int(m.group(1)), p) for p in Path(out_dir).glob("model_*.pt")
+                   if (m := re.fullmatch(r"model_(\d+)\.pt", p.name)))
+    doomed = [p for _, p in found[:-keep]] if keep > 0 else []
+    for p in doomed:
+        p.unlink(missing_ok=True)
+    return doomed
+
+
 def _read_rows(path: Path, up_to_iteration: int) -> list[dict]:
     if not path.is_file():
         return []
@@ -300,6 +313,8 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, install
         }
         rows.append(row)
         _write_rows(csv_path, rows)
+        if cfg.keep_checkpoints > 0:
+            prune_checkpoints(out, cfg.keep_checkpoints)
         if bar is not None:
             bar.update(1)
             bar.set_postfix(reward=f"{row['mean_reward']:.2f}", step_rew=f"{row['mean_step_reward']:.4f}",
@@ -325,6 +340,8 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, install
         if bar is not None:
             bar.close()
         env.close()
+        if cfg.keep_checkpoints > 0:  # the run's own final / interrupt save comes after the last log
+            prune_checkpoints(out, cfg.keep_checkpoints)
 
     total_iters = (state["completed"] + 1) if state["completed"] is not None else 0
     final_reward = float(rows[-1]["mean_reward"]) if rows else math.nan

@@ -175,43 +175,34 @@ def test_dare_gain_matches_scipy_where_the_dare_has_a_solution():
     np.testing.assert_allclose(dare_gain(B, Q, R), K_scipy, rtol=1e-5, atol=1e-8)
 
 
-def test_dare_gain_of_a_trot_stance_stabilises_what_it_can_reach():
-    """Two diagonal feet: the moment about their diagonal is out of reach (eigenvalue 1
-    of I - B K stays), every other mode is stable; no DARE solution exists here."""
-    from ccmpc_node.chance import dare_gain
-
-    feet = np.array([[0.19, -0.14, -0.3], [-0.19, 0.14, -0.3]])  # FR, RL
-    dt, mass, inertia_inv = 0.02, 15.0, np.diag(1.0 / np.array([0.1, 0.3, 0.3]))
-    B = np.zeros((6, 6))
-    for i, r in enumerate(feet):
-        B[0:3, 3 * i:3 * i + 3] = dt * inertia_inv @ np.array([[0, -r[2], r[1]], [r[2], 0, -r[0]], [-r[1], r[0], 0]])
-        B[3:6, 3 * i:3 * i + 3] = dt / mass * np.eye(3)
-    K = dare_gain(B, np.diag([1e-6, 1e-6, 1e-6, 10.0, 1e-6, 1e-6]), 1e-3 * np.eye(6))
-    moduli = np.sort(np.abs(np.linalg.eigvals(np.eye(6) - B @ K)))
-    assert moduli[-1] == pytest.approx(1.0, abs=1e-9)  # the unreachable moment
-    assert moduli[-2] < 1.0
-    assert np.linalg.matrix_rank(B) == 5
-
-
-def test_the_original_ccmpc_yaml_is_the_overrides_and_gives_its_margins():
-    """original_ccmpc.yaml == ORIGINAL_CCMPC_OVERRIDES; fz <= 10 m g; DARE margins of
-    tens of newtons (the reference implementation's scale), none at the first step."""
+def test_the_default_is_the_original_ccmpc_and_v1_tuned_yaml_is_its_ablation():
+    """v1_tuned.yaml == V1_TUNED_OVERRIDES; the default bounds fz by 10 m g (m from the
+    model); its DARE margins are tens of newtons (the reference implementation's
+    scale) on the planned steps and zero on the applied first step."""
     from pathlib import Path
 
     from go2_common.config import config_from_dict, load_ros_parameters, unflatten
-    from ccmpc_node.config import ORIGINAL_CCMPC_OVERRIDES, CcmpcConfig
+    from ccmpc_node.config import V1_TUNED_OVERRIDES, CcmpcConfig
     from ccmpc_node.controller import CcmpcController
     from ccmpc_node.rollout import SrbdRollout
 
-    yaml = Path(__file__).resolve().parents[3] / "src/ccmpc_node/config/original_ccmpc.yaml"
+    yaml = Path(__file__).resolve().parents[3] / "src/ccmpc_node/config/ablations/v1_tuned.yaml"
     params = load_ros_parameters(yaml, "ccmpc")
     nested = unflatten(params) if any("." in k for k in params) else params
-    assert nested == ORIGINAL_CCMPC_OVERRIDES
-    cfg = config_from_dict(CcmpcConfig, ORIGINAL_CCMPC_OVERRIDES)
-    controller = CcmpcController.from_model(cfg)
+    assert nested == V1_TUNED_OVERRIDES
+    assert config_from_dict(CcmpcConfig, V1_TUNED_OVERRIDES).mpc.f_max == 150.0
+    controller = CcmpcController.from_model(CcmpcConfig())
     assert controller.f_max == pytest.approx(10.0 * controller.mass * 9.81)
+    margins = []
+    original = controller.chance.tighten
+
+    def spy(*args, **kwargs):
+        margins.append(original(*args, **kwargs))
+        return margins[-1]
+
+    controller.chance.tighten = spy
     rollout = SrbdRollout(controller, np.array([0.5, 0.0, 0.0]), substeps=10)
-    for _ in range(3):
+    for _ in range(10):
         rollout.advance(rollout.control(), controller.dt)
-    sigma = controller.chance.last_sigma
-    assert np.all(sigma[0] == 0.0) and np.trace(sigma[-1]) > 0.0
+    t = np.array(margins).max(axis=0).max(axis=(1, 2))  # per horizon step
+    assert t[0] == 0.0 and 10.0 < t[-1] < 60.0

@@ -18,9 +18,12 @@ def test_defaults_match_the_design():
     assert cfg.gait.phase_offsets == (0.0, 0.5, 0.5, 0.0)
     assert cfg.footholds.swing_apex_height == 0.08
     assert cfg.chance.alpha == 0.95 and cfg.chance.sigma_multiplier == 3.0
-    # Max uncertainties taken as 3 sigma: payload 5 kg -> sigma 5/3 kg.
+    # Max uncertainties taken as 3 sigma (the original CCMPC): payload 15 kg -> sigma 5 kg,
+    # feet 0.36 m -> 0.12 m (variances 25 and 0.0144, as in its controller_configs.py).
     st = cfg.chance.sigma_theta_diag()
-    assert st.shape == (16,) and abs(st[3] - (5.0 / 3.0) ** 2) < 1e-12
+    assert st.shape == (16,) and abs(st[3] - 25.0) < 1e-12 and abs(st[4] - 0.0144) < 1e-12
+    assert cfg.mpc.friction_coefficient == 0.4 and cfg.mpc.force_weight == 1e-6
+    assert cfg.mpc.state_weights[:12] == (0.2, 0.2, 0.0, 0.0, 0.0, 500.0, 0.2, 0.2, 1.0, 20.0, 5.0, 1e-6)
     assert cfg.command_limits.vx == (-0.5, 1.0)
 
 

@@ -30,6 +30,10 @@ def test_standing_balance_and_lever_rule():
     robot = RobotParams(mass=15.0, inertia_body=np.diag([0.19, 0.5, 0.53]), com_offset_base=[com_x, 0.0, 0.0])
     cfg = CcmpcConfig()
     cfg.gait.stand_when_idle = True
+    # Nominal MPC: with the original CCMPC's margins every stance foot needs fz >= t / mu
+    # on the planned steps, which four feet cannot share at m g (docs/ccmpc.md); the
+    # default gait trots in place instead of standing.
+    cfg.chance.chance_constrained = False
     ctrl = CcmpcController(cfg, robot)
     ro = _rollout(ctrl, [0.0, 0.0, 0.0])
     # A few warm-started ticks (the very first, cold-started solve is only
@@ -73,7 +77,7 @@ def test_forces_satisfy_tightened_constraints_and_swing_is_zero(robot, chance):
             if c[leg]:
                 vals = G_rows @ f[leg]
                 assert np.all(vals >= out.tightening[0, leg] - 1e-9)
-                assert f[leg, 2] >= cfg.mpc.f_min - 1e-9 and f[leg, 2] <= cfg.mpc.f_max + 1e-9
+                assert f[leg, 2] >= cfg.mpc.f_min - 1e-9 and f[leg, 2] <= ctrl.f_max + 1e-9
             else:
                 assert np.all(f[leg] == 0.0)
                 assert np.all(out.tau_ff[3 * leg:3 * leg + 3] == 0.0)

@@ -16,6 +16,7 @@ from ccmpc_node.dataset import (
     command_grid,
     dataset_meta,
     generate_reference_dataset,
+    periodicity_report,
     grid_axis,
     save_dataset,
 )
@@ -57,11 +58,17 @@ def test_schema_and_shapes(small):
         for name, (shape, dtype) in STEP_FIELDS.items():
             assert f[name].shape == (6, 20) + shape and f[name].dtype == np.dtype(dtype)
     assert np.all(data["status"] <= 1)  # solved everywhere
-    # Step 0 starts at exactly the desired state of each command.
+    # The stored cycle follows one warm-up cycle: it starts in its own frame (origin,
+    # yaw 0), near the desired state, and its mean velocity is the command (periodic).
     for c, cmd in enumerate(cmds):
-        np.testing.assert_allclose(data["base_lin_vel_body"][c, 0], [cmd[0], cmd[1], 0.0], atol=1e-6)
-        np.testing.assert_allclose(data["base_ang_vel_body"][c, 0], [0.0, 0.0, cmd[2]], atol=1e-6)
-        np.testing.assert_allclose(data["base_pos"][c, 0], [0.0, 0.0, 0.30], atol=1e-6)
+        np.testing.assert_allclose(data["base_pos"][c, 0, :2], [0.0, 0.0], atol=1e-6)
+        assert abs(data["base_rpy"][c, 0, 2]) < 1e-6
+        assert abs(data["base_pos"][c, 0, 2] - 0.30) < 0.02
+        np.testing.assert_allclose(data["cycle_mean_velocity"][c], cmd, atol=0.01)
+        # One cycle later the state repeats (velocity of the next cycle's first step).
+        np.testing.assert_allclose(data["base_lin_vel_body"][c, 0, :2], cmd[:2], atol=0.1)
+    report = periodicity_report(data)
+    assert report["max_rel_velocity_error"] < 0.02 and report["max_yaw_rate_error"] < 0.02
     # Trot contact pattern and phase time left at step 0 and 5 (t = 0.1 s).
     np.testing.assert_array_equal(data["contact"][:, 0], [[1, 0, 0, 1]] * 6)
     np.testing.assert_allclose(data["phase_time_left"][:, 5], 0.1, atol=1e-6)
@@ -99,3 +106,12 @@ def test_save_is_deterministic(small, tmp_path):
     other = tmp_path / "again.npz"
     ds = ReferenceDataset.load(path)
     assert save_dataset(other, data, ds.meta) == sha256_file(path)
+
+
+def test_two_worker_processes_give_the_same_cycles():
+    ctrl = CcmpcController.from_model(CcmpcConfig())
+    gx, gy, gw, cmds = command_grid((0.0, 0.5), (0.0, 0.0), (0.0, 0.0), 0.5)  # 2 commands
+    serial = generate_reference_dataset(ctrl, cmds, (gx, gy, gw), progress=False)
+    parallel = generate_reference_dataset(ctrl, cmds, (gx, gy, gw), progress=False, workers=2)
+    for name in ("tau_ff", "q_ref", "base_pos", "cycle_mean_velocity", "status"):
+        np.testing.assert_allclose(parallel[name], serial[name], rtol=0, atol=1e-9)

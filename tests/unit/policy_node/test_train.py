@@ -92,3 +92,38 @@ def test_the_model_card_names_the_dataset_relative_to_the_repo():
     for method in ("ours", "baseline", "baseline_dr"):
         card = (REPO_ROOT / "src/policy_node/policies" / method / "MODEL_CARD.md").read_text()
         assert "| dataset | `data/reference_dataset.npz` |" in card
+
+
+def test_resume_restores_the_optimizer_and_goes_on_counting(tmp_path):
+    """Adam's step count in the checkpoints goes on across a resume (a fresh optimizer
+    would restart it), the iteration and env-step counts go on, and there is no
+    observation normaliser to restore (fixed observation scales: the actor has only
+    its MLP and action std, the checkpoint no normaliser state)."""
+    updates = 5 * 2  # learning epochs x mini-batches per iteration
+    train(_cfg(tmp_path, 2), progress=False, install=False)
+    out = tmp_path / "run"
+    first = torch.load(out / "model_1.pt", weights_only=False)
+    steps_first = {float(s["step"]) for s in first["optimizer_state_dict"]["state"].values()}
+    assert steps_first == {2.0 * updates}
+    resumed = train(_cfg(tmp_path, 4), resume=True, progress=False, install=False)
+    assert resumed.iterations == 4 and resumed.env_steps == 4 * 8 * 4
+    last = torch.load(out / "model_3.pt", weights_only=False)
+    assert last["iter"] == 3
+    assert {float(s["step"]) for s in last["optimizer_state_dict"]["state"].values()} == {4.0 * updates}
+    assert set(last) == {"actor_state_dict", "critic_state_dict", "optimizer_state_dict", "iter", "infos"}
+    assert not any("normal" in k for k in last["actor_state_dict"])
+
+
+def test_old_checkpoints_are_pruned_to_the_newest(tmp_path):
+    from policy_node.train import prune_checkpoints
+
+    for it in (0, 50, 100, 7):
+        (tmp_path / f"model_{it}.pt").write_bytes(b"x")
+    (tmp_path / "policy.pt").write_bytes(b"keep")
+    deleted = prune_checkpoints(tmp_path, keep=1)
+    assert sorted(p.name for p in deleted) == ["model_0.pt", "model_50.pt", "model_7.pt"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["model_100.pt", "policy.pt"]
+    cfg = _cfg(tmp_path / "t", 3)
+    cfg.keep_checkpoints = 1
+    train(cfg, progress=False, install=False)
+    assert [p.name for p in (tmp_path / "t" / "run").glob("model_*.pt")] == ["model_2.pt"]

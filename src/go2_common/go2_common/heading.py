@@ -1,0 +1,138 @@
+"""Heading hold: the yaw-rate command that keeps (or turns) the heading as commanded.
+
+A velocity command ``(vx, vy, wz)`` asks for a yaw *rate*; tracking a rate alone
+lets the heading drift (a robot told ``wz = 0`` walked 58 deg off its start line in
+17.5 s).  As legged_gym's heading command does, the heading target is integrated
+from the commanded rate, and the yaw rate passed on to the controllers is::
+
+    wz_eff = clip(wz + gain * wrap(yaw_target - yaw), wz_limits)
+    yaw_target(t) = yaw(t_0) + integral_{t_0}^{t} wz dt
+
+from ``t_0``, the first tick of locomotion (before it, ``wz_eff = wz`` and the
+target follows the measured yaw, so standing up never winds the target up).  The
+MPC node and the policy node each run one, from the same inputs (the sim time,
+the command, the measured yaw and the LLC's LOCOMOTION state), so that the MPC's
+reference and the policy's command observation agree.
+
+Units: rad, rad/s, s.  Yaw is the Z-Y-X yaw of the base in the world (odom) frame.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import re
+
+import numpy as np
+
+#: The LLC state of ``/controller/status`` in which the gait runs.
+LOCOMOTION_STATE = "LOCOMOTION"
+_STATUS_TIME = re.compile(r"\(t=([-+0-9.eE]+) s\)\s*$")
+
+
+def parse_controller_status(text: str) -> tuple[str, float | None]:
+    """(state, sim time or None) of a ``/controller/status`` text ``"STATE: reason (t=12.345 s)"``
+    (the estimator node stamps each transition with the sim time of its tick)."""
+    state = text.partition(":")[0].strip()
+    return state, _status_time(text)
+
+
+def status_reason(text: str) -> str:
+    """The reason of a ``/controller/status`` text, without its ``(t=.. s)`` stamp."""
+    return _STATUS_TIME.sub("", text.partition(":")[2]).strip()
+
+
+def _status_time(text: str) -> float | None:
+    match = _STATUS_TIME.search(text)
+    if match:
+        try:
+            t = float(match.group(1))
+        except ValueError:
+            t = math.nan
+        if math.isfinite(t):
+            return t
+    return None
+
+
+class LocomotionClock:
+    """Whether a tick at sim time ``t`` is in LOCOMOTION, from the ``/controller/status``
+    transitions seen so far (a transition without a stamp counts from the next tick)."""
+
+    def __init__(self) -> None:
+        self.since: float | None = None
+
+    def on_status(self, text: str) -> None:
+        state, t = parse_controller_status(text)
+        self.since = (t if t is not None else -math.inf) if state == LOCOMOTION_STATE else None
+
+    def __call__(self, t: float) -> bool:
+        return self.since is not None and t >= self.since - 1e-9
+
+
+@dataclasses.dataclass
+class HeadingConfig:
+    """Heading hold settings (``heading.*`` parameters of the MPC and policy nodes)."""
+
+    #: Hold the heading (False: pass the commanded yaw rate through unchanged).
+    enabled: bool = True
+    #: Yaw-rate correction per rad of heading error, 1/s (legged_gym's heading command: 0.5).
+    gain: float = 0.5
+    #: Largest correction added to the commanded rate, rad/s.
+    max_correction: float = 0.5
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.gain) and self.gain >= 0.0):
+            raise ValueError("heading.gain must be finite and >= 0")
+        if not (math.isfinite(self.max_correction) and self.max_correction >= 0.0):
+            raise ValueError("heading.max_correction must be finite and >= 0")
+
+
+def wrap_angle(angle: float) -> float:
+    """``angle`` wrapped to [-pi, pi), rad."""
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def yaw_of_quaternion(w: float, x: float, y: float, z: float) -> float:
+    """Z-Y-X yaw of a w-x-y-z unit quaternion, rad."""
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+class HeadingHold:
+    """Integrates the heading target and corrects the commanded yaw rate (see the module
+    docstring).  ``update`` is called once per control tick, in time order."""
+
+    def __init__(self, config: HeadingConfig | None = None) -> None:
+        self.config = config or HeadingConfig()
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the target (a restart, or locomotion stopped)."""
+        self.target: float | None = None
+        self._last_t: float | None = None
+
+    @property
+    def active(self) -> bool:
+        return self.target is not None
+
+    def update(self, t: float, yaw: float, command, locomotion: bool) -> np.ndarray:
+        """The command with the heading-holding yaw rate, (3,) ``(vx, vy, wz_eff)``.
+
+        Args:
+            t: sim time of the state, s.
+            yaw: measured base yaw, rad.
+            command: (3,) commanded ``(vx, vy, wz)``, body frame, m/s and rad/s.
+            locomotion: whether the LLC is in LOCOMOTION (else the target is released).
+        """
+        out = np.array(command, dtype=float)
+        if not self.config.enabled or not locomotion:
+            self.reset()
+            return out
+        if self.target is None:
+            self.target, self._last_t = yaw, t
+        else:
+            self.target = wrap_angle(self.target + out[2] * max(t - self._last_t, 0.0))
+            self._last_t = t
+        limit = self.config.max_correction
+        correction = self.config.gain * wrap_angle(self.target - yaw)
+        out[2] += min(max(correction, -limit), limit)
+        return out
