@@ -14,6 +14,8 @@ options); each item is ``kind`` or ``kind:key=value,key=value``:
                                              yaw only), turning with the robot
 * ``payload:kg=5,x=0,y=0.07,z=0,t=0``        payload (kg) at a base-frame offset (m),
                                              attached at t (s)
+* ``start:yaw=30``                           yaw of the robot at the start, deg
+* ``motors:strength=0.95``                   factor on every motor's torque (1: nominal)
 
 Times are sim time from the start of the run.  At most one terrain item
 (flat/uneven/slope) may be given.
@@ -55,6 +57,8 @@ class Scenario:
     friction: float | None = None  #: None = the scene default
     pushes: tuple[PushEvent, ...] = ()
     payloads: tuple[PayloadEvent, ...] = ()
+    initial_yaw_deg: float = 0.0  #: yaw at the start, deg
+    motor_strength: float = 1.0  #: factor on every motor's torque
 
     def describe(self) -> str:
         """A short human description, e.g. ``uneven ground (h 0.04 m, seed 1), push 50 N at 5 s``."""
@@ -69,6 +73,10 @@ class Scenario:
                          f"at {p.start_s:g} s {dur}")
         for p in self.payloads:
             parts.append(f"{p.mass_kg:g} kg payload at ({', '.join(f'{o:g}' for o in p.offset_base)}) m")
+        if self.initial_yaw_deg:
+            parts.append(f"start yaw {self.initial_yaw_deg:g} deg")
+        if self.motor_strength != 1.0:
+            parts.append(f"motor strength x{self.motor_strength:g}")
         return ", ".join(parts)
 
 
@@ -79,6 +87,8 @@ _KEYS = {
     "friction": {"mu": float},
     "push": {"fx": float, "fy": float, "fz": float, "t": float, "dur": float, "frame": str},
     "payload": {"kg": float, "x": float, "y": float, "z": float, "t": float},
+    "start": {"yaw": float},
+    "motors": {"strength": float},
 }
 #: Accepted range of each key (inclusive); the stricter checks (h >= 0, mu > 0, ...)
 #: follow in parse_scenario.  Forces beyond 1 kN or payloads beyond 50 kg (3x the
@@ -90,10 +100,13 @@ _RANGES = {
              "t": (0.0, math.inf), "dur": (0.0, math.inf)},
     "payload": {"kg": (0.0, 50.0), "x": (-1.0, 1.0), "y": (-1.0, 1.0), "z": (-1.0, 1.0),
                 "t": (0.0, math.inf)},
+    "start": {"yaw": (-180.0, 180.0)},
+    "motors": {"strength": (0.5, 1.5)},
 }
 #: Accepted words of each text key.
 _CHOICES = {"push": {"frame": ("world", "body")}}
-_REQUIRED = {"uneven": {"h"}, "slope": {"deg"}, "friction": {"mu"}, "payload": {"kg"}}
+_REQUIRED = {"uneven": {"h"}, "slope": {"deg"}, "friction": {"mu"}, "payload": {"kg"}, "start": {"yaw"},
+             "motors": {"strength"}}
 
 
 def _show(value: float | int) -> str:
@@ -162,6 +175,10 @@ def parse_scenario(specs: str | Iterable[str]) -> Scenario:
                 raise ScenarioError(f"{item!r}: dur must be > 0 (omit it for a continuous push)")
             pushes.append(PushEvent((v.get("fx", 0.0), v.get("fy", 0.0), v.get("fz", 0.0)),
                                     v.get("t", 0.0), dur, v.get("frame", "world")))
+        elif kind == "start":
+            fields["initial_yaw_deg"] = v["yaw"]
+        elif kind == "motors":
+            fields["motor_strength"] = v["strength"]
         elif kind == "payload":
             if v["kg"] < 0:
                 raise ScenarioError(f"{item!r}: kg must be >= 0")

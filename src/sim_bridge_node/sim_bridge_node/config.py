@@ -8,6 +8,7 @@ None, so "off" is written as 0 where noted.
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Literal
 
 from go2_common.scenario import ScenarioError, parse_scenario
@@ -38,6 +39,9 @@ class BridgeConfig:
     joint_vel_noise_std: float = 0.02  #: rad/s
     gyro_noise_std: float = 0.005  #: rad/s
     acc_noise_std: float = 0.05  #: m/s^2
+    #: With sensor noise: std of the gyro / accelerometer bias, drawn once per run from the seed.
+    gyro_bias_std: float = 0.005  #: rad/s
+    acc_bias_std: float = 0.05  #: m/s^2
     #: Without a valid /lowcmd for this long (sim time) the motors go to damping, s (0: never).
     command_timeout_s: float = 0.1
     #: kd of damping mode, N m s/rad.
@@ -113,11 +117,14 @@ def simulator_config(cfg: BridgeConfig) -> SimulatorConfig:
     noise = NoiseConfig()
     if cfg.sensor_noise:
         noise = NoiseConfig(joint_pos_std=cfg.joint_pos_noise_std, joint_vel_std=cfg.joint_vel_noise_std,
-                            gyro_std=cfg.gyro_noise_std, acc_std=cfg.acc_noise_std)
+                            gyro_std=cfg.gyro_noise_std, acc_std=cfg.acc_noise_std,
+                            gyro_bias_std=cfg.gyro_bias_std, acc_bias_std=cfg.acc_bias_std)
     return SimulatorConfig(
         scene=SceneConfig(terrain=terrain, physics_dt=cfg.physics_dt),
         damping_kd=cfg.damping_kd,
         command_timeout_s=cfg.command_timeout_s if cfg.command_timeout_s > 0 else None,
+        initial_yaw_rad=math.radians(scenario.initial_yaw_deg),
+        motor_strength=scenario.motor_strength,
         noise=noise,
         seed=cfg.seed,
     )

@@ -100,6 +100,10 @@ class SimulatorConfig:
     command_timeout_s: float | None = None
     #: A |qvel| entry above this (m/s or rad/s) counts as a diverged simulation.
     divergence_qvel_limit: float = 1.0e3
+    #: Yaw of the base at reset, rad (about the world z axis, after the terrain's tilt).
+    initial_yaw_rad: float = 0.0
+    #: Factor on the torque every motor produces (motor-strength randomisation; 1: nominal).
+    motor_strength: float = 1.0
     noise: NoiseConfig = field(default_factory=NoiseConfig)
     #: Default seed of reset() (sensor noise and biases).
     seed: int = 0
@@ -112,6 +116,9 @@ class SimulatorConfig:
             raise ValueError(f"damping_kd must be in [0, {C.MAX_MOTOR_KD}]")
         if self.command_timeout_s is not None and not self.command_timeout_s > 0:
             raise ValueError("command_timeout_s must be > 0 or None")
+        if not (math.isfinite(self.initial_yaw_rad) and math.isfinite(self.motor_strength)
+                and self.motor_strength > 0):
+            raise ValueError("initial_yaw_rad must be finite and motor_strength finite and > 0")
 
     @property
     def physics_dt(self) -> float:
@@ -167,6 +174,7 @@ class Go2Simulator:
         self.data = mujoco.MjData(self.model)
         self.indices = build_indices(self.model)
         self._substeps = self.config.substeps
+        self._motor_strength = float(self.config.motor_strength)
         # Per-step selectors: a slice (a view, cheaper) where the addresses are contiguous.
         self._qpos_sel = _as_slice(self.indices.joint_qpos_adr)
         self._qvel_sel = _as_slice(self.indices.joint_qvel_adr)
@@ -225,6 +233,11 @@ class Go2Simulator:
             if height < depth:
                 raise ValueError(f"drop_height {drop_height} m puts the robot in the ground (need >= {depth:.3f})")
         pos, quat = scene_mod.spawn_pose(self.config.scene.terrain, height)
+        if self.config.initial_yaw_rad:
+            half = 0.5 * self.config.initial_yaw_rad
+            turned = np.zeros(4)
+            mujoco.mju_mulQuat(turned, np.array([math.cos(half), 0.0, 0.0, math.sin(half)]), quat)
+            quat = turned
         mujoco.mj_resetData(m, d)
         self._set_base_and_joints(pos, quat, joints)
         d.time = self.tick * C.CONTROL_DT
@@ -279,7 +292,8 @@ class Go2Simulator:
                 self.enter_damping()
         m, d = self.model, self.data
         for _ in range(self._substeps):
-            d.ctrl[self._ctrl_sel] = motor_torque(self._command, d.qpos[self._qpos_sel], d.qvel[self._qvel_sel])
+            tau = motor_torque(self._command, d.qpos[self._qpos_sel], d.qvel[self._qvel_sel])
+            d.ctrl[self._ctrl_sel] = tau if self._motor_strength == 1.0 else self._motor_strength * tau
             self._update_push()
             mujoco.mj_step2(m, d)
             mujoco.mj_step1(m, d)

@@ -161,12 +161,19 @@ def test_trials_draw_friction_push_onset_and_payload_placement_from_their_seed()
     assert all(max(map(abs, d.payload_offset_xy_m)) <= 0.01 for d in draws)
     # The draws reach the trials' scenarios.
     push = [ch[0][0] for ch in P.chains_for("push", ["ours"], 2, 0, P.ProtocolSettings(push_max_n=15.0))[:2]]
+    assert all(0.9 <= d.motor_strength <= 1.1 and -180.0 <= d.initial_yaw_deg <= 180.0 for d in draws)
+    assert len({d.initial_yaw_deg for d in draws}) == 10
     for spec, d in zip(push, draws):
-        assert spec.scenario[0] == f"friction:mu={d.friction:g}"
-        assert spec.scenario[1] == f"push:fx=10,fy=0,t={2.5 + d.push_delay_s:g},frame=body"
+        assert spec.scenario[:3] == (f"friction:mu={d.friction:g}", f"motors:strength={d.motor_strength:g}",
+                                     f"start:yaw={d.initial_yaw_deg:g}")
+        assert spec.scenario[3] == f"push:fx=10,fy=0,t={2.5 + d.push_delay_s:g},frame=body"
         assert spec.duration_s == pytest.approx(12.5 + d.push_delay_s)
     biased = P.chains_for("biased_payload", ["ours"], 1, 0)[0][0][0]
     x, y = draws[0].payload_offset_xy_m
     assert biased.scenario[0] == f"payload:kg=2.5,x={x:g},y={0.07 + y:g},t=2.5"
     tracking = P.chains_for("tracking", ["ours"], 1, 0)[0][0][0]
-    assert tracking.scenario == ("flat", f"friction:mu={draws[0].friction:g}")
+    d = draws[0]
+    assert tracking.scenario == ("flat", f"friction:mu={d.friction:g}", f"motors:strength={d.motor_strength:g}",
+                                 f"start:yaw={d.initial_yaw_deg:g}")
+    slope = P.chains_for("terrain", ["ours"], 1, 0)[1][0][0]  # no start yaw on a slope
+    assert not any(item.startswith("start:") for item in slope.scenario)

@@ -60,8 +60,20 @@ def test_push_without_duration_is_continuous():
     ("uneven:h=-0.01", "h=-0.01 is outside [0, 0.3]"),
     ("uneven:h=0.01,seed=-3", "seed=-3 is outside [0, 4294967295]"),
     ("friction:mu=9", "mu=9 is outside [0, 5]"),
+    ("start:yaw=200", "yaw=200 is outside [-180, 180]"),
+    ("start:yaw=nan", "yaw='nan' is not a finite number"),
+    ("start", "missing yaw"),
+    ("motors:strength=0.2", "strength=0.2 is outside [0.5, 1.5]"),
+    ("motors:strength=inf", "strength='inf' is not a finite number"),
 ])
 def test_bad_specs_are_clear_errors(spec, fragment):
     with pytest.raises(ScenarioError) as err:
         parse_scenario(spec)
     assert fragment in str(err.value)
+
+
+def test_start_yaw_and_motor_strength():
+    s = parse_scenario("start:yaw=-45+motors:strength=0.95")
+    assert s.initial_yaw_deg == -45.0 and s.motor_strength == 0.95
+    assert "start yaw -45 deg" in s.describe() and "motor strength x0.95" in s.describe()
+    assert parse_scenario("flat").motor_strength == 1.0

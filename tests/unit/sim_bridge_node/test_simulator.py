@@ -340,3 +340,27 @@ def test_config_round_trips_through_flat_ros_parameters():
     assert config_from_dict(SimulatorConfig, unflatten(flatten(cfg))) == cfg
     with pytest.raises(ValueError):
         SimulatorConfig(scene=SceneConfig(physics_dt=0.0015))  # does not divide the 2 ms tick
+
+
+def test_start_yaw_and_motor_strength_from_the_scenario():
+    """start:yaw turns the spawned base about world z; motors:strength scales the torque
+    the motor law gives (a pure damping command: tau = -kd dq)."""
+    from sim_bridge_node.config import BridgeConfig, simulator_config
+
+    sim = Go2Simulator(simulator_config(BridgeConfig(scenario="start:yaw=90+motors:strength=0.8")))
+    sim.reset(initial="standing")
+    w, x, y, z = sim.data.xquat[sim.indices.base_body_id]
+    assert math.degrees(math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))) == pytest.approx(90.0, abs=1e-6)
+    sim.set_motor_command(MotorCommand.hold(C.DEFAULT_JOINT_POSITIONS, kp=0.0, kd=2.0))
+    qvel = sim.indices.joint_qvel_adr
+    sim.data.qvel[qvel] = 1.0
+    sim.step_tick()
+    nominal = Go2Simulator(simulator_config(BridgeConfig(scenario="flat")))
+    nominal.reset(initial="standing")
+    nominal.set_motor_command(MotorCommand.hold(C.DEFAULT_JOINT_POSITIONS, kp=0.0, kd=2.0))
+    nominal.data.qvel[qvel] = 1.0
+    nominal.step_tick()
+    # One physics step per tick (physics_dt = the 2 ms tick): its torque is -kd * 1 rad/s
+    # on every motor, x0.8 with the scenario.
+    ctrl = sim.indices.actuator_ids
+    np.testing.assert_allclose(sim.data.ctrl[ctrl] / nominal.data.ctrl[ctrl], 0.8, rtol=1e-9)

@@ -76,10 +76,12 @@ BIASED_PAYLOAD_OFFSET_Y_M = 0.07
 
 EXPERIMENTS = ("tracking", "push", "terrain", "payload", "biased_payload")
 
-#: Per-trial randomisation on top of the sensor noise, drawn from the trial's seed
-#: (``trial_draws``): ground friction, the push onset within a gait cycle, and the
-#: payload's placement.
+#: Per-trial randomisation on top of the sensor noise (whose IMU biases are drawn from
+#: the same seed), drawn from the trial's seed (``trial_draws``): ground friction, motor
+#: strength, the start heading (not on terrain, whose slope has a direction), the push
+#: onset within a gait cycle, and the payload's placement.
 FRICTION_RANGE = (0.6, 1.0)
+MOTOR_STRENGTH_RANGE = (0.9, 1.1)
 #: Gait cycle (s) over which the push onset is drawn (the CCMPC's trot).
 GAIT_CYCLE_S = 0.4
 PAYLOAD_JITTER_M = 0.01
@@ -92,6 +94,8 @@ class TrialDraws:
     friction: float | None  #: ground friction coefficient; None: the scene's
     push_delay_s: float  #: added to every push start, s, in [0, GAIT_CYCLE_S)
     payload_offset_xy_m: tuple[float, float]  #: added to the payload's base-frame x, y, m
+    motor_strength: float | None = None  #: factor on the motors' torque; None: nominal
+    initial_yaw_deg: float | None = None  #: start heading, deg; None: 0
 
 
 #: No randomisation (``ProtocolSettings(randomize=False)``).
@@ -104,7 +108,9 @@ def trial_draws(seed: int) -> TrialDraws:
     friction = float(np.round(rng.uniform(*FRICTION_RANGE), 3))
     delay = float(np.round(rng.uniform(0.0, GAIT_CYCLE_S), 3))
     jitter = np.round(rng.uniform(-PAYLOAD_JITTER_M, PAYLOAD_JITTER_M, 2), 4)
-    return TrialDraws(friction, delay, (float(jitter[0]), float(jitter[1])))
+    strength = float(np.round(rng.uniform(*MOTOR_STRENGTH_RANGE), 3))
+    yaw = float(np.round(rng.uniform(-180.0, 180.0), 1))
+    return TrialDraws(friction, delay, (float(jitter[0]), float(jitter[1])), strength, yaw)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -195,8 +201,14 @@ def push_scenario(direction: tuple[float, float], max_n: float = PUSH_MAX_N,
                  for t, f in push_schedule(max_n))
 
 
-def _friction_item(draws: TrialDraws) -> tuple[str, ...]:
-    return () if draws.friction is None else (f"friction:mu={draws.friction:g}",)
+def _friction_item(draws: TrialDraws, heading: bool = True) -> tuple[str, ...]:
+    """The draws' scenario items: friction, motor strength and (``heading``) start yaw."""
+    items = [] if draws.friction is None else [f"friction:mu={draws.friction:g}"]
+    if draws.motor_strength is not None:
+        items.append(f"motors:strength={draws.motor_strength:g}")
+    if heading and draws.initial_yaw_deg is not None:
+        items.append(f"start:yaw={draws.initial_yaw_deg:g}")
+    return tuple(items)
 
 
 def _draws(cfg: "ProtocolSettings", seed: int) -> TrialDraws:
@@ -289,7 +301,7 @@ def terrain(controllers, trials: int, seed: int, cfg: ProtocolSettings = PAPER) 
     for c in controllers:
         for k in range(trials):
             s = _trial_seed(seed, k)
-            mu = _friction_item(_draws(cfg, s))
+            mu = _friction_item(_draws(cfg, s), heading=False)
             chains.append([[TrialSpec("terrain", c, "uneven", h, k, s, TRACKING_COMMAND, duration,
                                       (f"uneven:h={h:g},seed={s}", *mu))] for h in cfg.uneven_heights_m])
             chains.append([[TrialSpec("terrain", c, "slope", d, k, s, TRACKING_COMMAND, duration,
