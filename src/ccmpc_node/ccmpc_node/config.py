@@ -18,25 +18,34 @@ Where the defaults come from
 The paper uses "the code and parameters of CCMPC the same as in the original
 work" (Trivedi et al. 2025, RA-L; their reference implementation,
 ``convex_mpc_controller/controller_configs.py``, trot).  The defaults are those
-values, except where the paper itself says otherwise or the robot differs:
+values, except where the paper itself says otherwise, where the robot differs,
+and for two measured Go2 deviations:
 
 * Gait, horizon, dt, swing apex: the paper (trot, 0.4 s cycle, duty 0.5, N = 10,
   dt = 0.02 s to match the policy step, apex 0.08 m).  The original runs
-  dt = 0.025 s and a 0.364 s trot on a 12 kg Go1.
-* Cost: ``Q = diag(0.2, 0.2, 0, 0, 0, 500, 0.2, 0.2, 1, 20, 5, 1e-6, 0)``
-  (roll, pitch, yaw, x, y, z, wx, wy, wz, vx, vy, vz, g), ``R = 1e-6 I``.
-* Friction 0.4; ``fz`` in ``[0, 10 m g]`` (``f_max_weight_multiple``).
+  dt = 0.025 s and a 0.364 s trot on a 12 kg Go1.  Desired height 0.30 m (Go2).
+* Cost: the original's ``Q`` for position, velocity and yaw rate (z 500, vx 20,
+  vy 5, wz 1, vz 1e-6, x = y = 0) and ``R = 1e-6 I``.
+* Go2 deviation 1, attitude weights: roll/pitch 2, yaw 10, wx/wy 0.1 (the
+  original: 0.2, 0.2, 0, 0.2, 0.2).  With the original's, the MPC alone in MuJoCo
+  wobbles (yaw-rate std 0.23 rad/s against 0.10) and falls under a 40 N push.
+* Go2 deviation 2, friction 0.6 (the original: 0.4, which caps the planned
+  horizontal force at 0.4 m g = 60 N; the simulated ground is 0.6-1.0).  Only
+  both deviations together let the MPC alone walk on under a sustained 60 N
+  backward push (docs/ccmpc.md).
+* ``fz`` in ``[0, 10 m g]`` (``f_max_weight_multiple``).
 * Chance constraints: alpha = 0.95, maxima as 3 sigma; inertia errors (0.02,
   0.06, 0.06) kg m^2, mass 15 kg, foot position 0.36 m per axis, additive
   velocity errors (0.5, 0.2, 0.01) rad/s and m/s; the feedback gain is the DARE
   gain of the four-foot velocity sub-model with ``Q = diag(1e-6, 1e-6, 1e-6,
   10, 1e-6, 1e-6)``, ``R = 1e-3 I`` (``chance.ChanceTightener``).
-* Desired height 0.30 m: the Go2's (the original's 0.32 m is the Go1's).
 
-``V1_TUNED_OVERRIDES`` (``src/ccmpc_node/config/ablations/v1_tuned.yaml``) are
-the values this project used before: MIT Cheetah weights re-tuned for the Go2,
-friction 0.6, f_max 150 N, 5 kg / 6 cm errors, finite-horizon LQR gains per
-contact plan.  docs/ccmpc.md compares the two.
+Named ablations (nested overrides of the defaults, also as YAML files under
+``src/ccmpc_node/config/ablations/``): ``ORIGINAL_CCMPC_OVERRIDES`` (the
+original's attitude weights and friction, i.e. no Go2 deviation) and
+``V1_TUNED_OVERRIDES`` (this project's earlier values: MIT Cheetah weights
+re-tuned for the Go2, f_max 150 N, 5 kg / 6 cm errors, finite-horizon LQR gains
+per contact plan).
 """
 
 from __future__ import annotations
@@ -157,12 +166,13 @@ class MpcConfig:
     dt: float = 0.02
     #: Desired height of the base origin above the ground, m.
     desired_height: float = 0.30
-    #: Diagonal of Q: roll, pitch, yaw, x, y, z, wx, wy, wz, vx, vy, vz, g_state
-    #: (the original CCMPC's trot weights).
+    #: Diagonal of Q: roll, pitch, yaw, x, y, z, wx, wy, wz, vx, vy, vz, g_state: the
+    #: original CCMPC's trot weights with this project's Go2 attitude weights (roll,
+    #: pitch, yaw, wx, wy; see the module docstring).
     state_weights: tuple[float, ...] = (
-        0.2, 0.2, 0.0,
+        2.0, 2.0, 10.0,
         0.0, 0.0, 500.0,
-        0.2, 0.2, 1.0,
+        0.1, 0.1, 1.0,
         20.0, 5.0, 1e-6,
         0.0,
     )
@@ -172,8 +182,9 @@ class MpcConfig:
     #: stance foot's fz; removes the finite-horizon bias that otherwise plans to
     #: "drop" the robot at the horizon end) or "zero" (the paper's ``|u|^2_R``).
     force_reference: Literal["static", "zero"] = "static"
-    #: Friction-pyramid coefficient (|fx|, |fy| <= mu fz).
-    friction_coefficient: float = 0.4
+    #: Friction-pyramid coefficient (|fx|, |fy| <= mu fz); the original's 0.4 caps the
+    #: planned horizontal force at 0.4 m g (see the module docstring).
+    friction_coefficient: float = 0.6
     #: Normal-force lower bound of a stance foot, N.
     f_min: float = 0.0
     #: Normal-force upper bound of a stance foot, N; 0 = ``f_max_weight_multiple`` m g.
@@ -416,6 +427,15 @@ class CcmpcConfig:
     def __post_init__(self) -> None:
         _check(_finite(self.fallback_max_age) and self.fallback_max_age >= 0.0, "fallback_max_age must be >= 0")
 
+
+#: The original CCMPC exactly (no Go2 deviation), as nested overrides of the defaults
+#: (``config_from_dict`` layout): its attitude weights and friction 0.4.
+ORIGINAL_CCMPC_OVERRIDES: dict[str, Any] = {
+    "mpc": {
+        "state_weights": [0.2, 0.2, 0.0, 0.0, 0.0, 500.0, 0.2, 0.2, 1.0, 20.0, 5.0, 1e-6, 0.0],
+        "friction_coefficient": 0.4,
+    },
+}
 
 #: This project's CCMPC values before it took the original's (a named ablation), as
 #: nested overrides of the defaults (``config_from_dict`` layout).

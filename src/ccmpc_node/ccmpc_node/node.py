@@ -3,7 +3,8 @@
 Topics:
   subscribes /state_estimate (go2_msgs/EstimatedState, which carries the measured joint
              positions of its tick), /cmd_vel (geometry_msgs/Twist, reliable volatile QoS;
-             clamped to the dataset grid with a warning)
+             clamped to the dataset grid with a warning), /controller/status
+             (std_msgs/String, for the heading hold: go2_common.command_input)
   publishes  /ccmpc/output (go2_msgs/MpcOutput): one per estimate tick k, tagged k
 
 /state_estimate is read as raw CDR and /ccmpc/output written as raw CDR with
@@ -27,14 +28,11 @@ from __future__ import annotations
 
 import numpy as np
 import rclpy
-from geometry_msgs.msg import Twist
-from std_msgs.msg import String
 
-from go2_common import conversions as cv
 from go2_common.fast_cdr import decode_estimated_state, encode_mpc_output
 from go2_common.kinematics import Go2Model
-from go2_common.heading import HeadingHold, LocomotionClock
-from go2_common.ros_support import COMMAND_QOS, CONTROL_QOS, STATUS_LOG_QOS, declare_config, run_tick_node
+from go2_common.command_input import CommandInput
+from go2_common.ros_support import CONTROL_QOS, declare_config, run_tick_node
 from go2_common.tick_node import TickNode
 from go2_common.types import EstimatedStateData
 from go2_msgs.msg import EstimatedState, MpcOutput
@@ -51,16 +49,12 @@ class CcmpcNode(TickNode):
         super().__init__("ccmpc", **node_kwargs)
         self.node_cfg: CcmpcNodeConfig = declare_config(self, CcmpcNodeConfig())
         self.controller = CcmpcController.from_model(declare_config(self, CcmpcConfig()), Go2Model())
-        self.command = np.array(self.node_cfg.cmd_vel, dtype=float)
-        self._check_command_clamp()
+        self.input = CommandInput(self, self.node_cfg.cmd_vel, self.node_cfg.heading,
+                                  on_change=self._check_command_clamp)
+        self._check_command_clamp(self.input.command)
         self._pub = self.create_publisher(MpcOutput, "/ccmpc/output", CONTROL_QOS)
         self.create_decoded_subscription(EstimatedState, "/state_estimate", decode_estimated_state,
                                          self._on_estimate, CONTROL_QOS)
-        self.create_subscription(Twist, "/cmd_vel", self._on_cmd_vel, COMMAND_QOS)
-        self.heading = HeadingHold(self.node_cfg.heading)
-        self.locomotion = LocomotionClock()
-        self.create_subscription(String, "/controller/status", lambda m: self.locomotion.on_status(m.data),
-                                 STATUS_LOG_QOS)
         self._estimates: dict[int, object] = {}
         self._last_solved = -1
         self._last_output: bytes | None = None  # the last /ccmpc/output, serialized
@@ -68,25 +62,15 @@ class CcmpcNode(TickNode):
         self.get_logger().info(
             f"{self.node_cfg.mode} CCMPC: {'chance-constrained' if self.controller.cfg.chance.chance_constrained else 'nominal'}, "
             f"horizon {self.controller.cfg.mpc.horizon} x {self.controller.cfg.mpc.dt} s, "
-            f"command {self.command.tolist()}")
+            f"command {self.input.command.tolist()}")
 
     # ------------------------------------------------------------------ inputs
 
-    def _on_cmd_vel(self, msg: Twist) -> None:
-        command = cv.twist_to_command(msg)
-        if command is None:
-            self.get_logger().warn(f"ignored /cmd_vel with NaN/inf: {msg}")
-            return
-        if not np.array_equal(command, self.command):
-            self.get_logger().info(f"command {command.tolist()} (vx, vy, wz from /cmd_vel)")
-        self.command = command
-        self._check_command_clamp()
-
-    def _check_command_clamp(self) -> None:
-        clamped, was_clamped = self.controller.clamp_command(self.command)
+    def _check_command_clamp(self, command: np.ndarray) -> None:
+        clamped, was_clamped = self.controller.clamp_command(command)
         if was_clamped:
             self.get_logger().warn(
-                f"command {self.command.tolist()} is outside the dataset grid "
+                f"command {command.tolist()} is outside the dataset grid "
                 f"(vx [-0.5, 1], vy [-0.5, 0.5], wz [-1, 1]); using {np.round(clamped, 3).tolist()}")
 
     def _fresh(self, tick: int) -> bool:
@@ -95,7 +79,7 @@ class CcmpcNode(TickNode):
         if tick < self._last_solved - 1000:  # the simulation restarted from tick 0
             self.get_logger().warn("ticks restarted; resetting the MPC")
             self.controller.reset()
-            self.heading.reset()
+            self.input.reset()
             self._last_solved = -1
             self._last_output = None
             self._estimates.clear()
@@ -129,7 +113,7 @@ class CcmpcNode(TickNode):
             ready = ready[-1:]
         for tick in ready:
             est = self._estimates.pop(tick)
-            command = self.heading.update(est.stamp, float(est.rpy[2]), self.command, self.locomotion(est.stamp))
+            command = self.input.at(est.stamp, float(est.rpy[2]))
             out = self.controller.step(BaseState.from_estimate(est), est.joint_positions, command, est.stamp)
             self._last_solved = tick
             record = out.to_record(tick, est.stamp)

@@ -291,7 +291,7 @@ def describe(summary: dict) -> str:
             lines.append(f"That is more than the {REALTIME_MISS_TARGET_PCT:g} % of missed deadlines the stack "
                          "is meant to stay under: this machine, or what else runs on it, leaves the stack too "
                          "little CPU for realtime (see "
-                         "README, Status and measured figures). --realtime-factor below 1 (e.g. 0.7) "
+                         "docs/realtime.md). --realtime-factor below 1 (e.g. 0.7) "
                          "slows the simulated clock for such a machine; lockstep mode (the default) runs "
                          "the same controllers without deadlines.")
     if summary["bag"]:

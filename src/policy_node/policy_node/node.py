@@ -3,7 +3,8 @@
 Topics:
   subscribes /lowstate (go2_msgs/LowState, raw CDR), /ccmpc/output (go2_msgs/MpcOutput),
              /cmd_vel (geometry_msgs/Twist, reliable volatile QoS (matches latched and plain publishers); the ``cmd_vel`` parameter is the
-             command until one arrives)
+             command until one arrives), /controller/status (std_msgs/String, for the heading
+             hold, the same rule as the MPC's: go2_common.command_input)
   publishes  /policy/action (go2_msgs/PolicyAction): tick k, target joint positions a,
              inference time
 
@@ -50,14 +51,12 @@ import time
 import numpy as np
 import rclpy
 import torch
-from geometry_msgs.msg import Twist
-from std_msgs.msg import String
 
-from go2_common import conversions as cv
 from go2_common.fast_cdr import (decode_lowstate, decode_mpc_output, encode_policy_action,
                                  read_lowstate_tick, read_mpc_output_tick)
-from go2_common.heading import HeadingHold, LocomotionClock, yaw_of_quaternion
-from go2_common.ros_support import COMMAND_QOS, CONTROL_QOS, STATUS_LOG_QOS, declare_config, run_tick_node
+from go2_common.command_input import CommandInput
+from go2_common.heading import yaw_of_quaternion
+from go2_common.ros_support import CONTROL_QOS, declare_config, run_tick_node
 from go2_common.tick_node import TickNode
 from go2_common.types import MpcOutputData, PolicyActionData
 from go2_msgs.msg import LowState, MpcOutput, PolicyAction
@@ -94,7 +93,7 @@ class PolicyNode(TickNode):
         self.core = PolicyInference(policy)
         for _ in range(3):  # TorchScript optimises on the first calls: not on a control tick
             policy(np.zeros(OBS_DIM, dtype=np.float32))
-        self.command = np.array(self.cfg.cmd_vel, dtype=float)
+        self.input = CommandInput(self, self.cfg.cmd_vel, self.cfg.heading)
         self._pub = self.create_publisher(PolicyAction, "/policy/action", CONTROL_QOS)
         # Decoded only on policy ticks (see _on_lowstate).
         self.create_decoded_subscription(LowState, "/lowstate", _peek_lowstate, self._on_lowstate,
@@ -107,11 +106,6 @@ class PolicyNode(TickNode):
         # comes, so there it is passive: 500 wake-ups a second fewer.
         self.create_decoded_subscription(MpcOutput, "/ccmpc/output", _peek_mpc_output, self._on_mpc,
                                          CONTROL_QOS, wakes=self.cfg.mode == "lockstep")
-        self.create_subscription(Twist, "/cmd_vel", self._on_cmd_vel, COMMAND_QOS)
-        self.heading = HeadingHold(self.cfg.heading)
-        self.locomotion = LocomotionClock()
-        self.create_subscription(String, "/controller/status", lambda m: self.locomotion.on_status(m.data),
-                                 STATUS_LOG_QOS)
         self._mpc: dict[int, bytes] = {}  # serialized MpcOutput by tick (see _mpc_record)
         self._pending = None
         self._pending_since = 0.0
@@ -124,18 +118,9 @@ class PolicyNode(TickNode):
         self.get_logger().info(
             f"{self.cfg.mode} policy {meta.get('method', '?')} from {path} "
             f"({meta.get('iterations', '?')} iterations, {meta.get('env_steps', '?')} env steps); "
-            f"command {self.command.tolist()}")
+            f"command {self.input.command.tolist()}")
 
     # ------------------------------------------------------------------ inputs
-
-    def _on_cmd_vel(self, msg: Twist) -> None:
-        command = cv.twist_to_command(msg)
-        if command is None:
-            self.get_logger().warn(f"ignored /cmd_vel with NaN/inf: {msg}")
-            return
-        if not np.array_equal(command, self.command):
-            self.get_logger().info(f"command {command.tolist()} (vx, vy, wz from /cmd_vel)")
-        self.command = command
 
     def _on_mpc(self, tick_and_raw: tuple[int, bytes]) -> None:
         tick, raw = tick_and_raw
@@ -149,7 +134,7 @@ class PolicyNode(TickNode):
         if tick < self._last_tick - 1000:  # the simulation restarted from tick 0
             self.get_logger().warn("LowState ticks restarted; resetting the policy state")
             self.core.reset()
-            self.heading.reset()
+            self.input.reset()
             self._mpc.clear()
             self._pending = None
             self._last_tick = -1
@@ -214,8 +199,7 @@ class PolicyNode(TickNode):
         self._process(state, mpc)
 
     def _process(self, state, mpc: MpcOutputData | None) -> None:
-        command = self.heading.update(state.stamp, yaw_of_quaternion(*state.quaternion), self.command,
-                                      self.locomotion(state.stamp))
+        command = self.input.at(state.stamp, yaw_of_quaternion(*state.quaternion))
         result = self.core.step(state, mpc, command)
         if not result.ok:
             self.stats["fallbacks"] += 1

@@ -8,7 +8,7 @@ Topics:
 Services:    /sim/apply_push (go2_msgs/ApplyPush), /sim/set_payload (go2_msgs/SetPayload),
              /sim/set_friction (go2_msgs/SetFriction)
 
-Timing (DESIGN.md): in ``lockstep`` mode the node owns time: it publishes the
+Timing (docs/architecture.md, Timing): in ``lockstep`` mode the node owns time: it publishes the
 LowState of tick k and steps to k + 1 only when the LowCmd with ``tick == k`` has
 arrived (or after ``lockstep_timeout_s`` of wall time, reported as a timeout);
 in ``realtime`` mode it paces physics to the wall clock and applies the latest

@@ -15,7 +15,7 @@ Sources of the defaults:
   velocity), 0.001 (foot height); swing inflation ``1 + (1 - trust) * 100``;
   trust window 0.3 of the stance phase.
 * [GO2] ``go2_common.constants`` (gains, foot radius, control tick).
-* [DESIGN] ``DESIGN.md``: trot with 0.4 s cycle and 0.5 duty -> 0.2 s stance.
+* [DESIGN] ``docs/architecture.md`` (Gait): trot with 0.4 s cycle and 0.5 duty -> 0.2 s stance.
 """
 
 from __future__ import annotations

@@ -175,21 +175,22 @@ def test_dare_gain_matches_scipy_where_the_dare_has_a_solution():
     np.testing.assert_allclose(dare_gain(B, Q, R), K_scipy, rtol=1e-5, atol=1e-8)
 
 
-def test_the_default_is_the_original_ccmpc_and_v1_tuned_yaml_is_its_ablation():
-    """v1_tuned.yaml == V1_TUNED_OVERRIDES; the default bounds fz by 10 m g (m from the
+def test_the_ablation_yamls_are_the_overrides_and_the_default_margins():
+    """ablations/*.yaml == the *_OVERRIDES dicts; the default bounds fz by 10 m g (m from the
     model); its DARE margins are tens of newtons (the reference implementation's
     scale) on the planned steps and zero on the applied first step."""
     from pathlib import Path
 
     from go2_common.config import config_from_dict, load_ros_parameters, unflatten
-    from ccmpc_node.config import V1_TUNED_OVERRIDES, CcmpcConfig
+    from ccmpc_node.config import ORIGINAL_CCMPC_OVERRIDES, V1_TUNED_OVERRIDES, CcmpcConfig
     from ccmpc_node.controller import CcmpcController
     from ccmpc_node.rollout import SrbdRollout
 
-    yaml = Path(__file__).resolve().parents[3] / "src/ccmpc_node/config/ablations/v1_tuned.yaml"
-    params = load_ros_parameters(yaml, "ccmpc")
-    nested = unflatten(params) if any("." in k for k in params) else params
-    assert nested == V1_TUNED_OVERRIDES
+    ablations = Path(__file__).resolve().parents[3] / "src/ccmpc_node/config/ablations"
+    for name, overrides in (("v1_tuned", V1_TUNED_OVERRIDES), ("original_ccmpc", ORIGINAL_CCMPC_OVERRIDES)):
+        params = load_ros_parameters(ablations / f"{name}.yaml", "ccmpc")
+        assert (unflatten(params) if any("." in k for k in params) else params) == overrides
+        config_from_dict(CcmpcConfig, overrides)  # valid
     assert config_from_dict(CcmpcConfig, V1_TUNED_OVERRIDES).mpc.f_max == 150.0
     controller = CcmpcController.from_model(CcmpcConfig())
     assert controller.f_max == pytest.approx(10.0 * controller.mass * 9.81)

@@ -22,8 +22,9 @@ def test_defaults_match_the_design():
     # feet 0.36 m -> 0.12 m (variances 25 and 0.0144, as in its controller_configs.py).
     st = cfg.chance.sigma_theta_diag()
     assert st.shape == (16,) and abs(st[3] - 25.0) < 1e-12 and abs(st[4] - 0.0144) < 1e-12
-    assert cfg.mpc.friction_coefficient == 0.4 and cfg.mpc.force_weight == 1e-6
-    assert cfg.mpc.state_weights[:12] == (0.2, 0.2, 0.0, 0.0, 0.0, 500.0, 0.2, 0.2, 1.0, 20.0, 5.0, 1e-6)
+    # The original's weights and R, with the Go2 attitude weights and friction 0.6.
+    assert cfg.mpc.friction_coefficient == 0.6 and cfg.mpc.force_weight == 1e-6
+    assert cfg.mpc.state_weights[:12] == (2.0, 2.0, 10.0, 0.0, 0.0, 500.0, 0.1, 0.1, 1.0, 20.0, 5.0, 1e-6)
     assert cfg.command_limits.vx == (-0.5, 1.0)
 
 

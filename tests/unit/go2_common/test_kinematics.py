@@ -445,7 +445,7 @@ def test_total_mass_equals_xml_body_masses(go2, mj_model):
     assert len(masses) == len(list(root.iter("body"))) == 13
     assert go2.total_mass == pytest.approx(sum(masses), abs=1e-12)
     assert go2.total_mass == pytest.approx(mj_model.body_mass.sum(), abs=1e-9)
-    assert 15.0 <= go2.total_mass <= 15.3  # DESIGN.md: ~15.0-15.2 kg
+    assert 15.0 <= go2.total_mass <= 15.3  # docs/architecture.md (Conventions): ~15.0-15.2 kg
 
 
 def test_com_and_composite_inertia_match_mujoco(go2, mj_model):

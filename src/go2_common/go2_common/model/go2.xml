@@ -1,7 +1,7 @@
 <!--
   Unitree Go2, the project's own MJCF (primitive collision geometry only, no meshes).
 
-  Conventions (see DESIGN.md and go2_common/constants.py):
+  Conventions (see docs/architecture.md, Conventions, and go2_common/constants.py):
   * Bodies appear in Unitree motor order FR, FL, RR, RL, each hip -> thigh -> calf,
     so qpos[7:19] / qvel[6:18] / actuators / joint sensors are in motor order.  Code
     should still use the name-based maps of go2_common.mujoco_indexing.

@@ -1,0 +1,62 @@
+"""The velocity command of a controller node (the MPC and the policy read it alike).
+
+``CommandInput`` subscribes to ``/cmd_vel`` (non-finite commands are refused with a
+warning, changes are logged) and to ``/controller/status`` (the LLC's LOCOMOTION
+state, for the heading hold), and gives the command to use at a tick:
+``at(t, yaw)`` = the command with the heading-holding yaw rate of
+``go2_common.heading``.  The MPC and the policy nodes thereby apply one rule to the
+same inputs.
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+from geometry_msgs.msg import Twist
+from std_msgs.msg import String
+
+from go2_common import conversions as cv
+from go2_common.heading import HeadingConfig, HeadingHold, LocomotionClock
+from go2_common.ros_support import COMMAND_QOS, STATUS_LOG_QOS
+
+
+class CommandInput:
+    """/cmd_vel plus the heading hold, for ``node`` (an rclpy Node).
+
+    Args:
+        node: the node that owns the subscriptions and the logger.
+        initial: (3,) command until /cmd_vel arrives: vx, vy (m/s), wz (rad/s), body frame.
+        heading: heading-hold settings.
+        on_change: called after each accepted change of the command.
+    """
+
+    def __init__(self, node, initial, heading: HeadingConfig,
+                 on_change: Callable[[np.ndarray], None] | None = None) -> None:
+        self.command = np.array(initial, dtype=float)
+        self.heading = HeadingHold(heading)
+        self.locomotion = LocomotionClock()
+        self._node = node
+        self._on_change = on_change
+        node.create_subscription(Twist, "/cmd_vel", self._on_cmd_vel, COMMAND_QOS)
+        node.create_subscription(String, "/controller/status", lambda m: self.locomotion.on_status(m.data),
+                                 STATUS_LOG_QOS)
+
+    def _on_cmd_vel(self, msg: Twist) -> None:
+        command = cv.twist_to_command(msg)
+        if command is None:
+            self._node.get_logger().warn(f"ignored /cmd_vel with NaN/inf: {msg}")
+            return
+        if not np.array_equal(command, self.command):
+            self._node.get_logger().info(f"command {command.tolist()} (vx, vy, wz from /cmd_vel)")
+        self.command = command
+        if self._on_change is not None:
+            self._on_change(command)
+
+    def at(self, t: float, yaw: float) -> np.ndarray:
+        """(3,) the command for the state at sim time ``t`` s with base yaw ``yaw`` rad."""
+        return self.heading.update(t, yaw, self.command, self.locomotion(t))
+
+    def reset(self) -> None:
+        """Forget the heading target (the simulation restarted)."""
+        self.heading.reset()
