@@ -36,15 +36,25 @@ def test_estimator_rmse_matches_stamps():
     assert estimator_rmse(truth, est, 0.0) == pytest.approx(math.sqrt(0.125))
 
 
-def test_summary_keys_and_values():
+def _level_walk(n: int, vx) -> RunRecord:
+    """``n`` ground-truth samples 10 ms apart of a level robot at 0.3 m, walking along
+    world x with body velocity ``vx(i)``, no rotation."""
     rec = RunRecord()
-    for i in range(1000):
-        t = i * 0.01
-        rec.truth_t.append(t)
+    x = 0.0
+    for i in range(n):
+        rec.truth_t.append(i * 0.01)
         rec.truth_height.append(0.3)
         rec.truth_tilt.append(0.0)
-        rec.truth_v_body.append(np.array([0.45 if i % 2 else 0.55, 0.0, 0.0]))
+        rec.truth_v_body.append(np.array([vx(i), 0.0, 0.0]))
         rec.truth_w_body.append(np.zeros(3))
+        rec.truth_xy.append((x, 0.0))
+        rec.truth_yaw.append(0.0)
+        x += 0.01 * vx(i)
+    return rec
+
+
+def test_summary_keys_and_values():
+    rec = _level_walk(1000, lambda i: 0.45 if i % 2 else 0.55)
     rec.locomotion_start_s = 2.0
     rec.mpc_solve_ms = [0.4] * 99 + [2.0]
     rec.mpc_count, rec.lowcmd_count, rec.policy_count = 5000, 5000, 500
@@ -194,19 +204,10 @@ def test_drift_in_the_frame_of_the_start_heading():
 
 
 def test_summary_reports_the_drift():
-    rec = RunRecord()
-    for i in range(500):
-        t = i * 0.01
-        rec.truth_t.append(t)
-        rec.truth_height.append(0.3)
-        rec.truth_tilt.append(0.0)
-        rec.truth_v_body.append(np.array([0.5, 0.0, 0.0]))
-        rec.truth_w_body.append(np.zeros(3))
-        rec.truth_xy.append((0.5 * t, 0.0))
-        rec.truth_yaw.append(0.0)
+    rec = _level_walk(500, lambda i: 0.5)
     rec.locomotion_start_s = 1.0
     s = summarize(rec, controller="mpc_pd", mode="lockstep", command=(0.5, 0.0, 0.0),
                   sim_duration_s=5.0, wall_s=5.0, bridge_stats={}, bag=None)
     assert s["progress_m"] == pytest.approx(0.5 * 3.99)
     assert s["lateral_drift_m"] == pytest.approx(0.0) and s["heading_drift_deg"] == pytest.approx(0.0)
-    assert "Walked 2.00 m along the start heading" in describe(s)
+    assert f"Walked {s['progress_m']:.2f} m along the start heading, +0.00 m to its left" in describe(s)
