@@ -21,7 +21,8 @@ calls spaced like the node's (one per 2 ms tick, sleeping in between), as
 ``chance_constrained_paced`` with ``cpu_median_ratio_to_back_to_back``: the per-cycle
 CPU that a realtime budget needs on a shared machine (``bench_timing``).
 
-Usage: ``python scripts/bench_ccmpc.py [--cycles 2000] [--warmup 100] [--pace-hz 500]``
+Usage: ``python scripts/bench_ccmpc.py [--cycles 2000] [--warmup 100] [--pace-hz 500]
+[--config src/ccmpc_node/config/ablations/v1_tuned.yaml]``
 (run from the repository root; it puts ``src/go2_common`` and
 ``src/ccmpc_node`` on the path itself).
 """
@@ -50,6 +51,7 @@ import numpy as np  # noqa: E402
 
 from bench_timing import CallTimer, TickPacer  # noqa: E402
 from ccmpc_node.config import CcmpcConfig  # noqa: E402
+from go2_common.config import load_config  # noqa: E402
 from ccmpc_node.controller import CcmpcController  # noqa: E402
 from ccmpc_node.rollout import SrbdRollout  # noqa: E402
 
@@ -65,10 +67,12 @@ def command_at(t: float) -> np.ndarray:
     return np.array([vx, vy, wz])
 
 
-def run(chance_constrained: bool, cycles: int, warmup: int, pace_hz: float = 0.0) -> dict:
+def run(chance_constrained: bool, cycles: int, warmup: int, pace_hz: float = 0.0,
+        config: str | None = None) -> dict:
     """Time ``cycles`` controller steps after ``warmup`` untimed ones; ``pace_hz > 0``
-    spaces the steps at that rate (the roll-out's own step stays between them)."""
-    cfg = CcmpcConfig()
+    spaces the steps at that rate (the roll-out's own step stays between them);
+    ``config``: a CCMPC parameter file over the defaults (e.g. an ablation)."""
+    cfg = load_config(CcmpcConfig, config) if config else CcmpcConfig()
     cfg.chance.chance_constrained = chance_constrained
     ctrl = CcmpcController.from_model(cfg)
     ro = SrbdRollout(ctrl, command_at(0.0))
@@ -112,14 +116,17 @@ def main() -> int:
     ap.add_argument("--pace-hz", type=float, default=0.0,
                     help="also time the chance-constrained MPC with its steps spaced at this rate "
                          "(500: as in the node); 0: only back-to-back")
+    ap.add_argument("--config", default=None, metavar="YAML",
+                    help="CCMPC parameters over the defaults, e.g. "
+                         "src/ccmpc_node/config/ablations/v1_tuned.yaml (default: the defaults)")
     args = ap.parse_args()
     if args.cycles < 1 or args.warmup < 0 or args.pace_hz < 0:
         ap.error("--cycles must be >= 1, --warmup and --pace-hz >= 0")
-    result = {"cycles": args.cycles, "rate_hz": RATE_HZ, "warmup": args.warmup}
-    result["nominal"] = run(False, args.cycles, args.warmup)
-    result["chance_constrained"] = run(True, args.cycles, args.warmup)
+    result = {"cycles": args.cycles, "rate_hz": RATE_HZ, "warmup": args.warmup, "config": args.config}
+    result["nominal"] = run(False, args.cycles, args.warmup, config=args.config)
+    result["chance_constrained"] = run(True, args.cycles, args.warmup, config=args.config)
     if args.pace_hz > 0:
-        paced = run(True, args.cycles, args.warmup, args.pace_hz)
+        paced = run(True, args.cycles, args.warmup, args.pace_hz, config=args.config)
         paced["rate_hz"] = args.pace_hz
         paced["cpu_median_ratio_to_back_to_back"] = round(
             paced["cpu_median_ms"] / max(result["chance_constrained"]["cpu_median_ms"], 1e-9), 2)
