@@ -5,7 +5,9 @@ Reads ``<runs>/<method>/progress.csv`` (written by ``scripts/train_policy.py``; 
 copy committed next to the policy, ``src/policy_node/policies/<method>/progress.csv``) for
 ours, baseline and baseline_dr (whichever exist) and plots the mean episode reward
 (``--metric``, default ``mean_reward``; ``mean_step_reward`` is the mean reward per
-policy step) against environment steps and against wall time, side by side, as PNG.
+policy step) against environment steps and against wall time, side by side, as PNG, and
+prints per method the iterations, env steps, wall time and the change of the metric over
+the last 20 % of the iterations (< 2 %: flat, ``policy_node.train.reward_plateau``).
 
     python3 scripts/plot_learning_curves.py [--runs runs/train] [--out runs/train/learning_curves.png]
 """
@@ -25,6 +27,9 @@ import project_env  # noqa: E402  (standard library only)
 project_env.ensure_environment()
 
 ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "src" / "policy_node"))
+from policy_node.train import PLATEAU_TOLERANCE, PLATEAU_WINDOW, reward_plateau  # noqa: E402
+
 METHODS = (("ours", "Ours"), ("baseline", "Baseline"), ("baseline_dr", "Baseline-DR"))
 
 
@@ -39,6 +44,11 @@ def read_progress(path: Path, metric: str) -> tuple[list[float], list[float], li
             wall.append(float(row["wall_time_s"]) / 60.0)
             value.append(v)
     return steps, wall, value
+
+
+def ylabel_of(metric: str) -> str:
+    return {"mean_reward": "mean episode reward", "mean_step_reward": "mean reward per step",
+            "mean_episode_length": "mean episode length (steps)"}[metric]
 
 
 def main() -> int:
@@ -68,13 +78,19 @@ def main() -> int:
         if not value:
             continue
         found += 1
+        with open(path, newline="") as f:
+            plateau = reward_plateau(list(csv.DictReader(f)), key=args.metric)
+        flat = "n/a" if plateau is None else f"{plateau:+.1%} over the last {PLATEAU_WINDOW:.0%}"
+        print(f"{label}: {len(value)} iterations, {steps[-1] / 1e6:.1f} M env steps, "
+              f"{wall[-1]:.0f} min, {ylabel_of(args.metric)} {value[-1]:.3f}, change {flat} "
+              f"({'flat' if plateau is not None and abs(plateau) < PLATEAU_TOLERANCE else 'not flat'}); "
+              f"{path}")
         ax_steps.plot([s / 1e6 for s in steps], value, label=label)
         ax_wall.plot(wall, value, label=label)
     if not found:
         print(f"no progress.csv with data under {runs}/{{ours,baseline,baseline_dr}}", file=sys.stderr)
         return 1
-    ylabel = {"mean_reward": "mean episode reward", "mean_step_reward": "mean reward per step",
-              "mean_episode_length": "mean episode length (steps)"}[args.metric]
+    ylabel = ylabel_of(args.metric)
     ax_steps.set_xlabel("environment steps (millions)")
     ax_wall.set_xlabel("wall time (min)")
     ax_steps.set_ylabel(ylabel)

@@ -368,9 +368,34 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, install
     return result
 
 
+#: A run counts as converged when its mean reward changed by less than this fraction
+#: over the last ``PLATEAU_WINDOW`` of its iterations (``reward_plateau``).
+PLATEAU_TOLERANCE = 0.02
+PLATEAU_WINDOW = 0.2
+
+
+def reward_plateau(rows: list[dict], window: float = PLATEAU_WINDOW, key: str = "mean_reward") -> float | None:
+    """Relative change of the mean episode reward over the last ``window`` of the
+    iterations: ``(r_end - r_start) / |r_end|``, each ``r`` the mean over 5 % of the
+    iterations at that end of the window (to average out iteration noise).  None for
+    fewer than 20 rows or a zero final reward."""
+    values = [float(r[key]) for r in rows if r.get(key) not in (None, "") and math.isfinite(float(r[key]))]
+    if len(values) < 20:
+        return None
+    n_window = max(2, int(round(window * len(values))))
+    n_avg = max(1, int(round(0.05 * len(values))))
+    tail = values[-n_window:]
+    start, end = statistics.mean(tail[:n_avg]), statistics.mean(tail[-n_avg:])
+    return None if end == 0 else (end - start) / abs(end)
+
+
 def model_card(meta: dict, rows: list[dict]) -> str:
     """MODEL_CARD.md of an exported policy."""
     last = rows[-1] if rows else {}
+    plateau = reward_plateau(rows)
+    converged = ("n/a" if plateau is None else
+                 f"{plateau:+.1%} ({'flat' if abs(plateau) < PLATEAU_TOLERANCE else 'still changing'}: "
+                 f"< {PLATEAU_TOLERANCE:.0%} counts as flat)")
     fmt = lambda v, spec: format(float(v), spec) if v not in (None, "") and not math.isnan(float(v)) else "n/a"  # noqa: E731
     return f"""# Go2 motion-tracking policy: `{meta['method']}`
 
@@ -384,6 +409,7 @@ def model_card(meta: dict, rows: list[dict]) -> str:
 | final mean episode reward | {fmt(meta['final_mean_reward'], '.3f')} |
 | final mean episode length | {fmt(last.get('mean_episode_length'), '.1f')} steps |
 | final mean reward per step | {fmt(last.get('mean_step_reward'), '.5f')} |
+| reward change over the last {PLATEAU_WINDOW:.0%} of iterations | {converged} |
 | dataset | `{meta['dataset']}` |
 | dataset sha256 | `{meta['dataset_sha256']}` |
 | seed | {meta['seed']} |

@@ -127,3 +127,15 @@ def test_old_checkpoints_are_pruned_to_the_newest(tmp_path):
     cfg.keep_checkpoints = 1
     train(cfg, progress=False, install=False)
     assert [p.name for p in (tmp_path / "t" / "run").glob("model_*.pt")] == ["model_2.pt"]
+
+
+def test_reward_plateau_of_hand_made_curves():
+    from policy_node.train import reward_plateau
+
+    flat = [{"mean_reward": 10.0 + (0.01 if i % 2 else -0.01)} for i in range(100)]
+    assert abs(reward_plateau(flat)) < 0.005
+    # Linear 0 -> 99 over 100 iterations: the window is iterations 80..99; its first and
+    # last 5 iterations average 82 and 97: (97 - 82) / 97.
+    rising = [{"mean_reward": float(i)} for i in range(100)]
+    assert reward_plateau(rising) == pytest.approx(15.0 / 97.0)
+    assert reward_plateau(rising[:10]) is None
