@@ -38,7 +38,9 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "src" / "go2_common"))
 import project_env  # noqa: E402  (standard library only)
+from go2_common.controllers import CONTROLLERS  # noqa: E402  (standard library only)
 
 # Run inside the project environment (venv + workspace); sets it up on first use.
 project_env.ensure_environment()
@@ -118,7 +120,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--ticks", type=int, default=5000)
     ap.add_argument("--backend", choices=("fast", "filterpy"), default="fast")
-    ap.add_argument("--controller", choices=("ours", "baseline", "baseline_dr", "mpc_pd"), default="ours")
+    ap.add_argument("--controller", choices=CONTROLLERS, default="ours")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--pace-hz", type=float, default=0.0,
                     help="also time --ticks ticks spaced at this rate (500: as in the node); 0: only back-to-back")

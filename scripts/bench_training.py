@@ -29,7 +29,9 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "scripts"))
+sys.path.insert(0, str(ROOT / "src" / "go2_common"))
 import project_env  # noqa: E402  (standard library only)
+from go2_common.controllers import POLICY_CONTROLLERS as METHODS  # noqa: E402  (standard library only)
 
 
 def main() -> int:
@@ -37,7 +39,7 @@ def main() -> int:
     ap.add_argument("--envs", type=int, default=1024)
     ap.add_argument("--steps", type=int, default=50)
     ap.add_argument("--iterations", type=int, default=2)
-    ap.add_argument("--method", default="ours", choices=("ours", "baseline", "baseline_dr"))
+    ap.add_argument("--method", default="ours", choices=METHODS)
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--physics-dt", type=float, default=0.005)
     ap.add_argument("--dataset", default=str(ROOT / "data" / "reference_dataset.npz"))

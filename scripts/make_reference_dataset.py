@@ -42,7 +42,7 @@ from go2_common.config import load_config  # noqa: E402
 
 from ccmpc_node.config import CcmpcConfig  # noqa: E402
 from ccmpc_node.controller import CcmpcController  # noqa: E402
-from ccmpc_node.dataset import (WARMUP_CYCLES, command_grid, dataset_meta,  # noqa: E402
+from ccmpc_node.dataset import (GRID_STEP, WARMUP_CYCLES, command_grid, dataset_meta,  # noqa: E402
                                 generate_reference_dataset, periodicity_report, save_dataset)
 
 
@@ -51,7 +51,7 @@ def main() -> int:
     ap.add_argument("--out", default=str(ROOT / "data" / "reference_dataset.npz"))
     ap.add_argument("--config", help="ros__parameters YAML of the CCMPC node (default: built-in defaults)")
     ap.add_argument("--nominal", action="store_true", help="nominal MPC instead of chance-constrained")
-    ap.add_argument("--step", type=float, default=0.1, help="grid step (default 0.1)")
+    ap.add_argument("--step", type=float, default=GRID_STEP, help=f"grid step (default {GRID_STEP:g})")
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 1,
                     help="processes rolling out the commands (default: one per CPU)")
     ap.add_argument("--warmup-cycles", type=int, default=WARMUP_CYCLES,

@@ -32,12 +32,14 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "scripts"))
+sys.path.insert(0, str(ROOT / "src" / "go2_common"))
 import project_env  # noqa: E402  (standard library only)
+from go2_common.controllers import POLICY_CONTROLLERS as METHODS  # noqa: E402  (standard library only)
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--method", required=True, choices=("ours", "baseline", "baseline_dr"))
+    ap.add_argument("--method", required=True, choices=METHODS)
     ap.add_argument("--iterations", type=int, default=800, help="PPO iterations in total (default 800)")
     ap.add_argument("--envs", type=int, default=512, help="parallel environments (default 512)")
     ap.add_argument("--seed", type=int, default=0)

@@ -403,6 +403,10 @@ class CommandLimits:
             setattr(self, name, (lo, hi))
             _check(_finite(lo, hi) and lo <= hi, f"command_limits.{name} must be finite with lo <= hi")
 
+    def __str__(self) -> str:
+        return ", ".join(f"{name} [{lo:g}, {hi:g}]" for name, (lo, hi) in
+                         (("vx", self.vx), ("vy", self.vy), ("wz", self.wz)))
+
     def lower(self) -> np.ndarray:
         return np.array([self.vx[0], self.vy[0], self.wz[0]])
 

@@ -67,6 +67,7 @@ import numpy as np
 
 from go2_common.config import flatten
 
+from .config import CommandLimits
 from .controller import CcmpcController, MpcOutputData
 from .errors import DatasetError
 from .rollout import SrbdRollout
@@ -137,13 +138,20 @@ def grid_axis(lo: float, hi: float, step: float) -> np.ndarray:
     return np.round(lo + step * np.arange(n), 9)
 
 
+#: Step of the paper's command grid, m/s and rad/s.
+GRID_STEP = 0.1
+
+
 def command_grid(
-    vx: tuple[float, float] = (-0.5, 1.0),
-    vy: tuple[float, float] = (-0.5, 0.5),
-    wz: tuple[float, float] = (-1.0, 1.0),
-    step: float = 0.1,
+    vx: tuple[float, float] | None = None,
+    vy: tuple[float, float] | None = None,
+    wz: tuple[float, float] | None = None,
+    step: float = GRID_STEP,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Grid axes and the (C, 3) command list in index order (see the schema)."""
+    """Grid axes and the (C, 3) command list in index order (see the schema); the
+    ranges default to ``CommandLimits()`` (the paper's grid)."""
+    limits = CommandLimits()
+    vx, vy, wz = vx or limits.vx, vy or limits.vy, wz or limits.wz
     gx, gy, gw = grid_axis(*vx, step), grid_axis(*vy, step), grid_axis(*wz, step)
     cmds = np.stack(np.meshgrid(gx, gy, gw, indexing="ij"), axis=-1).reshape(-1, 3)
     return gx, gy, gw, cmds

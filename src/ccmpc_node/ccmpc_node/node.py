@@ -70,8 +70,8 @@ class CcmpcNode(TickNode):
         clamped, was_clamped = self.controller.clamp_command(command)
         if was_clamped:
             self.get_logger().warn(
-                f"command {command.tolist()} is outside the dataset grid "
-                f"(vx [-0.5, 1], vy [-0.5, 0.5], wz [-1, 1]); using {np.round(clamped, 3).tolist()}")
+                f"command {command.tolist()} is outside the dataset grid ({self.controller.cfg.command_limits}); "
+                f"using {np.round(clamped, 3).tolist()}")
 
     def _fresh(self, tick: int) -> bool:
         """False for a tick already solved (the bridge republishes tick 0 at start-up; solving

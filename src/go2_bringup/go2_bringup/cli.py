@@ -23,13 +23,13 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
+from go2_common.controllers import CONTROLLERS, spec as controller_spec
 from go2_common.scenario import ScenarioError, parse_scenario
 from go2_bringup.launcher import LaunchError, NodeSpec, ProcessGroup
 from go2_bringup.monitor import RunMonitor
 from go2_bringup.summary import describe, fall_time, summarize
 from go2_tools.dds_teardown import TEARDOWN_TIMEOUT_S, finish_within
 
-CONTROLLERS = ("ours", "baseline", "baseline_dr", "mpc_pd")
 #: Node name (as in ``ros2 node list``) of each process, for the start-up wait.
 NODE_NAMES = {"bridge": "sim_bridge", "estimator": "state_estimator", "ccmpc": "ccmpc",
               "policy": "policy"}
@@ -206,7 +206,7 @@ def _node_specs(args, controller: str) -> list[NodeSpec]:
         NodeSpec("ccmpc", "ccmpc_node", "ccmpc_node", _config_file("ccmpc_node"),
                  {**common, "use_sim_time": True, "cmd_vel": list(args.cmd_vel)}),
     ]
-    if controller != "mpc_pd":
+    if controller_spec(controller).needs_policy:
         policy = trained_policy(controller)
         if policy is None:
             raise LaunchError(f"no trained policy for {controller!r} "

@@ -1,1 +1,2 @@
-"""ROS-free core shared by all Go2 nodes: model, constants, kinematics, configs."""
+"""Core shared by all Go2 nodes: model, constants, kinematics, configs, the controller registry
+(ROS-free except conversions, ros_support, tick_node and command_input)."""

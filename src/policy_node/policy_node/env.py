@@ -73,6 +73,8 @@ from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
 from go2_common import constants as C
+from go2_common import controllers
+from go2_common.controllers import POLICY_CONTROLLERS
 from go2_common import scene
 from go2_common.mujoco_indexing import actuator_name, build_indices
 from policy_node.action import ActionConfig, action_to_joint_targets, clip_raw_action
@@ -81,7 +83,7 @@ from policy_node.quaternions import quat_rotate_inverse
 from policy_node.reference import ReferenceTable
 from policy_node.rewards import RewardConfig, RewardState, compute_rewards
 
-METHODS = ("ours", "baseline", "baseline_dr")
+METHODS = POLICY_CONTROLLERS
 
 _FULLPHYSICS = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
 _CTRL = mujoco.mjtState.mjSTATE_CTRL.value
@@ -167,7 +169,7 @@ class EnvConfig:
     @property
     def feedforward(self) -> bool:
         """Whether the LLC adds the reference tau_ff (Ours) or not (the baselines)."""
-        return self.method == "ours"
+        return controllers.spec(self.method).feedforward
 
     @property
     def policy_dt(self) -> float:

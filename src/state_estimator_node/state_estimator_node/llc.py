@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from go2_common import controllers
 from go2_common.constants import (
     JOINT_LOWER_LIMITS,
     JOINT_UPPER_LIMITS,
@@ -60,12 +61,12 @@ __all__ = ["LowLevelController", "MotorCommand", "variant_needs_policy", "varian
 
 def variant_needs_policy(variant: str) -> bool:
     """Whether the variant's target positions come from the policy."""
-    return variant != "mpc_pd"
+    return controllers.spec(variant).needs_policy
 
 
 def variant_uses_mpc(variant: str) -> bool:
     """Whether the LLC itself reads the MPC output (tau_ff or q_ref) for this variant."""
-    return variant in ("ours", "mpc_pd")
+    return controllers.spec(variant).feedforward
 
 
 class LowLevelController:

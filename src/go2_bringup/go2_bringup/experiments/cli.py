@@ -14,11 +14,11 @@ import sys
 import time
 from pathlib import Path
 
+from go2_common.controllers import CONTROLLERS, POLICY_CONTROLLERS, spec as controller_spec
 from go2_bringup.experiments import protocols as P
 from go2_bringup.experiments import report as R
 from go2_bringup.experiments import runner
 
-CONTROLLERS = ("ours", "baseline", "baseline_dr", "mpc_pd")
 
 
 def _controller_list(text: str) -> tuple[str, ...]:
@@ -32,7 +32,7 @@ def _controller_list(text: str) -> tuple[str, ...]:
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="run_experiments.py", description=__doc__.splitlines()[0])
     p.add_argument("--experiment", default="all", choices=(*P.EXPERIMENTS, "all"))
-    p.add_argument("--controllers", type=_controller_list, default=("ours", "baseline", "baseline_dr"),
+    p.add_argument("--controllers", type=_controller_list, default=POLICY_CONTROLLERS,
                    help="comma-separated: ours,baseline,baseline_dr[,mpc_pd]")
     p.add_argument("--trials", type=int, default=10, help="repeats per condition (the paper: 10)")
     p.add_argument("--out", default="results", help="output folder (trials/, series/, bags/, tables, plots)")
@@ -61,7 +61,7 @@ def main(argv: list[str] | None = None) -> int:
     out = Path(args.out).resolve()
     bringup = _bringup_script()
     experiments = P.EXPERIMENTS if args.experiment == "all" else (args.experiment,)
-    missing = [c for c in args.controllers if c != "mpc_pd" and not _policy_exists(c)]
+    missing = [c for c in args.controllers if controller_spec(c).needs_policy and not _policy_exists(c)]
     if missing and not args.report_only:
         print(f"run_experiments: no trained policy for {', '.join(missing)} "
               f"(src/policy_node/policies/<name>/policy.pt); train with scripts/train_policy.py "

@@ -16,10 +16,10 @@ from pathlib import Path
 
 import numpy as np
 
+from go2_common.controllers import LABELS
 from go2_bringup.experiments import analysis
 from go2_bringup.experiments import protocols as P
 
-LABELS = {"ours": "Ours", "baseline": "Baseline", "baseline_dr": "Baseline-DR", "mpc_pd": "MPC-PD"}
 ORDER = ("baseline", "baseline_dr", "ours", "mpc_pd")
 CSV_FIELDS = ("trial_id", "experiment", "controller", "condition", "level", "trial", "seed", "status",
               "fell", "fall_time_s", "rmse_vx", "rmse_vy", "rmse_wz", "planar_rmse", "max_force_n",
