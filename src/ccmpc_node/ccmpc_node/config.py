@@ -427,9 +427,17 @@ class CcmpcConfig:
     #: A failed solve may reuse the last good solution (shifted in time) if it is
     #: at most this old, s; otherwise the static force distribution is used.
     fallback_max_age: float = 0.1
+    #: Base pose that ``q_ref`` is computed against (IK of the foot references):
+    #: "measured" (the estimate) or "reference" (the measured x, y and yaw at the
+    #: desired height with zero roll and pitch, so that a tilted or sunk base gets
+    #: joint references that bring it back).  ``dq_ref`` stays relative to the
+    #: measured base.
+    joint_reference_base: Literal["measured", "reference"] = "measured"
 
     def __post_init__(self) -> None:
         _check(_finite(self.fallback_max_age) and self.fallback_max_age >= 0.0, "fallback_max_age must be >= 0")
+        _check(self.joint_reference_base in ("measured", "reference"),
+               "joint_reference_base must be 'measured' or 'reference'")
 
 
 #: The original CCMPC exactly (no Go2 deviation), as nested overrides of the defaults

@@ -438,7 +438,12 @@ class CcmpcController:
         c3 = contact[:, None]
         foot_ref = np.where(c3, mem.anchor, sw_pos)
         foot_vel = np.where(c3, 0.0, sw_vel)
-        q_ref, dq_ref = self._joint_references(p, v, R, w, foot_ref, foot_vel, J_meas)
+        if cfg.joint_reference_base == "reference":
+            p_ik = np.array([p[0], p[1], mpc.desired_height])
+            R_ik = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
+        else:
+            p_ik, R_ik = p, R
+        q_ref, dq_ref = self._joint_references(p, v, R, w, foot_ref, foot_vel, J_meas, p_ik, R_ik)
 
         # --- MPC reference trajectory (steps 1..N) and linearisation (steps 0..N-1)
         com_w = R @ self.com_b
@@ -529,13 +534,15 @@ class CcmpcController:
             detail=detail,
         )
 
-    def _joint_references(self, p, v, R, w, foot_ref, foot_vel, J_meas) -> tuple[np.ndarray, np.ndarray]:
-        """``q_ref`` by IK of the foot references relative to the measured base;
-        ``dq_ref`` from the foot velocities relative to the base, with the leg
-        Jacobians at the measured ``q`` (``q_ref`` is within a tick of it); both
-        clipped to the joint position / velocity limits (``constants``)."""
+    def _joint_references(self, p, v, R, w, foot_ref, foot_vel, J_meas, p_ik, R_ik
+                          ) -> tuple[np.ndarray, np.ndarray]:
+        """``q_ref`` by IK of the foot references relative to the base pose ``p_ik``,
+        ``R_ik`` (``CcmpcConfig.joint_reference_base``); ``dq_ref`` from the foot
+        velocities relative to the measured base ``p``, ``v``, ``R``, ``w``, with the
+        leg Jacobians at the measured ``q``; both clipped to the joint position /
+        velocity limits (``constants``)."""
+        rel_b = (foot_ref - p_ik).dot(R_ik)  # rows R_ik^T (foot - p_ik)
         rel_w = foot_ref - p
-        rel_b = rel_w.dot(R)  # rows R^T (foot - p)
         try:
             q_ref = lk.inverse_kinematics(rel_b)
         except lk.UnreachableFootError:

@@ -257,3 +257,33 @@ def test_rollout_helpers_start_at_the_desired_state(robot):
     feet = nominal_feet_world(s, 0.0955)
     q = joints_for_feet(s, feet)
     np.testing.assert_allclose(lk.foot_positions_base(q) + s.position, feet, atol=1e-9)
+
+
+def test_joint_references_against_the_reference_base():
+    """A base 10 deg pitched and 3 cm low: with ``joint_reference_base = "reference"`` the
+    stance legs' q_ref is the IK of their feet relative to the level base at the desired
+    height (hand-built here with the same leg IK), with "measured" relative to the tilted
+    one; at the desired pose the two agree."""
+    robot = RobotParams(mass=15.0, inertia_body=np.diag([0.19, 0.5, 0.53]))
+    outs = {}
+    for base in ("measured", "reference"):
+        cfg = CcmpcConfig(joint_reference_base=base)
+        ctrl = CcmpcController(cfg, robot)
+        level = desired_initial_state(np.zeros(3), cfg.mpc.desired_height)
+        feet = nominal_feet_world(level, cfg.footholds.foot_lateral_offset)
+        pitch = np.radians(10.0)
+        R = np.array([[np.cos(pitch), 0.0, np.sin(pitch)], [0.0, 1.0, 0.0], [-np.sin(pitch), 0.0, np.cos(pitch)]])
+        p = np.array([0.0, 0.0, cfg.mpc.desired_height - 0.03])
+        q_meas = lk.inverse_kinematics((feet - p) @ R, clamp=True)
+        quat = np.array([np.cos(pitch / 2), 0.0, np.sin(pitch / 2), 0.0])
+        state = BaseState(position=p, lin_vel_world=np.zeros(3), quat_wxyz=quat, ang_vel_world=np.zeros(3))
+        outs[base] = (ctrl.step(state, q_meas, np.zeros(3), 0.0), feet, p, R, cfg.mpc.desired_height)
+    out_m, feet, p, R, height = outs["measured"]
+    out_r = outs["reference"][0]
+    stance = out_m.contact.astype(bool)
+    q_m, q_r = out_m.q_ref.reshape(4, 3), out_r.q_ref.reshape(4, 3)
+    expected_r = lk.inverse_kinematics(out_r.foot_position_ref - np.array([0.0, 0.0, height]), clamp=True)
+    expected_m = lk.inverse_kinematics((out_m.foot_position_ref - p) @ R, clamp=True)
+    np.testing.assert_allclose(q_r[stance], expected_r.reshape(4, 3)[stance], atol=1e-9)
+    np.testing.assert_allclose(q_m[stance], expected_m.reshape(4, 3)[stance], atol=1e-9)
+    assert np.abs(q_r[stance] - q_m[stance]).max() > 0.05
