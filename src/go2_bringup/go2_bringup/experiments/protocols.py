@@ -32,7 +32,7 @@ here all in simulation, through the full ROS stack in lockstep):
 * ``biased_payload``  the same with the payload 7 cm along the base y axis.
 
 Times: the estimator node's safety machine stands the robot up before it walks
-(passive 0.2 s + stand-up 1.8 s + hold 0.5 s, ``state_estimator_node.yaml``), so
+(passive 0.2 s + stand-up 1.8 s + hold 0.5 s, ``SafetyConfig`` of the estimator node), so
 locomotion starts at ``LOCOMOTION_START_S`` of sim time; disturbances start then
 and every "10 s" of the paper is 10 s of locomotion after it.
 """
