@@ -32,6 +32,7 @@ import rclpy
 from go2_common.fast_cdr import decode_estimated_state, encode_mpc_output
 from go2_common.kinematics import Go2Model
 from go2_common.command_input import CommandInput
+from go2_common.config import flatten
 from go2_common.ros_support import CONTROL_QOS, declare_config, run_tick_node
 from go2_common.tick_node import TickNode
 from go2_common.types import EstimatedStateData
@@ -59,6 +60,10 @@ class CcmpcNode(TickNode):
         self._last_solved = -1
         self._last_output: bytes | None = None  # the last /ccmpc/output, serialized
         self.stats = {"solved": 0, "fallbacks": 0, "skipped_ticks": 0, "undecodable": self.undecodable}
+        changed = {k: v for k, v in flatten(self.controller.cfg).items() if flatten(CcmpcConfig()).get(k) != v}
+        if changed:
+            self.get_logger().info("CCMPC parameters other than the defaults: "
+                                   + ", ".join(f"{k}={v}" for k, v in sorted(changed.items())))
         self.get_logger().info(
             f"{self.node_cfg.mode} CCMPC: {'chance-constrained' if self.controller.cfg.chance.chance_constrained else 'nominal'}, "
             f"horizon {self.controller.cfg.mpc.horizon} x {self.controller.cfg.mpc.dt} s, "

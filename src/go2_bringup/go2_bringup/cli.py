@@ -10,6 +10,7 @@ options.  Logs are streamed with ``[node]`` prefixes and kept under
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import datetime
 import json
 import math
@@ -177,6 +178,10 @@ def build_parser() -> argparse.ArgumentParser:
                         "the estimator/LLC to another (the policy to a third where there is one; "
                         "needs 2 CPUs, else nothing is pinned); none leaves placement to the "
                         "kernel. Lockstep never pins. Default: auto")
+    p.add_argument("--ccmpc-params", metavar="FILE.yaml", default=None,
+                   help="CCMPC parameters over its defaults (ros__parameters of node ccmpc), e.g. "
+                        "src/ccmpc_node/config/ablations/original_ccmpc.yaml; the policies were "
+                        "trained on the default CCMPC's reference dataset")
     p.add_argument("--start-timeout", type=_number("positive"), default=60.0,
                    help="wall seconds to wait for each node to come up")
     return p
@@ -204,7 +209,8 @@ def _node_specs(args, controller: str) -> list[NodeSpec]:
                  _config_file("state_estimator_node"),
                  {**common, "use_sim_time": True, "llc.controller": controller}),
         NodeSpec("ccmpc", "ccmpc_node", "ccmpc_node", _config_file("ccmpc_node"),
-                 {**common, "use_sim_time": True, "cmd_vel": list(args.cmd_vel)}),
+                 extra_params_files=(Path(args.ccmpc_params).resolve(),) if args.ccmpc_params else (),
+                 params={**common, "use_sim_time": True, "cmd_vel": list(args.cmd_vel)}),
     ]
     if controller_spec(controller).needs_policy:
         policy = trained_policy(controller)
@@ -290,6 +296,26 @@ def _render_problem(backend: str) -> str | None:
     return None
 
 
+def ccmpc_params_problem(path: Path) -> str | None:
+    """Why ``path`` is not a usable CCMPC parameter file (None if it is): it must exist and
+    hold ``ccmpc`` ``ros__parameters`` that build a valid ``CcmpcConfig`` (node keys
+    ``mode`` / ``cmd_vel`` / ``heading`` aside)."""
+    from go2_common.config import ConfigError, config_from_dict, load_ros_parameters, unflatten  # noqa: PLC0415
+    from ccmpc_node.config import CcmpcConfig  # noqa: PLC0415
+    from ccmpc_node.node_config import CcmpcNodeConfig  # noqa: PLC0415
+
+    if not path.is_file():
+        return f"'{path}' is not a file"
+    try:
+        params = load_ros_parameters(path, "ccmpc")
+        nested = unflatten(params) if any("." in k for k in params) else dict(params)
+        node_keys = {f.name for f in dataclasses.fields(CcmpcNodeConfig)}
+        config_from_dict(CcmpcConfig, {k: v for k, v in nested.items() if k not in node_keys})
+    except (ConfigError, ValueError, KeyError, OSError) as exc:
+        return f"'{path}': {exc}"
+    return None
+
+
 def _record_problem(bag: Path) -> str | None:
     """Why ``--record DIR`` cannot be written (None if it can): rosbag2 creates DIR
     itself and refuses one that exists; its parent must be a writable directory."""
@@ -357,6 +383,11 @@ def _bringup(argv: list[str], stop: "_StopRequest") -> int:
     if problem:
         print(f"bringup: --realtime-factor: {problem}", file=sys.stderr)
         return 2
+    if args.ccmpc_params:
+        problem = ccmpc_params_problem(Path(args.ccmpc_params))
+        if problem:
+            print(f"bringup: --ccmpc-params: {problem}", file=sys.stderr)
+            return 2
     if args.record:
         problem = _record_problem(Path(args.record))
         if problem:
@@ -372,7 +403,9 @@ def _bringup(argv: list[str], stop: "_StopRequest") -> int:
             print(f"bringup: --render: {problem}", file=sys.stderr)
             return 2
     print(f"bringup: controller {controller}, {args.mode} (scheduling {args.sched}), {args.duration:g} s, "
-          f"cmd_vel {tuple(args.cmd_vel)}, {scenario.describe()}; logs in {run_dir / 'logs'}")
+          f"cmd_vel {tuple(args.cmd_vel)}, {scenario.describe()}"
+          + (f", CCMPC parameters {args.ccmpc_params}" if args.ccmpc_params else "")
+          + f"; logs in {run_dir / 'logs'}")
     try:
         specs = _node_specs(args, controller)
         pinned = {spec.name: spec.cpus for spec in specs if spec.cpus}
@@ -430,6 +463,7 @@ def _bringup(argv: list[str], stop: "_StopRequest") -> int:
                             wall_s=wall, bridge_stats=monitor.bridge_stats, bag=bag,
                             estimator_stats=monitor.estimator_stats)
         summary["scheduling"] = args.sched
+        summary["ccmpc_params"] = str(Path(args.ccmpc_params).resolve()) if args.ccmpc_params else None
         if args.mode == "realtime":
             summary["realtime_factor_target"] = args.realtime_factor
         summary["cpu_affinity"] = {name: list(cpus) for name, cpus in pinned.items()}

@@ -56,6 +56,9 @@ class NodeSpec:
     executable: str
     params_file: Path | None = None
     params: dict = dataclasses.field(default_factory=dict)  #: -p name:=value overrides
+    #: More parameter files after ``params_file`` (ROS applies them in order, so their
+    #: values win), e.g. a CCMPC ablation.
+    extra_params_files: tuple[Path, ...] = ()
     #: Scheduling niceness of the process (-20 highest .. 19 lowest; < 0 needs root or
     #: CAP_SYS_NICE, else it is left at 0 with a warning).
     nice: int = 0
@@ -90,10 +93,12 @@ def _param_value(value) -> str:
 
 def node_command(spec: NodeSpec) -> list[str]:
     cmd = [str(find_executable(spec.package, spec.executable)), "--ros-args"]
-    if spec.params_file is not None:
-        if not spec.params_file.exists():
-            raise LaunchError(f"parameter file {spec.params_file} does not exist")
-        cmd += ["--params-file", str(spec.params_file)]
+    for path in (spec.params_file, *spec.extra_params_files):
+        if path is None:
+            continue
+        if not path.exists():
+            raise LaunchError(f"parameter file {path} does not exist")
+        cmd += ["--params-file", str(path)]
     for key, value in spec.params.items():
         cmd += ["-p", f"{key}:={_param_value(value)}"]
     return cmd

@@ -170,3 +170,37 @@ def test_bringup_main_exits_2_before_starting_anything(argv, fragment, capsys):
         raise SystemExit(code)
     assert err.value.code == 2
     assert fragment in capsys.readouterr().err
+
+
+def test_ccmpc_params_files_are_checked_and_reach_the_ccmpc_node(tmp_path):
+    from pathlib import Path
+
+    from go2_bringup import cli
+
+    ablation = Path(__file__).resolve().parents[3] / "src/ccmpc_node/config/ablations/original_ccmpc.yaml"
+    assert cli.ccmpc_params_problem(ablation) is None
+    assert "is not a file" in cli.ccmpc_params_problem(tmp_path / "none.yaml")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("ccmpc:\n  ros__parameters:\n    mpc:\n      friction_coefficient: -1.0\n")
+    assert "friction_coefficient must be > 0" in cli.ccmpc_params_problem(bad)
+    typo = tmp_path / "typo.yaml"
+    typo.write_text("ccmpc:\n  ros__parameters:\n    mpc:\n      frction: 0.5\n")
+    assert "frction" in cli.ccmpc_params_problem(typo)
+    args = cli.build_parser().parse_args(["--controller", "mpc_pd", "--ccmpc-params", str(ablation)])
+    args.sched = "none"
+    ccmpc = next(s for s in cli._node_specs(args, "mpc_pd") if s.name == "ccmpc")
+    assert ccmpc.extra_params_files == (ablation.resolve(),)
+    assert cli._bringup(["--ccmpc-params", str(bad)], cli._StopRequest()) == 2
+
+
+def test_an_ablation_reaches_every_trial_of_a_protocol():
+    import dataclasses
+
+    from go2_bringup.experiments import protocols as P
+
+    settings = dataclasses.replace(P.ProtocolSettings.reduced(), ccmpc_params="/x/original_ccmpc.yaml")
+    specs = [spec for e in P.EXPERIMENTS for chain in P.chains_for(e, ["ours"], 1, 0, settings)
+             for stage in chain for spec in stage]
+    assert specs and all(s.ccmpc_params == "/x/original_ccmpc.yaml" for s in specs)
+    args = specs[0].bringup_args()
+    assert args[args.index("--ccmpc-params") + 1] == "/x/original_ccmpc.yaml"

@@ -10,6 +10,7 @@ them beside the paper's numbers.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 import time
 from pathlib import Path
@@ -44,6 +45,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "running at once bases at least --jobs apart")
     p.add_argument("--reduced", action="store_true",
                    help="short protocols (one level, a few seconds) that check the pipeline end to end")
+    p.add_argument("--ccmpc-params", metavar="FILE.yaml", default=None,
+                   help="CCMPC parameters over its defaults for every trial (an ablation, e.g. "
+                        "src/ccmpc_node/config/ablations/original_ccmpc.yaml); give it its own --out")
     p.add_argument("--no-bags", action="store_true", help="do not record bags (no series-based plots)")
     p.add_argument("--report-only", action="store_true", help="only rewrite tables, plots and REPORT.md")
     return p
@@ -68,6 +72,14 @@ def main(argv: list[str] | None = None) -> int:
               f"or leave them out of --controllers", file=sys.stderr)
         return 2
     settings = P.ProtocolSettings.reduced() if args.reduced else P.PAPER
+    if args.ccmpc_params:
+        from go2_bringup.cli import ccmpc_params_problem  # noqa: PLC0415
+
+        problem = ccmpc_params_problem(Path(args.ccmpc_params))
+        if problem:
+            print(f"run_experiments: --ccmpc-params: {problem}", file=sys.stderr)
+            return 2
+        settings = dataclasses.replace(settings, ccmpc_params=str(Path(args.ccmpc_params).resolve()))
     failed_runs = 0
     if not args.report_only:
         from tqdm import tqdm  # noqa: PLC0415

@@ -131,6 +131,8 @@ class TrialSpec:
     #: condition would be the same run; with it the repeats differ as runs on a
     #: robot would, and mean +- std over them means something.
     sensor_noise: bool = True
+    #: CCMPC parameter file over its defaults (``bringup.py --ccmpc-params``); "" = none.
+    ccmpc_params: str = ""
 
     @property
     def trial_id(self) -> str:
@@ -144,6 +146,8 @@ class TrialSpec:
                 "--seed", str(self.seed), "--cmd-vel", *(f"{v:g}" for v in self.cmd_vel)]
         if self.sensor_noise:
             args.append("--sensor-noise")
+        if self.ccmpc_params:
+            args += ["--ccmpc-params", self.ccmpc_params]
         for item in self.scenario:
             args += ["--scenario", item]
         return args
@@ -171,6 +175,8 @@ class ProtocolSettings:
     push_directions: tuple[tuple[float, float], ...] = PUSH_DIRECTIONS
     #: Per-trial draws (``trial_draws``) on top of the sensor noise.
     randomize: bool = True
+    #: CCMPC parameter file of every trial (an ablation); "" = the defaults.
+    ccmpc_params: str = ""
 
     @classmethod
     def reduced(cls) -> "ProtocolSettings":
@@ -342,7 +348,11 @@ def chains_for(experiment: str, controllers, trials: int, seed: int,
         raise ValueError(f"unknown experiment {experiment!r}; choose from {', '.join(EXPERIMENTS)}")
     if trials < 1:
         raise ValueError("trials must be >= 1")
-    return PROTOCOLS[experiment](tuple(controllers), trials, seed, settings)
+    chains = PROTOCOLS[experiment](tuple(controllers), trials, seed, settings)
+    if settings.ccmpc_params:
+        chains = [[[dataclasses.replace(spec, ccmpc_params=settings.ccmpc_params) for spec in stage]
+                   for stage in chain] for chain in chains]
+    return chains
 
 
 def trial_succeeded(spec: TrialSpec, result: dict) -> bool:
