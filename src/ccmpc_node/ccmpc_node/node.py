@@ -33,6 +33,7 @@ from go2_common.fast_cdr import decode_estimated_state, encode_mpc_output
 from go2_common.kinematics import Go2Model
 from go2_common.command_input import CommandInput
 from go2_common.config import flatten
+from go2_common.timing import is_restart
 from go2_common.ros_support import CONTROL_QOS, declare_config, run_tick_node
 from go2_common.tick_node import TickNode
 from go2_common.types import EstimatedStateData
@@ -81,7 +82,7 @@ class CcmpcNode(TickNode):
     def _fresh(self, tick: int) -> bool:
         """False for a tick already solved (the bridge republishes tick 0 at start-up; solving
         it twice would change the controller's internal state and the run)."""
-        if tick < self._last_solved - 1000:  # the simulation restarted from tick 0
+        if is_restart(tick, self._last_solved):  # the simulation started over from tick 0
             self.get_logger().warn("ticks restarted; resetting the MPC")
             self.controller.reset()
             self.input.reset()

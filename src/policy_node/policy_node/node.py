@@ -56,6 +56,7 @@ from go2_common.fast_cdr import (decode_lowstate, decode_mpc_output, encode_poli
                                  read_lowstate_tick, read_mpc_output_tick)
 from go2_common.command_input import CommandInput
 from go2_common.heading import yaw_of_quaternion
+from go2_common.timing import is_restart
 from go2_common.ros_support import CONTROL_QOS, declare_config, run_tick_node
 from go2_common.tick_node import TickNode
 from go2_common.types import MpcOutputData, PolicyActionData
@@ -131,7 +132,7 @@ class PolicyNode(TickNode):
 
     def _on_lowstate(self, tick_and_raw: tuple[int, bytes]) -> None:
         tick, raw = tick_and_raw
-        if tick < self._last_tick - 1000:  # the simulation restarted from tick 0
+        if is_restart(tick, self._last_tick):  # the simulation started over from tick 0
             self.get_logger().warn("LowState ticks restarted; resetting the policy state")
             self.core.reset()
             self.input.reset()

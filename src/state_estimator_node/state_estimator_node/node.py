@@ -37,6 +37,7 @@ from std_msgs.msg import String
 
 from go2_common.fast_cdr import (decode_lowstate, decode_mpc_output, decode_policy_action,
                                  encode_estimate_odometry, encode_estimated_state, encode_lowcmd)
+from go2_common.timing import is_restart
 from go2_common.ros_support import CONTROL_QOS, LATCHED_QOS, STREAM_QOS, declare_config, run_tick_node
 from go2_common.tick_node import TickNode
 from go2_common.types import MpcOutputData, PolicyActionData
@@ -94,7 +95,7 @@ class StateEstimatorNode(TickNode):
 
     def _on_lowstate(self, state) -> None:
         if state.tick <= self._last_tick:
-            if state.tick < self._last_tick - 1000:  # the simulation restarted from tick 0
+            if is_restart(state.tick, self._last_tick):  # the simulation started over from tick 0
                 self.get_logger().warn("LowState ticks restarted; resetting the estimator")
                 self.core.reset()
                 self._last_tick = -1

@@ -75,3 +75,4 @@ def test_yaw_and_wrap():
     assert yaw_of_quaternion(math.cos(a / 2), 0.0, 0.0, math.sin(a / 2)) == pytest.approx(a)
     assert wrap_angle(math.pi) == pytest.approx(-math.pi)
     assert wrap_angle(-3 * math.pi / 2) == pytest.approx(math.pi / 2)
+
