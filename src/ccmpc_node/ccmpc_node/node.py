@@ -33,7 +33,7 @@ from go2_common.fast_cdr import decode_estimated_state, encode_mpc_output
 from go2_common.kinematics import Go2Model
 from go2_common.command_input import CommandInput
 from go2_common.config import flatten
-from go2_common.timing import is_restart
+from go2_common.timing import TimingPolicy, is_restart
 from go2_common.ros_support import CONTROL_QOS, declare_config, run_tick_node
 from go2_common.tick_node import TickNode
 from go2_common.types import EstimatedStateData
@@ -50,6 +50,7 @@ class CcmpcNode(TickNode):
     def __init__(self, **node_kwargs) -> None:
         super().__init__("ccmpc", **node_kwargs)
         self.node_cfg: CcmpcNodeConfig = declare_config(self, CcmpcNodeConfig())
+        self.rules = TimingPolicy(self.node_cfg.mode)
         self.controller = CcmpcController.from_model(declare_config(self, CcmpcConfig()), Go2Model())
         self.input = CommandInput(self, self.node_cfg.cmd_vel, self.node_cfg.heading,
                                   on_change=self._check_command_clamp)
@@ -98,7 +99,7 @@ class CcmpcNode(TickNode):
             return
         self._estimates[est.tick] = est
         self._prune(self._estimates)
-        if self.node_cfg.mode == "lockstep":
+        if self.rules.answers_on_arrival:
             self._solve_ready()
 
     @staticmethod
@@ -112,7 +113,7 @@ class CcmpcNode(TickNode):
         ready = sorted(self._estimates)
         if not ready:
             return
-        if self.node_cfg.mode == "realtime" and len(ready) > 1:
+        if self.rules.newest_only and len(ready) > 1:
             self.stats["skipped_ticks"] += len(ready) - 1
             for tick in ready[:-1]:
                 self._estimates.pop(tick)
@@ -136,7 +137,7 @@ class CcmpcNode(TickNode):
     def run(self, executor) -> None:
         while rclpy.ok():
             taken = self.spin_ticks(0.05, executor)
-            if taken and self.node_cfg.mode == "realtime":
+            if taken and self.rules.newest_only:
                 self._solve_ready()  # after the whole queue was taken: the newest tick only
             self.spin_others(executor)
 

@@ -12,6 +12,8 @@ import math
 
 import numpy as np
 
+from go2_common.timing import TimingPolicy
+
 #: A base whose body z axis is tilted more than this from vertical has fallen, rad.
 FALL_TILT_RAD = math.radians(60.0)
 #: ... or whose height above the ground is below this, m (standing: ~0.30 m).
@@ -141,7 +143,7 @@ def deadline_report(mode: str, bridge_stats: dict, estimator_stats: dict) -> dic
               "policy_late": int(estimator_stats.get("late_policy", 0) or 0),
               "bridge_overruns": int(bridge_stats.get("overruns", 0) or 0),
               "bridge_lost_ticks": int(bridge_stats.get("lost_ticks", 0) or 0)}
-    if mode != "realtime":
+    if not TimingPolicy(mode).counts_late:
         return {k: (v if k in ("ticks", "llc_ticks") else 0) for k, v in misses.items()}
     for key, of in (("lowcmd_late", ticks), ("mpc_late", llc_ticks), ("bridge_overruns", ticks)):
         misses[f"{key}_pct"] = round(100.0 * misses[key] / of, 3) if of else None
@@ -164,7 +166,7 @@ def _rtf(mode: str, sim_duration_s: float, wall_s: float, bridge_stats: dict) ->
     start, a little before bringup sees it up, so bringup's wall time would come out short
     and the factor above 1); lockstep, or without a bridge report: bringup's wall time."""
     bridge_rtf = bridge_stats.get("rtf")
-    if mode == "realtime" and isinstance(bridge_rtf, (int, float)) and bridge_rtf > 0:
+    if TimingPolicy(mode).paced_by_wall_clock and isinstance(bridge_rtf, (int, float)) and bridge_rtf > 0:
         return round(float(bridge_rtf), 4)
     return round(sim_duration_s / wall_s, 4) if wall_s > 0 else None
 
@@ -226,7 +228,7 @@ def summarize(record: RunRecord, *, controller: str, mode: str, command: tuple[f
         "llc_rate_hz": observed_rate(record.lowcmd_count, record.stamp_span.get("/lowcmd"), sim_t),
         "estimator_vel_rmse": estimator_rmse(record.truth_v_world, record.estimate_v_world,
                                              (start or 0.0)),
-        "deadline_misses": (int(bridge_stats.get("late_commands", 0)) if mode == "realtime" else 0),
+        "deadline_misses": (int(bridge_stats.get("late_commands", 0)) if TimingPolicy(mode).counts_late else 0),
         "deadline_misses_detail": deadline_report(mode, bridge_stats, estimator_stats or {}),
         "bridge": bridge_stats,
         "controller_states": record.controller_states,
@@ -279,7 +281,7 @@ def describe(summary: dict) -> str:
                  + (f", paced at {pace:g}x wall-clock speed" if (pace := summary.get("realtime_factor_target"))
                     not in (None, 1.0) else "") + ").")
     d = summary.get("deadline_misses_detail") or {}
-    if summary["mode"] == "realtime" and d.get("ticks"):
+    if TimingPolicy(summary["mode"]).counts_late and d.get("ticks"):
         lines.append(f"Deadline misses over {d['ticks']} ticks: LLC /lowcmd late {d['lowcmd_late']} "
                      f"({d['lowcmd_late_pct']} %), MPC output late at the LLC {d['mpc_late']} "
                      f"({d['mpc_late_pct']} %), policy action late {d['policy_late']}, "

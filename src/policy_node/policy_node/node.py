@@ -56,7 +56,7 @@ from go2_common.fast_cdr import (decode_lowstate, decode_mpc_output, encode_poli
                                  read_lowstate_tick, read_mpc_output_tick)
 from go2_common.command_input import CommandInput
 from go2_common.heading import yaw_of_quaternion
-from go2_common.timing import is_restart
+from go2_common.timing import TimingPolicy, is_restart
 from go2_common.ros_support import CONTROL_QOS, declare_config, run_tick_node
 from go2_common.tick_node import TickNode
 from go2_common.types import MpcOutputData, PolicyActionData
@@ -84,6 +84,7 @@ class PolicyNode(TickNode):
     def __init__(self, **node_kwargs) -> None:
         super().__init__("policy", **node_kwargs)
         self.cfg: PolicyNodeConfig = declare_config(self, PolicyNodeConfig())
+        self.rules = TimingPolicy(self.cfg.mode)
         torch.set_num_threads(1)
         try:
             path = resolve_policy_path(self.cfg.policy, self.cfg.policy_path)
@@ -106,7 +107,7 @@ class PolicyNode(TickNode):
         # k).  Realtime takes the newest output there is when a policy tick's LowState
         # comes, so there it is passive: 500 wake-ups a second fewer.
         self.create_decoded_subscription(MpcOutput, "/ccmpc/output", _peek_mpc_output, self._on_mpc,
-                                         CONTROL_QOS, wakes=self.cfg.mode == "lockstep")
+                                         CONTROL_QOS, wakes=self.rules.inputs_wake)
         self._mpc: dict[int, bytes] = {}  # serialized MpcOutput by tick (see _mpc_record)
         self._pending = None
         self._pending_since = 0.0
@@ -169,7 +170,7 @@ class PolicyNode(TickNode):
         if state is None:
             return
         due = state.tick - self.cfg.mpc_latency_ticks
-        if self.cfg.mode == "lockstep":
+        if self.rules.waits_for_inputs:
             if due < 0:
                 if not self._mpc and not force:
                     return  # the first tick: wait until the MPC's outputs reach this node

@@ -35,6 +35,7 @@ from go2_common.fast_cdr import decode_lowcmd, encode_ground_truth, encode_lowst
 from go2_common.ros_support import CONTROL_QOS, STREAM_QOS, declare_config, run_tick_node
 from go2_common.scenario import parse_scenario
 from go2_common.tick_node import TickNode
+from go2_common.timing import TimingPolicy
 from go2_common.types import GroundTruthData
 from go2_msgs.msg import LowCmd, LowState
 from go2_msgs.srv import ApplyPush, SetFriction, SetPayload
@@ -70,6 +71,7 @@ class SimBridgeNode(TickNode):
     def __init__(self, **node_kwargs) -> None:
         super().__init__("sim_bridge", **node_kwargs)
         self.cfg: BridgeConfig = declare_config(self, BridgeConfig())
+        self.rules = TimingPolicy(self.cfg.mode)
         self.scenario = parse_scenario(self.cfg.scenario)
         self.sim = Go2Simulator(simulator_config(self.cfg))
         self.sim.reset(self.cfg.seed, initial=self.cfg.initial_pose)
@@ -218,12 +220,12 @@ class SimBridgeNode(TickNode):
         start = time.monotonic()
         last_diag = start
         self.publish_state()
-        if self.cfg.mode == "lockstep":
+        if self.rules.waits_for_inputs:
             self._wait_for_first_command(executor)
             start = time.monotonic()
         next_deadline = start
         while rclpy.ok() and not self._done():
-            if self.cfg.mode == "lockstep":
+            if self.rules.waits_for_inputs:
                 self._lockstep_wait(executor)
                 cmd = self._commands.pop(self.sim.tick, None)
             else:

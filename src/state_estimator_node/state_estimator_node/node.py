@@ -37,7 +37,7 @@ from std_msgs.msg import String
 
 from go2_common.fast_cdr import (decode_lowstate, decode_mpc_output, decode_policy_action,
                                  encode_estimate_odometry, encode_estimated_state, encode_lowcmd)
-from go2_common.timing import is_restart
+from go2_common.timing import TimingPolicy, is_restart
 from go2_common.ros_support import CONTROL_QOS, LATCHED_QOS, STREAM_QOS, declare_config, run_tick_node
 from go2_common.tick_node import TickNode
 from go2_common.types import MpcOutputData, PolicyActionData
@@ -54,6 +54,7 @@ class StateEstimatorNode(TickNode):
     def __init__(self, **node_kwargs) -> None:
         super().__init__("state_estimator", **node_kwargs)
         self.timing: TimingConfig = declare_config(self, TimingConfig())
+        self.rules = TimingPolicy(self.timing.mode)
         self.core = ControlCore(declare_config(self, StateEstimatorConfig()))
         self._uses_policy = self.core.safety.needs_policy
         self._pub_cmd = self.create_publisher(LowCmd, "/lowcmd", CONTROL_QOS)
@@ -68,7 +69,7 @@ class StateEstimatorNode(TickNode):
         # node.  Realtime uses whatever has arrived when a LowState comes: there they are
         # passive (tick_node), taken on the LowState's wake-up -- one wake-up per tick
         # instead of two, ~70 us of CPU each on this machine.
-        inputs_wake = self.timing.mode == "lockstep"
+        inputs_wake = self.rules.inputs_wake
         self.create_decoded_subscription(MpcOutput, "/ccmpc/output", decode_mpc_output, self._on_mpc,
                                          CONTROL_QOS, wakes=inputs_wake)
         self.create_decoded_subscription(PolicyAction, "/policy/action", decode_policy_action,
@@ -114,7 +115,7 @@ class StateEstimatorNode(TickNode):
             if self._early_estimate is not None:
                 self._pub_est.publish(self._early_estimate)
             return
-        if self.timing.mode == "realtime":
+        if self.rules.newest_only:
             # Realtime: answer only the newest LowState once the queue is drained (in run());
             # an older one still waiting is a tick this node could not keep up with.
             if self._pending is not None:
@@ -141,7 +142,7 @@ class StateEstimatorNode(TickNode):
             # The MPC answers a resent estimate (tick 0, at start-up) again: nothing new.
             self.stats["repeated_inputs"] += 1
             return
-        if self.timing.mode == "lockstep":
+        if self.rules.feeds_due_inputs:
             self._mpc_inbox.append(data)
         else:
             self.core.on_mpc_output(data)
@@ -153,7 +154,7 @@ class StateEstimatorNode(TickNode):
             # The policy answers a republished LowState (tick 0, at start-up) again.
             self.stats["repeated_inputs"] += 1
             return
-        if self.timing.mode == "lockstep" and self._uses_policy:
+        if self.rules.feeds_due_inputs and self._uses_policy:
             self._policy_inbox.append(data)
         else:
             self.core.on_policy_action(data)
@@ -200,18 +201,18 @@ class StateEstimatorNode(TickNode):
         mpc_due, policy_due = self._due(state.tick)
         missing_mpc = self._mpc_tick < mpc_due
         missing_policy = self._policy_tick < policy_due
-        if self.timing.mode == "lockstep" and (missing_mpc or missing_policy) and not force:
+        if self.rules.waits_for_inputs and (missing_mpc or missing_policy) and not force:
             return  # wait for them (the main loop enforces the timeout)
-        if self.timing.mode == "realtime":
+        if self.rules.counts_late:
             self.stats["late_mpc"] += int(missing_mpc and mpc_due > 0)
             self.stats["late_policy"] += int(missing_policy and policy_due > 0)
         self._pending = None
-        if self.timing.mode == "lockstep":
+        if self.rules.feeds_due_inputs:
             self._feed_due(mpc_due, policy_due)
         self._process(state)
 
     def _process(self, state) -> None:
-        if self.timing.mode == "realtime":
+        if self.rules.estimate_first:
             self._process_estimate_first(state)
             return
         if self._estimated_tick == state.tick:  # the first tick: estimated (and sent) already
@@ -266,7 +267,7 @@ class StateEstimatorNode(TickNode):
     def run(self, executor) -> None:
         while rclpy.ok():
             self.spin_ticks(0.05, executor)
-            if self.timing.mode == "realtime":
+            if self.rules.newest_only:
                 self._try_process()
             self.spin_others(executor)
             if time.monotonic() - self._last_diag >= 1.0:
