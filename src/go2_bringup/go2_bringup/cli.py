@@ -26,6 +26,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from go2_common.controllers import CONTROLLERS, spec as controller_spec
 from go2_common.scenario import ScenarioError, parse_scenario
+from go2_common.timing import MODES, TimingPolicy
 from go2_bringup.launcher import LaunchError, NodeSpec, ProcessGroup
 from go2_bringup.monitor import RunMonitor
 from go2_bringup.summary import describe, fall_time, summarize
@@ -146,7 +147,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--cmd-vel", nargs=3, type=_number("any"), default=(0.5, 0.0, 0.0),
                    metavar=("VX", "VY", "WZ"), help="velocity command, body frame (m/s, m/s, rad/s)")
     p.add_argument("--duration", type=_number("positive"), default=20.0, metavar="SECONDS", help="sim time")
-    p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep")
+    p.add_argument("--mode", choices=MODES, default="lockstep")
     p.add_argument("--realtime-factor", type=_number("positive"), default=1.0, metavar="F",
                    help="realtime mode: sim time runs at F x wall-clock speed (the bridge's "
                         "realtime_factor; every deadline is in 2 ms ticks, so it stretches "
@@ -196,7 +197,7 @@ def _realtime_factor_problem(args) -> str | None:
     low, high = REALTIME_FACTOR_RANGE
     if not low <= args.realtime_factor <= high:
         return f"{args.realtime_factor:g} is outside [{low:g}, {high:g}]"
-    if args.mode != "realtime" and args.realtime_factor != 1.0:
+    if not TimingPolicy(args.mode).paced_by_wall_clock and args.realtime_factor != 1.0:
         return "applies to --mode realtime only (lockstep runs as fast as the stack answers)"
     return None
 
@@ -230,7 +231,8 @@ def _node_specs(args, controller: str) -> list[NodeSpec]:
     specs.append(NodeSpec("bridge", "sim_bridge_node", "sim_bridge_node",
                           _config_file("sim_bridge_node"), bridge_params))
     placement = (cpu_plan(sorted(os.sched_getaffinity(0)))
-                 if args.mode == "realtime" and args.cpu_affinity == "auto" and hasattr(os, "sched_getaffinity")
+                 if TimingPolicy(args.mode).paced_by_wall_clock and args.cpu_affinity == "auto"
+                 and hasattr(os, "sched_getaffinity")
                  else {})
     for spec in specs:
         if args.sched in ("fifo", "nice"):
@@ -464,7 +466,7 @@ def _bringup(argv: list[str], stop: "_StopRequest") -> int:
                             estimator_stats=monitor.estimator_stats)
         summary["scheduling"] = args.sched
         summary["ccmpc_params"] = str(Path(args.ccmpc_params).resolve()) if args.ccmpc_params else None
-        if args.mode == "realtime":
+        if TimingPolicy(args.mode).paced_by_wall_clock:
             summary["realtime_factor_target"] = args.realtime_factor
         summary["cpu_affinity"] = {name: list(cpus) for name, cpus in pinned.items()}
         summary["cpu_s"] = {name: round(value, 2) for name, value in cpu.items()}
@@ -514,7 +516,7 @@ def _start_recorder(args, group: ProcessGroup, env: dict) -> str:
     group.start_command("recorder", ["ros2", "bag", "record", *topics, "-o", bag], env=env,
                         nice=PROCESS_NICE["recorder"] if args.sched == "nice" else 0,
                         rt_priority=(None if args.sched != "fifo" else
-                                     OBSERVER_FIFO_PRIORITY_LOCKSTEP if args.mode == "lockstep"
+                                     OBSERVER_FIFO_PRIORITY_LOCKSTEP if TimingPolicy(args.mode).waits_for_inputs
                                      else RECORDER_FIFO_PRIORITY))
     return bag
 
@@ -528,13 +530,13 @@ def _start_nodes(args, specs: list[NodeSpec], env: dict, monitor: RunMonitor, ex
     SCHED_FIFO the running bridge would slow that set-up down).  Lockstep: all at
     once; the stack waits at tick 0 until every node answered."""
     waves = ([[s for s in specs if s.name != "bridge"], [s for s in specs if s.name == "bridge"]]
-             if args.mode == "realtime" else [specs])
+             if TimingPolicy(args.mode).paced_by_wall_clock else [specs])
     for wave in waves:
         for spec in wave:
             stop.check()
             group.start(spec, env=env)
         _wait_for_nodes(monitor, executor, [s.name for s in wave], group, args.start_timeout, stop)
-    if args.sched == "fifo" and args.mode == "lockstep":
+    if args.sched == "fifo" and TimingPolicy(args.mode).waits_for_inputs:
         _monitor_fifo()
     elif args.sched != "none":
         os.nice(MONITOR_NICE)  # after the children: they do not inherit it
