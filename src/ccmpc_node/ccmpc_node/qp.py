@@ -150,9 +150,13 @@ class OsqpQp:
             self._solver.setup(P, np.asarray(q, float), A, np.asarray(l, float), np.asarray(u, float), **settings)
         except Exception as exc:  # OSQP raises ValueError/OSQPException/RuntimeError
             raise QpSetupError(f"OSQP setup failed: {exc}") from exc
-        # The compiled solver object: its update/solve calls skip the Python
-        # wrapper's per-call bookkeeping (derivative cache, namespaces).
-        self._ext = self._solver._solver
+        # The compiled solver object (osqp's private ``_solver``, osqp pinned to 1.1.x in
+        # requirements/base.lock): its update/solve calls skip the Python wrapper's
+        # per-call bookkeeping (derivative cache, namespaces), ~40 us per MPC cycle.  Where
+        # it is missing (another osqp version), the public API stands in, with the same
+        # results (tests/unit/ccmpc_node/test_qp.py checks both).
+        ext = getattr(self._solver, "_solver", None)
+        self._ext = ext if _has_ext_api(ext) else _PublicOsqp(self._solver)
         self._infty = float(self._solver.constant("OSQP_INFTY"))
         #: OSQP's infinity (bounds beyond it are treated as infinite).
         self.infinity = self._infty
@@ -237,6 +241,44 @@ class OsqpQp:
                 dual_res=float("nan"),
                 objective=float("nan"),
             )
+
+
+_EXT_METHODS = ("update_data_vec", "update_data_mat", "warm_start", "solve")
+
+
+def _has_ext_api(ext) -> bool:
+    """Whether ``ext`` is osqp 1.x's compiled solver object (the calls ``OsqpSolver`` makes)."""
+    return ext is not None and all(callable(getattr(ext, name, None)) for name in _EXT_METHODS)
+
+
+class _PublicOsqp:
+    """osqp's public ``OSQP`` API behind the compiled object's calls (see ``OsqpSolver``)."""
+
+    def __init__(self, solver) -> None:
+        self._solver = solver
+        self._result = None
+
+    def update_data_vec(self, q=None, l=None, u=None) -> int:  # noqa: E741
+        self._solver.update(**{k: v for k, v in (("q", q), ("l", l), ("u", u)) if v is not None})
+        return 0
+
+    def update_data_mat(self, P_x=None, P_i=None, A_x=None, A_i=None) -> int:  # noqa: N803
+        self._solver.update(**{k: v for k, v in (("Px", P_x), ("Ax", A_x)) if v is not None})
+        return 0
+
+    def warm_start(self, x=None, y=None) -> None:
+        self._solver.warm_start(**{k: v for k, v in (("x", x), ("y", y)) if v is not None})
+
+    def solve(self) -> None:
+        self._result = self._solver.solve(raise_error=False)
+
+    @property
+    def info(self):
+        return self._result.info
+
+    @property
+    def solution(self):
+        return self._result
 
 
 class MpcQp:

@@ -89,3 +89,32 @@ def test_mpc_constraint_matrix_matches_dense_model(robot):
         # The pattern never changes.
         assert np.array_equal(pattern_before[0], qp._A_indices)
         assert np.array_equal(pattern_before[1], qp._A_indptr)
+
+
+def test_the_private_fast_path_and_the_public_api_agree(monkeypatch):
+    """OsqpQp uses osqp's compiled ``_solver`` under the pinned osqp 1.1.x; without it
+    (another version) the public API stands in: the same hand-computed optima (see
+    test_tiny_qp_hand_optimum), through an update and a warm start."""
+    import osqp
+
+    from ccmpc_node import qp as qp_module
+
+    assert osqp.__version__.startswith("1.1."), "the fast path is pinned to osqp 1.1.x"
+    P = sp.diags([2.0, 2.0], format="csc")
+    q = np.array([-2.0, -4.0])
+    A = sp.csc_matrix(np.array([[1.0, 1.0], [1.0, 0.0], [0.0, 1.0]]))
+    l, u = np.array([-np.inf, 0.0, 0.0]), np.array([2.0, np.inf, np.inf])
+    fast = OsqpQp(P, q, A, l, u, TIGHT)
+    assert qp_module._has_ext_api(fast._ext) and not isinstance(fast._ext, qp_module._PublicOsqp)
+    monkeypatch.setattr(qp_module, "_has_ext_api", lambda ext: False)
+    public = OsqpQp(P, q, A, l, u, TIGHT)
+    assert isinstance(public._ext, qp_module._PublicOsqp)
+    Ax = A.copy()
+    Ax[0, 1] = 2.0
+    for solver in (fast, public):
+        res = solver.solve()
+        assert res.status == QpStatus.SOLVED
+        np.testing.assert_allclose(res.x, [0.5, 1.5], atol=1e-6)
+        solver.update(Ax=sp.csc_matrix(Ax).data, u=np.array([2.0, np.inf, np.inf]))
+        solver.warm_start(x=np.array([0.4, 0.8]))
+        np.testing.assert_allclose(solver.solve().x, [0.4, 0.8], atol=1e-6)
