@@ -278,6 +278,10 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, install
         bar = tqdm(total=cfg.iterations, initial=start, unit="it", dynamic_ncols=True,
                    desc=f"{cfg.method}", file=sys.stderr)
 
+    # rsl-rl-lib (pinned to 5.5.1 in requirements/base.lock) has no per-iteration callback:
+    # its Logger.log(**locals of learn()) is wrapped to write progress.csv and the bar,
+    # reading Logger.ep_extras / rewbuffer / lenbuffer before and after it runs.
+    # tests/unit/policy_node/test_train.py checks that these members exist.
     logger = runner.logger
     original_log = logger.log
 

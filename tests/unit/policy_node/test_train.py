@@ -139,3 +139,22 @@ def test_reward_plateau_of_hand_made_curves():
     rising = [{"mean_reward": float(i)} for i in range(100)]
     assert reward_plateau(rising) == pytest.approx(15.0 / 97.0)
     assert reward_plateau(rising[:10]) is None
+
+
+def test_the_rsl_rl_members_training_wraps_exist(tmp_path):
+    """train() wraps rsl-rl-lib's Logger.log and reads its episode buffers (no public
+    callback in the pinned version); an upgrade that renames them must fail here."""
+    import importlib.metadata
+
+    from policy_node.env import Go2TrackingEnv
+    from policy_node.train import load_reference
+
+    assert importlib.metadata.version("rsl-rl-lib") == "5.5.1"
+    cfg = _cfg(tmp_path, 1)
+    env = Go2TrackingEnv(cfg.env, load_reference("synthetic"))
+    runner = make_runner(env, cfg.ppo, None)
+    logger = runner.logger
+    assert callable(logger.log)
+    for name in ("ep_extras", "rewbuffer", "lenbuffer", "git_status_repos"):
+        assert hasattr(logger, name), name
+    env.close()
