@@ -139,3 +139,13 @@ def test_tracking_rows_count_the_trials_that_ran():
     assert row["trials"] == 2 and row["errors"] == 1 and row["falls"] == 0
     # mean 0.052, population std 0.002, shown with three digits
     assert "| Ours | 2 | 0 | 0.052 ± 0.002 |" in R.markdown_table("tracking", recs)
+
+
+def test_report_states_the_criteria_and_the_draws(tmp_path):
+    from go2_bringup.experiments import paper
+
+    text = paper.write_report(tmp_path).read_text()
+    assert "## How trials are judged" in text
+    assert "at least 50% of the command" in text and "±30°" in text
+    assert "ground friction U(0.6, 1)" in text and "motor strength U(0.9, 1.1)" in text
+    assert "`push_frame` = `body`" in text

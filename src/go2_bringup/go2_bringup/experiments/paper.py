@@ -85,6 +85,34 @@ def sim_to_real_table(out: Path) -> str | None:
     return "\n".join(lines)
 
 
+def evaluation_rules() -> list[str]:
+    """REPORT.md's section on how trials are judged and what is drawn per trial (from the
+    protocol constants, so that it cannot disagree with them)."""
+    lo, hi = P.FRICTION_RANGE
+    slo, shi = P.MOTOR_STRENGTH_RANGE
+    return [
+        "## How trials are judged", "",
+        f"- **Walking criterion** (the tables lead with it): a level counts as held only if, for its "
+        f"whole interval, the robot did not fall, its mean velocity along the commanded direction "
+        f"(taken in the heading at the start of locomotion) was at least "
+        f"{P.WALKING_MIN_SPEED_FRACTION:.0%} of the command, and its heading stayed within "
+        f"±{P.WALKING_MAX_HEADING_DEG:g}° of the start. For terrain and payload levels: progress "
+        f"along the start heading of at least {P.WALKING_MIN_SPEED_FRACTION:.0%} of the commanded "
+        f"distance, and the final heading within ±{P.WALKING_MAX_HEADING_DEG:g}°.",
+        "- **The paper's criterion** (no fall for the whole level) is reported beside it "
+        "(`max_force_no_fall_n`, the push table's second force column).",
+        f"- **Pushes** are continuous horizontal forces on the base CoM in the robot's heading "
+        f"frame (`push_frame` = `{P.PUSH_FRAME}`), from {P.PUSH_START_N:g} N, "
+        f"+{P.PUSH_STEP_N:g} N every {P.PUSH_INTERVAL_S:g} s.",
+        f"- **Draws per trial**, from the trial's seed, on top of the sensor noise (which also "
+        f"draws the IMU biases): ground friction U({lo:g}, {hi:g}); motor strength "
+        f"U({slo:g}, {shi:g}); start yaw U(-180°, 180°), not on terrain; push onset delay "
+        f"U(0, {P.GAIT_CYCLE_S:g} s); payload placement ±{100 * P.PAYLOAD_JITTER_M:g} cm in x "
+        "and y.",
+        "- **Every trial records** world-frame `progress_m`, `heading_drift_deg` and "
+        "`lateral_drift_m` (trials.csv).", ""]
+
+
 def write_report(out: Path) -> Path:
     """(Re)write ``<out>/REPORT.md`` from the tables in ``<out>/<experiment>/``."""
     paper = _paper_tables()
@@ -94,6 +122,7 @@ def write_report(out: Path) -> Path:
              "estimator + LLC, CCMPC at 500 Hz, policy at 50 Hz) in MuJoCo and recorded a rosbag2 "
              "(`bags/`, not committed: ~10 MB per trial).  Protocols: "
              "`src/go2_bringup/go2_bringup/experiments/protocols.py`.  Tables: mean ± std over trials.", ""]
+    lines += evaluation_rules()
     discussion = out / "DISCUSSION.md"
     if discussion.exists():
         lines += [discussion.read_text().strip(), ""]
