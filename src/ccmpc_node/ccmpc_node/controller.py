@@ -114,7 +114,7 @@ class BaseState:
 
 
 @dataclass
-class MpcOutputData:
+class ControllerOutput:
     """Output of one ``CcmpcController.step``.
 
     Arrays are fresh (owned by this record).  Leg order FR, FL, RR, RL; joints
@@ -173,7 +173,7 @@ class MpcOutputData:
 
     def to_record(self, tick: int, stamp: float | None = None):
         """As a ``go2_common.types.MpcOutputData`` (the ``/ccmpc/output`` record)."""
-        from go2_common.types import MpcOutputData as Record
+        from go2_common.types import MpcOutputData as Record  # noqa: PLC0415  (the message record)
 
         return Record(
             tick=int(tick),
@@ -356,7 +356,7 @@ class CcmpcController:
         return U
 
     # ------------------------------------------------------------------- step
-    def step(self, base_state: BaseState, q: Any, command: Any, t: float) -> MpcOutputData:
+    def step(self, base_state: BaseState, q: Any, command: Any, t: float) -> ControllerOutput:
         """One MPC tick (see the module docstring).  Never raises."""
         t_start = time.perf_counter()
         try:
@@ -396,7 +396,7 @@ class CcmpcController:
             raise ValueError("non-finite base state or joint positions")
         return p, v, R, rpy, quat, w, qv
 
-    def _step(self, base: BaseState, q_in: Any, command: Any, t: float) -> MpcOutputData:
+    def _step(self, base: BaseState, q_in: Any, command: Any, t: float) -> ControllerOutput:
         if not math.isfinite(t):
             raise ValueError("non-finite time")
         cfg = self.cfg
@@ -505,7 +505,7 @@ class CcmpcController:
         tau = tau.reshape(NUM_LEGS, 3)
         tau[~contact] = 0.0
 
-        return MpcOutputData(
+        return ControllerOutput(
             t=t,
             grf_world=grf,
             tau_ff=tau.reshape(NUM_JOINTS),
@@ -575,7 +575,7 @@ class CcmpcController:
                     return f, MpcStatus.FALLBACK_PREVIOUS
         return self.static_forces(contact), MpcStatus.FALLBACK_STATIC
 
-    def _emergency(self, base: BaseState, q_in: Any, command: Any, t: Any, reason: str) -> MpcOutputData:
+    def _emergency(self, base: BaseState, q_in: Any, command: Any, t: Any, reason: str) -> ControllerOutput:
         """Static fallback output for invalid inputs or an internal error (never raises)."""
         try:
             tf = float(t)
@@ -614,7 +614,7 @@ class CcmpcController:
             pos_ref = np.array([0.0, 0.0, self.cfg.mpc.desired_height])
             yaw = 0.0
             feet = np.zeros((NUM_LEGS, 3))
-        return MpcOutputData(
+        return ControllerOutput(
             t=tf,
             grf_world=grf,
             tau_ff=tau,

@@ -68,7 +68,7 @@ import numpy as np
 from go2_common.config import flatten
 
 from .config import CommandLimits
-from .controller import CcmpcController, MpcOutputData
+from .controller import CcmpcController, ControllerOutput
 from .errors import DatasetError
 from .rollout import SrbdRollout
 
@@ -186,7 +186,7 @@ def _progress(total: int, enabled: bool) -> Callable[[int], None]:
 
 def rollout_cycle(controller: CcmpcController, command: np.ndarray, steps: int, substeps: int = 10,
                   warmup_cycles: int = WARMUP_CYCLES
-                  ) -> list[tuple[MpcOutputData, np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
+                  ) -> list[tuple[ControllerOutput, np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
     """The cycle after ``warmup_cycles`` cycles from the desired state, in the frame of
     its start (position (0, 0, z), yaw 0): per step (output, base pos, R, lin vel, ang
     vel).  The output's world-frame fields (GRFs, foot positions, base reference) are

@@ -16,7 +16,7 @@ from go2_common import leg_kinematics as lk
 from go2_common.constants import FOOT_RADIUS, NUM_LEGS
 from go2_common.rotations import rotation_matrix_to_quaternion
 
-from .controller import BaseState, CcmpcController, MpcOutputData
+from .controller import BaseState, CcmpcController, ControllerOutput
 from .footholds import nominal_foot_xy
 from .rotations import rot_z
 from .srbd import SrbdSimulator, SrbdState
@@ -79,11 +79,11 @@ class SrbdRollout:
         return BaseState(position=s.position.copy(), lin_vel_world=s.lin_vel.copy(),
                          quat_wxyz=rotation_matrix_to_quaternion(s.R), ang_vel_world=s.ang_vel.copy())
 
-    def control(self) -> MpcOutputData:
+    def control(self) -> ControllerOutput:
         """Run the controller at the current state (no time advance)."""
         return self.ctrl.step(self.base_state(), self.q, self.command, self.t)
 
-    def advance(self, out: MpcOutputData, duration: float, external_force: np.ndarray | None = None) -> None:
+    def advance(self, out: ControllerOutput, duration: float, external_force: np.ndarray | None = None) -> None:
         """Apply ``out.grf_world`` for ``duration`` and move the feet along their references."""
         grf = out.grf_world
         feet_app = np.where(out.contact[:, None], out.foot_position_ref, self.feet)
@@ -98,7 +98,7 @@ class SrbdRollout:
         self.q = joints_for_feet(self.state, self.feet)
         self.t += duration
 
-    def run(self, steps: int, period: float) -> list[MpcOutputData]:
+    def run(self, steps: int, period: float) -> list[ControllerOutput]:
         outs = []
         for _ in range(steps):
             out = self.control()

@@ -110,7 +110,7 @@ METHOD_RANDOMIZATION = {
 
 
 @dataclasses.dataclass
-class NoiseConfig:
+class ObservationNoiseConfig:
     """Uniform observation noise on the builder's inputs (legged_gym's scales, physical units)."""
 
     enabled: bool = True
@@ -147,7 +147,7 @@ class EnvConfig:
     kp: float = C.LLC_KP
     kd: float = C.LLC_KD
     randomization: RandomizationConfig = dataclasses.field(default_factory=RandomizationConfig)
-    noise: NoiseConfig = dataclasses.field(default_factory=NoiseConfig)
+    noise: ObservationNoiseConfig = dataclasses.field(default_factory=ObservationNoiseConfig)
     observation: ObservationConfig = dataclasses.field(default_factory=ObservationConfig)
     action: ActionConfig = dataclasses.field(default_factory=ActionConfig)
     rewards: RewardConfig = dataclasses.field(default_factory=RewardConfig)

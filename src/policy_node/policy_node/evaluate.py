@@ -54,7 +54,7 @@ import numpy as np
 import torch
 
 from go2_common import scene
-from policy_node.env import METHODS, EnvConfig, Go2TrackingEnv, NoiseConfig, RandomizationConfig
+from policy_node.env import METHODS, EnvConfig, Go2TrackingEnv, ObservationNoiseConfig, RandomizationConfig
 from policy_node.policy_io import load_policy
 from policy_node.train import DEFAULT_DATASET, load_reference
 
@@ -173,7 +173,7 @@ def evaluate_in_training_env(policy_path: str | Path, method: str, *, episodes: 
                     nthread=nthread, num_models=episodes, fixed_command=tuple(map(float, command)),
                     # Longer than the run, so no time-out reset happens inside it.
                     episode_length_s=(steps + 10) * dt,
-                    randomization=rand, noise=NoiseConfig(enabled=obs_noise),
+                    randomization=rand, noise=ObservationNoiseConfig(enabled=obs_noise),
                     observation=policy.observation, action=policy.action)
     env = Go2TrackingEnv(cfg, load_reference(dataset))
     try:

@@ -9,7 +9,7 @@ import torch
 
 from go2_common import constants as C
 from policy_node.action import action_to_joint_targets
-from policy_node.env import EnvConfig, NoiseConfig, RandomizationConfig, build_training_model
+from policy_node.env import EnvConfig, ObservationNoiseConfig, RandomizationConfig, build_training_model
 from policy_node.observation import OBS_SLICES
 
 
@@ -30,7 +30,7 @@ def test_reset_and_step_shapes(make_env):
 
 
 def test_observation_carries_reference_and_previous_action(make_env, reference):
-    env = make_env(num_envs=3, noise=NoiseConfig(enabled=False))
+    env = make_env(num_envs=3, noise=ObservationNoiseConfig(enabled=False))
     a = torch.full((3, 12), 0.2)
     o, *_ = env.step(a)
     obs = o["policy"].numpy()
