@@ -48,6 +48,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--ccmpc-params", metavar="FILE.yaml", default=None,
                    help="CCMPC parameters over its defaults for every trial (an ablation, e.g. "
                         "src/ccmpc_node/config/ablations/original_ccmpc.yaml); give it its own --out")
+    p.add_argument("--sched", choices=("fifo", "nice", "none"), default=None,
+                   help="bringup's --sched for every trial (lockstep results do not depend on it; "
+                        "none leaves CPU to other jobs such as a training run). Default: bringup's")
     p.add_argument("--no-bags", action="store_true", help="do not record bags (no series-based plots)")
     p.add_argument("--report-only", action="store_true", help="only rewrite tables, plots and REPORT.md")
     return p
@@ -107,7 +110,7 @@ def main(argv: list[str] | None = None) -> int:
             runner.run_chains(chains, out, jobs=args.jobs, on_done=on_done, on_skip_levels=on_skip,
                               trial_fn=lambda spec, o, slot: runner.run_trial(
                                   spec, o, slot, bringup=bringup, record_bag=not args.no_bags,
-                                  domain_base=args.domain_base))
+                                  domain_base=args.domain_base, sched=args.sched))
             bar.close()
             failed_runs += counts["error"]
             print(f"{experiment}: {counts} in {time.monotonic() - started:.0f} s")

@@ -98,8 +98,9 @@ def disturbance(summary: dict) -> str | None:
 
 
 def run_trial(spec: P.TrialSpec, out: Path, slot: int, *, bringup: Path, record_bag: bool = True,
-              domain_base: int = DOMAIN_ID_BASE) -> dict:
-    """Run one trial (blocking) and write its record; returns the record."""
+              domain_base: int = DOMAIN_ID_BASE, sched: str | None = None) -> dict:
+    """Run one trial (blocking) and write its record; returns the record.  ``sched``:
+    bringup's ``--sched`` (None: its default); lockstep results do not depend on it."""
     paths = TrialPaths.of(out, spec)
     for p in (paths.record, paths.series, paths.log):
         p.parent.mkdir(parents=True, exist_ok=True)
@@ -109,6 +110,8 @@ def run_trial(spec: P.TrialSpec, out: Path, slot: int, *, bringup: Path, record_
     summary_path = paths.record.with_suffix(".summary.json")
     summary_path.unlink(missing_ok=True)
     cmd = [sys.executable, str(bringup), *spec.bringup_args(), "--summary", str(summary_path)]
+    if sched is not None:
+        cmd += ["--sched", sched]
     if record_bag:
         cmd += ["--record", str(paths.bag), "--record-topics", ",".join(RECORDED_TOPICS)]
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_base + slot), PYTHONUNBUFFERED="1")
