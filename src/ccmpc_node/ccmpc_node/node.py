@@ -62,7 +62,8 @@ class CcmpcNode(TickNode):
         self._last_solved = -1
         self._last_output: bytes | None = None  # the last /ccmpc/output, serialized
         self.stats = {"solved": 0, "fallbacks": 0, "skipped_ticks": 0, "undecodable": self.undecodable}
-        changed = {k: v for k, v in flatten(self.controller.cfg).items() if flatten(CcmpcConfig()).get(k) != v}
+        defaults = flatten(CcmpcConfig())
+        changed = {k: v for k, v in flatten(self.controller.cfg).items() if defaults.get(k) != v}
         if changed:
             self.get_logger().info("CCMPC parameters other than the defaults: "
                                    + ", ".join(f"{k}={v}" for k, v in sorted(changed.items())))
