@@ -22,7 +22,8 @@ over the runs of a configuration:
   both CPUs at once, with no steal time reported: in its slow phases everything the
   stack runs takes ~1.7x as long, and realtime deadlines are missed.
 
-Targets (issue 6): lockstep real-time factor >= 0.5 (aim >= 1.0); realtime MPC and
+Targets: the four nodes together <= 1.0 core at 500 Hz (aim <= 0.7); lockstep real-time
+factor >= 1.5; realtime MPC and
 LLC misses <= 1 % over a 20 s run.  Each run's summary JSON is kept under
 ``--out`` (default ``runs/bench_stack/``).  The runs use the machine alone: other
 load changes the realtime figures a lot (lockstep results do not change, only
@@ -41,6 +42,8 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import project_env  # noqa: E402
 
+#: The stack's node processes (their CPU is reported; the recorder's and the monitor's not).
+NODES = ("bridge", "estimator", "ccmpc", "policy")
 CONFIGS = ("lockstep:none", "lockstep:fifo", "realtime:none", "realtime:fifo")
 #: Columns of a realtime run: (label, key of deadline_misses_detail).
 MISS_COLUMNS = (("LLC late %", "lowcmd_late_pct"), ("MPC late %", "mpc_late_pct"),
@@ -102,9 +105,13 @@ def _run(root: Path, out: Path, mode: str, sched: str, index: int, args) -> dict
     llc_ticks = detail.get("llc_ticks") or detail.get("ticks") or 0  # the estimator counts it
     if llc_ticks and "policy_late" in detail:
         detail["policy_late_pct"] = round(100.0 * detail["policy_late"] / llc_ticks, 3)
+    cores = data.get("node_cpu_cores") or {}
+    nodes = {name: cores[name] for name in NODES if name in cores}
     return {"fell": data.get("fell"), "rmse_vx": data.get("rmse_vx"), "rtf": data.get("rtf"),
-            "cpu_s_total": round(sum((data.get("cpu_s") or {}).values()), 1), "steal_pct": steal,
-            "probe_ms": probe_ms, **detail}
+            "cpu_s_total": round(sum((data.get("cpu_s") or {}).values()), 1),
+            "node_cpu_cores": nodes, "cores_total": round(sum(nodes.values()), 3) if nodes else None,
+            "node_cpu_detail": {name: (data.get("node_cpu_detail") or {}).get(name) for name in nodes},
+            "steal_pct": steal, "probe_ms": probe_ms, **detail}
 
 
 def _fmt(value) -> str:
@@ -141,16 +148,27 @@ def main() -> int:
             results.setdefault(config, []).append(result)
             print(json.dumps({"config": config, "run": index, **result}), flush=True)
     print(f"\n{args.controller}, {args.duration:g} s per run, {args.runs} runs: median / max")
-    header = ["config", "falls", "vx RMSE", "RTF"] + [label for label, _ in MISS_COLUMNS] + ["steal %", "probe ms"]
+    header = (["config", "falls", "vx RMSE", "RTF", "cores (4 nodes)"] + [label for label, _ in MISS_COLUMNS]
+              + ["steal %", "probe ms"])
     print(" | ".join(header))
     for config, runs in results.items():
         ok = [r for r in runs if "error" not in r]
         row = [config, f"{sum(bool(r.get('fell')) for r in ok)}/{len(runs)}"]
-        for key in ["rmse_vx", "rtf"] + [key for _, key in MISS_COLUMNS] + ["steal_pct", "probe_ms"]:
+        for key in ["rmse_vx", "rtf", "cores_total"] + [key for _, key in MISS_COLUMNS] + ["steal_pct", "probe_ms"]:
             values = [r[key] for r in (runs if key in ("steal_pct", "probe_ms") else ok)
                       if isinstance(r.get(key), (int, float))]
             row.append(f"{_fmt(statistics.median(values))} / {_fmt(max(values))}" if values else "-")
         print(" | ".join(row))
+    print("\nCPU per node: cores p50 / p99 over 0.5 s windows, ms of CPU per 2 ms tick p50 / p99 "
+          "(medians over the runs)")
+    for config, runs in results.items():
+        for name in NODES:
+            details = [d for r in runs if (d := (r.get("node_cpu_detail") or {}).get(name))]
+            if not details:
+                continue
+            cells = [_fmt(statistics.median(v)) if (v := [d[key] for d in details if d.get(key) is not None])
+                     else "-" for key in ("cores_p50", "cores_p99", "ms_per_tick_p50", "ms_per_tick_p99")]
+            print(f"{config} {name}: cores {cells[0]} / {cells[1]}, ms per tick {cells[2]} / {cells[3]}")
     return 0 if all("error" not in r for runs in results.values() for r in runs) else 1
 
 

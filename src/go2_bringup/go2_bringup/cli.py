@@ -27,6 +27,7 @@ from rclpy.signals import SignalHandlerOptions
 from go2_common.controllers import CONTROLLERS, spec as controller_spec
 from go2_common.scenario import ScenarioError, parse_scenario
 from go2_common.timing import MODES, TimingPolicy
+from go2_bringup.cpu_usage import CpuUsage
 from go2_bringup.launcher import LaunchError, NodeSpec, ProcessGroup
 from go2_bringup.monitor import RunMonitor
 from go2_bringup.summary import describe, fall_time, summarize
@@ -424,6 +425,7 @@ def _bringup(argv: list[str], stop: "_StopRequest") -> int:
     group.expected_exit.add("bridge")  # it stops by itself after --duration
     monitor, executor = None, SingleThreadedExecutor()
     code, wall_start, bag = 0, time.monotonic(), None
+    usage = CpuUsage()
     try:
         stop.check()
         monitor = RunMonitor(tuple(args.cmd_vel), scenario)
@@ -432,7 +434,7 @@ def _bringup(argv: list[str], stop: "_StopRequest") -> int:
             bag = _start_recorder(args, group, env)
         _start_nodes(args, specs, env, monitor, executor, group, stop)
         wall_start = time.monotonic()
-        code = _run(monitor, executor, group, stop)
+        code = _run(monitor, executor, group, stop, usage)
     except LaunchError as exc:
         print(f"bringup: {exc}", file=sys.stderr)
         code = 1
@@ -445,6 +447,8 @@ def _bringup(argv: list[str], stop: "_StopRequest") -> int:
         stop.stopping = True
         wall = time.monotonic() - wall_start
         cpu = group.cpu_seconds()  # before stopping: the bridge may have exited already
+        if monitor is not None and usage.samples:
+            usage.add(time.monotonic(), monitor.last_sim_time, cpu)
         group.stop_all()
         if monitor is not None:  # the last few messages in flight
             for _ in range(20):
@@ -471,6 +475,7 @@ def _bringup(argv: list[str], stop: "_StopRequest") -> int:
         summary["cpu_affinity"] = {name: list(cpus) for name, cpus in pinned.items()}
         summary["cpu_s"] = {name: round(value, 2) for name, value in cpu.items()}
         summary["cpu_s"]["bringup_monitor"] = round(time.process_time() - cpu_start, 2)
+        summary.update(usage.report())
         # The result first: the DDS teardown below can hang (see _shut_down_ros).
         print("\n" + describe(summary))
         if args.summary:
@@ -573,8 +578,10 @@ class _StopRequest:
             raise _Interrupted(self.signum)
 
 
-def _run(monitor: RunMonitor, executor, group: ProcessGroup, stop: _StopRequest) -> int:
-    """Spin until the bridge finished (``--duration``), a fall, or a crashed node."""
+def _run(monitor: RunMonitor, executor, group: ProcessGroup, stop: _StopRequest,
+         usage: CpuUsage) -> int:
+    """Spin until the bridge finished (``--duration``), a fall, or a crashed node;
+    sample the nodes' CPU time into ``usage`` meanwhile."""
     fall_seen = None
     last_cpu_sample = 0.0
     while True:
@@ -582,7 +589,8 @@ def _run(monitor: RunMonitor, executor, group: ProcessGroup, stop: _StopRequest)
         monitor.spin_ticks(0.05, executor)
         monitor.spin_others(executor)
         if time.monotonic() - last_cpu_sample > 0.5:
-            group.cpu_seconds()  # remembered per node, also after a node exits
+            # remembered per node, also after a node exits
+            usage.add(time.monotonic(), monitor.last_sim_time, group.cpu_seconds())
             last_cpu_sample = time.monotonic()
         crashed = group.crashed()
         if crashed:

@@ -296,6 +296,13 @@ def describe(summary: dict) -> str:
                          "docs/realtime.md). --realtime-factor below 1 (e.g. 0.7) "
                          "slows the simulated clock for such a machine; lockstep mode (the default) runs "
                          "the same controllers without deadlines.")
+    cores = summary.get("node_cpu_cores") or {}
+    if cores:
+        detail = summary.get("node_cpu_detail") or {}
+        parts = [f"{name} {value:.2f}" + (f" ({ms:.2f} ms/tick)" if (ms := detail.get(name, {})
+                                                                       .get("ms_per_tick_mean")) is not None else "")
+                 for name, value in cores.items()]
+        lines.append(f"CPU while running, in cores: {', '.join(parts)}; {sum(cores.values()):.2f} in all.")
     if summary["bag"]:
         lines.append(f"Recorded to {summary['bag']}.")
     return "\n".join(lines)
