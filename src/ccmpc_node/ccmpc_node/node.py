@@ -6,6 +6,9 @@ Topics:
              clamped to the dataset grid with a warning), /controller/status
              (std_msgs/String, for the heading hold: go2_common.command_input)
   publishes  /ccmpc/output (go2_msgs/MpcOutput): one per estimate tick k, tagged k
+             /diagnostics (status "ccmpc": the counters of ``stats``, the cycle time's
+             p50/p99 over the run, ``cycle_ms_p50``/``cycle_ms_p99``, and the sim-time
+             window of the outputs, once per wall second: go2_common.diagnostics)
 
 /state_estimate is read as raw CDR and /ccmpc/output written as raw CDR with
 ``go2_common.fast_cdr`` (a message that does not decode is counted in ``undecodable``).
@@ -33,6 +36,7 @@ from go2_common.fast_cdr import decode_estimated_state, encode_mpc_output
 from go2_common.kinematics import Go2Model
 from go2_common.command_input import CommandInput
 from go2_common.config import flatten
+from go2_common.diagnostics import CycleTimeHistogram, StampWindow
 from go2_common.timing import TimingPolicy, is_restart
 from go2_common.ros_support import CONTROL_QOS, declare_config, run_tick_node
 from go2_common.tick_node import TickNode
@@ -62,6 +66,9 @@ class CcmpcNode(TickNode):
         self._last_solved = -1
         self._last_output: bytes | None = None  # the last /ccmpc/output, serialized
         self.stats = {"solved": 0, "fallbacks": 0, "skipped_ticks": 0, "undecodable": self.undecodable}
+        self._cycles = CycleTimeHistogram()
+        self._outputs = StampWindow()
+        self.report_diagnostics("ccmpc", self._diagnostic_values)
         defaults = flatten(CcmpcConfig())
         changed = {k: v for k, v in flatten(self.controller.cfg).items() if defaults.get(k) != v}
         if changed:
@@ -128,12 +135,20 @@ class CcmpcNode(TickNode):
             record.solve_time_ms = 1e3 * out.cycle_time_s  # end-to-end: state in -> tau_ff out
             self._last_output = encode_mpc_output(record)
             self._pub.publish(self._last_output)
+            self._cycles.add(record.solve_time_ms)
+            self._outputs.add(est.stamp)
             if out.status.is_fallback:
                 self.stats["fallbacks"] += 1
                 self.get_logger().warn(f"tick {tick}: MPC fallback ({out.status.name}: {out.detail})",
                                        throttle_duration_sec=1.0)
             else:
                 self.stats["solved"] += 1
+
+    def _diagnostic_values(self) -> dict:
+        return {**{k: v for k, v in self.stats.items() if k != "undecodable"},
+                "undecodable": sum(self.undecodable.values()),
+                "cycle_ms_p50": self._cycles.percentile(50), "cycle_ms_p99": self._cycles.percentile(99),
+                **self._outputs.items()}
 
     def run(self, executor) -> None:
         while rclpy.ok():

@@ -205,14 +205,18 @@ def _realtime_factor_problem(args) -> str | None:
 
 def _node_specs(args, controller: str) -> list[NodeSpec]:
     scenario_spec = "+".join(args.scenario) or "flat"
-    common = {"mode": args.mode}
+    # use_sim_time False: the control nodes take every time they use from their input
+    # messages' stamps (sim time here, the robot's clock on the robot) and never read their
+    # ROS clock, so they need no /clock subscription: 100 Hz x 3 nodes of DDS deliveries
+    # (~0.25 ms of CPU per 2 ms tick over the stack, docs/performance.md).
+    common = {"mode": args.mode, "use_sim_time": False}
     specs = [
         NodeSpec("estimator", "state_estimator_node", "state_estimator_node",
                  _config_file("state_estimator_node"),
-                 {**common, "use_sim_time": True, "llc.controller": controller}),
+                 {**common, "llc.controller": controller}),
         NodeSpec("ccmpc", "ccmpc_node", "ccmpc_node", _config_file("ccmpc_node"),
                  extra_params_files=(Path(args.ccmpc_params).resolve(),) if args.ccmpc_params else (),
-                 params={**common, "use_sim_time": True, "cmd_vel": list(args.cmd_vel)}),
+                 params={**common, "cmd_vel": list(args.cmd_vel)}),
     ]
     if controller_spec(controller).needs_policy:
         policy = trained_policy(controller)
@@ -222,9 +226,9 @@ def _node_specs(args, controller: str) -> list[NodeSpec]:
                               "train one with scripts/train_policy.py or use --controller mpc_pd")
         specs.append(NodeSpec("policy", "policy_node", "policy_node",
                               _config_file("policy_node"),
-                              {**common, "use_sim_time": True, "policy_path": str(policy),
+                              {**common, "policy_path": str(policy),
                                "cmd_vel": list(args.cmd_vel)}))
-    bridge_params = {**common, "duration_s": float(args.duration), "scenario": scenario_spec,
+    bridge_params = {"mode": args.mode, "duration_s": float(args.duration), "scenario": scenario_spec,
                      "seed": args.seed, "sensor_noise": bool(args.sensor_noise),
                      "realtime_factor": float(args.realtime_factor)}
     if args.render:

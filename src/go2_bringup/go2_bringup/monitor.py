@@ -1,11 +1,13 @@
 """The bringup's own node: publishes /cmd_vel and records what the summary needs.
 
 It reads ground truth only for evaluation (the controllers never do).  The
-monitor must not compete with the stack for the two cores, so every 500 Hz
-topic is a raw tick subscription (``go2_common.tick_node``): /lowcmd and
-/policy/action are only counted, the MPC's solve time and status are read from
-the end of the raw message, and ground truth and estimates (``fast_cdr``) are
-fully decoded only every ``SAMPLE_EVERY_TICKS`` ticks (100 Hz; RMSEs over 100 Hz samples).
+monitor must not compete with the stack for the two cores, so it subscribes to
+no 500 Hz topic (each would cost its publisher and the monitor a DDS delivery per
+tick): ground truth (/sim/ground_truth) and the estimate (/odom) come at 100 Hz,
+every ``SAMPLE_EVERY_TICKS`` ticks, as raw tick subscriptions
+(``go2_common.tick_node``, decoded with ``fast_cdr``); the rates, the MPC's cycle
+times and fallbacks are the nodes' own counts on /diagnostics
+(``go2_common.diagnostics``).
 """
 
 from __future__ import annotations
@@ -20,19 +22,22 @@ from std_msgs.msg import String
 
 from go2_common import conversions as cv
 from go2_common.constants import CONTROL_DT
-from go2_common.fast_cdr import (decode_estimated_state, decode_ground_truth, read_mpc_output_status,
-                                 read_stamp)
+from go2_common.diagnostics import parse_value
+from go2_common.fast_cdr import decode_ground_truth, read_stamp
 from go2_common.heading import LOCOMOTION_STATE, parse_controller_status, status_reason
 from go2_common.ros_support import COMMAND_QOS, LATCHED_QOS, STATUS_LOG_QOS, STREAM_QOS
 from go2_common.rotations import quaternion_to_rotation_matrix
 from go2_common.scenario import Scenario
 from go2_common.tick_node import TickNode
-from go2_common.types import MPC_STATUS_FALLBACK_PREVIOUS, MPC_STATUS_FALLBACK_STATIC
-from go2_msgs.msg import EstimatedState, LowCmd, MpcOutput, PolicyAction
 from go2_bringup.summary import RunRecord
 
-#: Ground truth and estimates are decoded every this many ticks (2 ms each).
+#: Ground truth and estimates are sampled every this many ticks (2 ms each): the bridge's
+#: ``ground_truth_every`` and the estimator's ``odom_every_ticks``.
 SAMPLE_EVERY_TICKS = 5
+#: /diagnostics status name -> (topic whose rate it reports, count keys summed).
+OUTPUT_COUNTS = {"ccmpc": ("/ccmpc/output", ("solved", "fallbacks")),
+                 "policy": ("/policy/action", ("published",)),
+                 "state_estimator": ("/lowcmd", ("ticks",))}
 
 
 def _sampled(raw: bytes) -> float | None:
@@ -64,17 +69,10 @@ class RunMonitor(TickNode):
         self.create_subscription(Twist, "/cmd_vel", self._on_cmd_vel, COMMAND_QOS)
         self.create_tick_subscription(Odometry, "/sim/ground_truth", self._on_truth, STREAM_QOS,
                                       raw=True)
-        # The rates are counted from these, so a monitor that falls behind on a busy
-        # machine must catch up rather than lose messages: a deep queue (2 s at 500 Hz).
-        # Passive (tick_node): drained whenever ground truth (100 Hz) wakes the monitor,
-        # instead of ~1500 wake-ups a second.
-        counted = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
-                             history=HistoryPolicy.KEEP_LAST, durability=DurabilityPolicy.VOLATILE)
-        for msg_type, topic, handler in ((MpcOutput, "/ccmpc/output", self._on_mpc),
-                                         (LowCmd, "/lowcmd", self._on_lowcmd),
-                                         (PolicyAction, "/policy/action", self._on_policy),
-                                         (EstimatedState, "/state_estimate", self._on_estimate)):
-            self.create_tick_subscription(msg_type, topic, handler, counted, raw=True, wakes=False)
+        # Passive (tick_node): drained whenever ground truth wakes the monitor; the
+        # estimator publishes /odom on the same ticks.
+        self.create_tick_subscription(Odometry, "/odom", self._on_estimate, STREAM_QOS, raw=True,
+                                      wakes=False)
         self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 10)
         # Every transition, not just the newest: the estimator publishes them latched (depth
         # 1), and a reader of depth 1 keeps only the last of those it has not taken yet.  In
@@ -123,47 +121,41 @@ class RunMonitor(TickNode):
         rec.truth_v_world[round(truth.stamp, 6)] = truth.linear_velocity_world
         self.last_sim_time = truth.stamp
 
-    def _seen(self, topic: str, raw: bytes) -> None:
-        """Widen ``topic``'s stamp window (see ``summary.observed_rate``)."""
-        try:
-            stamp = read_stamp(raw)
-        except ValueError:  # not a message of this layout: counted, but no stamp
-            return
-        span = self.record.stamp_span.get(topic)
-        if span is None:
-            self.record.stamp_span[topic] = [stamp, stamp]
-        else:
-            span[0], span[1] = min(span[0], stamp), max(span[1], stamp)
-
-    def _on_mpc(self, raw: bytes) -> None:
-        _, solve_ms, _, status, _ = read_mpc_output_status(raw)
-        self._seen("/ccmpc/output", raw)
-        rec = self.record
-        rec.mpc_count += 1
-        rec.mpc_solve_ms.append(solve_ms)
-        if status in (MPC_STATUS_FALLBACK_PREVIOUS, MPC_STATUS_FALLBACK_STATIC):
-            rec.mpc_fallbacks += 1
-
-    def _on_lowcmd(self, raw: bytes) -> None:
-        self._seen("/lowcmd", raw)
-        self.record.lowcmd_count += 1
-
-    def _on_policy(self, raw: bytes) -> None:
-        self._seen("/policy/action", raw)
-        self.record.policy_count += 1
-
     def _on_estimate(self, raw: bytes) -> None:
-        if _sampled(raw) is None:
+        try:
+            if _sampled(raw) is None:
+                return
+            est = decode_ground_truth(raw)  # the same Odometry layout: pose, body twist
+        except ValueError:  # not the estimator's Odometry
             return
-        est = decode_estimated_state(raw)
-        self.record.estimate_v_world[round(est.stamp, 6)] = est.linear_velocity_world.copy()
+        self.record.estimate_v_world[round(est.stamp, 6)] = est.linear_velocity_world
 
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
         for status in msg.status:
+            values = {kv.key: parse_value(kv.value) for kv in status.values}
             if status.name == "sim_bridge":
-                self.bridge_stats = {kv.key: _number(kv.value) for kv in status.values}
+                self.bridge_stats = values
             elif status.name == "state_estimator":
-                self.estimator_stats = {kv.key: _number(kv.value) for kv in status.values}
+                self.estimator_stats = values
+            if status.name in OUTPUT_COUNTS:
+                self._take_counts(status.name, values)
+
+    def _take_counts(self, name: str, values: dict) -> None:
+        """The newest counts of a node's outputs (they only grow; diagnostics can be reordered)."""
+        topic, keys = OUTPUT_COUNTS[name]
+        rec = self.record
+        count = sum(int(values.get(k, 0) or 0) for k in keys)
+        if count < rec.output_counts.get(topic, 0):
+            return
+        rec.output_counts[topic] = count
+        first, last = values.get("first_stamp"), values.get("last_stamp")
+        if isinstance(first, (int, float)) and isinstance(last, (int, float)):
+            rec.stamp_span[topic] = [float(first), float(last)]
+        if name == "ccmpc":
+            rec.mpc_fallbacks = int(values.get("fallbacks", 0) or 0)
+            p50, p99 = values.get("cycle_ms_p50"), values.get("cycle_ms_p99")
+            rec.mpc_cycle_ms = ((float(p50), float(p99)) if isinstance(p50, (int, float))
+                                and isinstance(p99, (int, float)) else None)
 
     def _on_status(self, msg: String) -> None:
         state, t = parse_status(msg.data, self.last_sim_time)
@@ -180,11 +172,3 @@ def parse_status(text: str, fallback_t: float) -> tuple[str, float]:
     by up to the monitor's lag)."""
     state, t = parse_controller_status(text)
     return state, (fallback_t if t is None else t)
-
-
-def _number(text: str):
-    try:
-        value = float(text)
-    except ValueError:
-        return text
-    return int(value) if value.is_integer() and "." not in text else value

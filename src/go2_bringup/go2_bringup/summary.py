@@ -33,12 +33,13 @@ class RunRecord:
     truth_yaw: list = dataclasses.field(default_factory=list)  #: base yaw (Z-Y-X), world, rad
     truth_v_world: dict = dataclasses.field(default_factory=dict)  #: stamp -> (3,) world velocity
     estimate_v_world: dict = dataclasses.field(default_factory=dict)  #: stamp -> (3,) estimated
-    mpc_solve_ms: list = dataclasses.field(default_factory=list)
-    mpc_count: int = 0
+    #: (p50, p99) of the MPC's cycle time (state in -> tau_ff out) over the run, ms.
+    mpc_cycle_ms: tuple | None = None
     mpc_fallbacks: int = 0
-    policy_count: int = 0
-    lowcmd_count: int = 0
-    #: topic -> [first, last] stamp seen, s (the rates are taken over that window).
+    #: topic -> messages published (/ccmpc/output, /policy/action, /lowcmd), as counted by
+    #: their nodes (/diagnostics, ``go2_common.diagnostics``).
+    output_counts: dict = dataclasses.field(default_factory=dict)
+    #: topic -> [first, last] stamp of those messages, s (the rates are taken over that window).
     stamp_span: dict = dataclasses.field(default_factory=dict)
     locomotion_start_s: float | None = None
     controller_states: list = dataclasses.field(default_factory=list)  #: (t, state, reason)
@@ -151,11 +152,10 @@ def deadline_report(mode: str, bridge_stats: dict, estimator_stats: dict) -> dic
 
 
 def observed_rate(count: int, span: list | None, sim_duration_s: float) -> float:
-    """Messages per second of sim time over the window in which the monitor saw them
-    (like ``ros2 topic hz``): ``(count - 1) / (last - first stamp)``.  A subscription that
-    was matched a little after the stack started (DDS discovery between two processes
-    is independent of the others') then does not lower the rate; messages lost in
-    between still do.  Without a window: ``count / sim_duration_s``."""
+    """Messages per second of sim time over the window of their stamps (like ``ros2 topic
+    hz``): ``(count - 1) / (last - first stamp)``, so that a node that started answering a
+    little after the others does not lower its rate.  Without a window:
+    ``count / sim_duration_s``."""
     if span is not None and count >= 2 and span[1] > span[0]:
         return round((count - 1) / (span[1] - span[0]), 2)
     return round(count / max(sim_duration_s, 1e-9), 2)
@@ -204,7 +204,8 @@ def summarize(record: RunRecord, *, controller: str, mode: str, command: tuple[f
                              ("rmse_wz", w[:, 2] if w.size else w, commands[2])):
         rmse[key] = (None if start is None or not t.size
                      else velocity_rmse(t, series, cmd, start + 1.0, fell_at))
-    solve = np.asarray(record.mpc_solve_ms)
+    cycle = record.mpc_cycle_ms
+    counts = record.output_counts
     sim_t = max(sim_duration_s, 1e-9)
     return {
         "controller": controller,
@@ -220,12 +221,12 @@ def summarize(record: RunRecord, *, controller: str, mode: str, command: tuple[f
         **rmse,
         **drift(t, record.truth_xy, record.truth_yaw, start, fell_at),
         "rtf": _rtf(mode, sim_duration_s, wall_s, bridge_stats),
-        "mpc_cycle_ms_p50": float(np.percentile(solve, 50)) if solve.size else None,
-        "mpc_cycle_ms_p99": float(np.percentile(solve, 99)) if solve.size else None,
-        "mpc_rate_hz": observed_rate(record.mpc_count, record.stamp_span.get("/ccmpc/output"), sim_t),
+        "mpc_cycle_ms_p50": cycle[0] if cycle else None,
+        "mpc_cycle_ms_p99": cycle[1] if cycle else None,
+        **{key: observed_rate(counts.get(topic, 0), record.stamp_span.get(topic), sim_t)
+           for key, topic in (("mpc_rate_hz", "/ccmpc/output"), ("policy_rate_hz", "/policy/action"),
+                              ("llc_rate_hz", "/lowcmd"))},
         "mpc_fallbacks": record.mpc_fallbacks,
-        "policy_rate_hz": observed_rate(record.policy_count, record.stamp_span.get("/policy/action"), sim_t),
-        "llc_rate_hz": observed_rate(record.lowcmd_count, record.stamp_span.get("/lowcmd"), sim_t),
         "estimator_vel_rmse": estimator_rmse(record.truth_v_world, record.estimate_v_world,
                                              (start or 0.0)),
         "deadline_misses": (int(bridge_stats.get("late_commands", 0)) if TimingPolicy(mode).counts_late else 0),

@@ -121,6 +121,12 @@ def run_tick_node(node_factory, args=None) -> None:
             stats = getattr(node, "stats", None)
             if stats is not None:
                 node.get_logger().info(f"stopped: {stats}")
+            final_report = getattr(node, "publish_diagnostics", None)
+            if final_report is not None and rclpy.ok():
+                try:  # the final counts, for the run monitor; the shutdown goes on regardless
+                    final_report()
+                except Exception as exc:  # noqa: BLE001
+                    print(f"final diagnostics not published: {exc}", flush=True)
             node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()

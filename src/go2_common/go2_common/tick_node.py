@@ -58,6 +58,26 @@ class TickNode(Node):
         self._last_other_spin = 0.0
         #: Messages that could not be decoded, per topic (create_decoded_subscription).
         self.undecodable: collections.Counter = collections.Counter()
+        self._diagnostics = None  # (publisher, status name, values callable) once enabled
+        self._last_diagnostics = 0.0
+
+    def report_diagnostics(self, name: str, values: Callable[[], dict]) -> None:
+        """Publish ``values()`` on /diagnostics as status ``name`` once per wall second (from
+        ``spin_others``) and once more when the node stops (``publish_diagnostics``); see
+        ``go2_common.diagnostics``."""
+        from diagnostic_msgs.msg import DiagnosticArray  # noqa: PLC0415
+
+        self._diagnostics = (self.create_publisher(DiagnosticArray, "/diagnostics", 10), name, values)
+
+    def publish_diagnostics(self) -> None:
+        """Publish the diagnostics now (no-op unless ``report_diagnostics`` was called)."""
+        if self._diagnostics is None:
+            return
+        from go2_common.diagnostics import diagnostic_array  # noqa: PLC0415
+
+        publisher, name, values = self._diagnostics
+        self._last_diagnostics = time.monotonic()
+        publisher.publish(diagnostic_array(name, f"{self.get_name()} running", values()))
 
     def create_tick_subscription(self, msg_type, topic: str, handler: Callable[[Any], None], qos,
                                  raw: bool = False, wakes: bool = True):
@@ -156,9 +176,12 @@ class TickNode(Node):
         bridge, even when nothing is ready.  At 50 Hz that was 8 % of a core per node;
         so it runs at most every ``period_s`` (10 Hz).  A service call or a /cmd_vel
         change thus takes effect up to ~0.1 s (wall) later -- a few such periods when
-        several callbacks are ready at once, as rclpy serves one per call.
+        several callbacks are ready at once, as rclpy serves one per call.  It also
+        publishes the node's diagnostics once per wall second (``report_diagnostics``).
         """
         now = time.monotonic()
+        if self._diagnostics is not None and now - self._last_diagnostics >= 1.0:
+            self.publish_diagnostics()
         if now - self._last_other_spin < period_s:
             return
         self._last_other_spin = now

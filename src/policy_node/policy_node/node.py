@@ -7,6 +7,8 @@ Topics:
              hold, the same rule as the MPC's: go2_common.command_input)
   publishes  /policy/action (go2_msgs/PolicyAction): tick k, target joint positions a,
              inference time
+             /diagnostics (status "policy": the counters of ``stats`` and the sim-time
+             window of the actions, once per wall second: go2_common.diagnostics)
 
 Every ``policy_period_ticks`` (10) LowState ticks, at ticks k with k % 10 == 0,
 the node builds the observation (``policy_node.observation``, the builder of
@@ -56,6 +58,7 @@ from go2_common.fast_cdr import (decode_lowstate, decode_mpc_output, encode_poli
                                  read_lowstate_tick, read_mpc_output_tick)
 from go2_common.command_input import CommandInput
 from go2_common.heading import yaw_of_quaternion
+from go2_common.diagnostics import StampWindow
 from go2_common.timing import TimingPolicy, is_restart
 from go2_common.ros_support import CONTROL_QOS, declare_config, run_tick_node
 from go2_common.tick_node import TickNode
@@ -116,6 +119,10 @@ class PolicyNode(TickNode):
         self._last_timing_log = time.monotonic()
         self.stats = {"published": 0, "fallbacks": 0, "late_mpc": 0, "default_reference": 0,
                       "skipped": 0, "undecodable": self.undecodable}
+        self._actions = StampWindow()
+        self.report_diagnostics("policy", lambda: {
+            **{k: v for k, v in self.stats.items() if k != "undecodable"},
+            "undecodable": sum(self.undecodable.values()), **self._actions.items()})
         meta = policy.meta
         self.get_logger().info(
             f"{self.cfg.mode} policy {meta.get('method', '?')} from {path} "
@@ -218,6 +225,7 @@ class PolicyNode(TickNode):
         self._last_msg = msg
         self._last_tick = state.tick
         self.stats["published"] += 1
+        self._actions.add(state.stamp)
 
     def _log_timing(self) -> None:
         period = self.cfg.timing_log_period_s

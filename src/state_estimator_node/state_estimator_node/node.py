@@ -6,7 +6,8 @@ Topics:
   publishes  /lowcmd (go2_msgs/LowCmd), /state_estimate (go2_msgs/EstimatedState),
              /odom (nav_msgs/Odometry, every ``odom_every_ticks``), /controller/status (std_msgs/String "STATE: reason (t=SIM_TIME s)",
              latched, one per transition), /diagnostics (diagnostic_msgs/DiagnosticArray,
-             status "state_estimator": the counters of ``stats``, once per wall second)
+             status "state_estimator": the counters of ``stats`` and the sim-time window
+             of the commands sent, once per wall second: go2_common.diagnostics)
 
 The 500 Hz topics travel as raw CDR (``go2_common.fast_cdr``): /lowstate,
 /ccmpc/output and /policy/action are decoded with it, /lowcmd and /state_estimate
@@ -31,12 +32,12 @@ from __future__ import annotations
 import time
 
 import rclpy
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nav_msgs.msg import Odometry
 from std_msgs.msg import String
 
 from go2_common.fast_cdr import (decode_lowstate, decode_mpc_output, decode_policy_action,
                                  encode_estimate_odometry, encode_estimated_state, encode_lowcmd)
+from go2_common.diagnostics import StampWindow
 from go2_common.timing import TimingPolicy, is_restart
 from go2_common.ros_support import CONTROL_QOS, LATCHED_QOS, STREAM_QOS, declare_config, run_tick_node
 from go2_common.tick_node import TickNode
@@ -61,8 +62,6 @@ class StateEstimatorNode(TickNode):
         self._pub_est = self.create_publisher(EstimatedState, "/state_estimate", CONTROL_QOS)
         self._pub_odom = self.create_publisher(Odometry, "/odom", STREAM_QOS)
         self._pub_status = self.create_publisher(String, "/controller/status", LATCHED_QOS)
-        self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self._last_diag = time.monotonic()
         self.create_decoded_subscription(LowState, "/lowstate", decode_lowstate, self._on_lowstate,
                                          CONTROL_QOS)
         # Lockstep waits for the MPC output and the action due at a tick, so they wake the
@@ -88,6 +87,10 @@ class StateEstimatorNode(TickNode):
         self.stats = {"ticks": 0, "input_timeouts": 0, "late_mpc": 0, "late_policy": 0,
                       "skipped_lowstates": 0, "repeated_inputs": 0,
                       "undecodable": self.undecodable}
+        self._commands = StampWindow()  # sim-time window of the /lowcmd sent
+        self.report_diagnostics("state_estimator", lambda: {
+            **{k: v for k, v in self.stats.items() if k != "undecodable"},
+            "undecodable": sum(self.undecodable.values()), **self._commands.items()})
         self._publish_status(f"{self.core.state}: node started ({self.core.safety.variant}, "
                              f"{self.timing.mode})")
         self.get_logger().info(f"controller {self.core.safety.variant}, {self.timing.mode} mode")
@@ -246,6 +249,7 @@ class StateEstimatorNode(TickNode):
         """After the tick's command and estimate went out: bookkeeping, /odom, transitions."""
         self._last_tick = state.tick
         self.stats["ticks"] += 1
+        self._commands.add(state.stamp)
         if estimate is not None and state.tick % self.timing.odom_every_ticks == 0:
             self._pub_odom.publish(encode_estimate_odometry(estimate))
         for tr in self.core.safety.pop_transitions():
@@ -258,21 +262,12 @@ class StateEstimatorNode(TickNode):
     def _publish_status(self, text: str) -> None:
         self._pub_status.publish(String(data=text))
 
-    def _publish_diagnostics(self) -> None:
-        status = DiagnosticStatus(level=DiagnosticStatus.OK, name="state_estimator",
-                                  message=f"{self.timing.mode} tick {self._last_tick}")
-        status.values = [KeyValue(key=k, value=str(v)) for k, v in self.stats.items()]
-        self._pub_diag.publish(DiagnosticArray(status=[status]))
-
     def run(self, executor) -> None:
         while rclpy.ok():
             self.spin_ticks(0.05, executor)
             if self.rules.newest_only:
                 self._try_process()
             self.spin_others(executor)
-            if time.monotonic() - self._last_diag >= 1.0:
-                self._last_diag = time.monotonic()
-                self._publish_diagnostics()
             timeout = (self.timing.first_tick_timeout_s if self._last_tick < 0
                        else self.timing.input_timeout_s)
             if self._pending is not None and time.monotonic() - self._pending_since > timeout:
