@@ -60,6 +60,7 @@ from scipy.stats import norm
 
 from go2_common.constants import NUM_LEGS
 
+from . import chance_kernel
 from .config import ChanceConfig
 from .constraints import ROWS_PER_FOOT, friction_rows
 from .rotations import skew
@@ -172,6 +173,8 @@ class ChanceTightener:
         dt: MPC step, s; horizon: N.
         nominal_r_yaw: (4, 3) nominal feet relative to the CoM in the yaw frame
             (for the feedback gains).
+        compiled: compute ``tighten`` with the compiled kernel (``chance_kernel``, the
+            default where numba is installed) instead of the NumPy reference below.
     """
 
     def __init__(
@@ -184,7 +187,13 @@ class ChanceTightener:
         horizon: int,
         nominal_r_yaw: np.ndarray,
         cache_size: int = 512,
+        compiled: bool = chance_kernel.AVAILABLE,
     ):
+        if compiled and not chance_kernel.AVAILABLE:
+            raise ValueError("compiled=True needs numba (requirements/base.lock)")
+        self.compiled = bool(compiled)
+        if self.compiled:
+            chance_kernel.warm_up()
         self.cfg = cfg
         self.G = friction_rows(mu)
         self.mass = float(mass)
@@ -364,6 +373,15 @@ class ChanceTightener:
             Bw_yaw = np.matmul(self._dt_Ib_inv, skew(r_yaw))
         u_yaw = np.matmul(u_prev, Rz)
         K = self.gains_yaw_frame(contact_seq)
+        if self.compiled:
+            G_yaw = np.matmul(self.G, Rz)
+            t, sigma = chance_kernel.tighten(
+                u_yaw, np.ascontiguousarray(Bw_yaw), np.ascontiguousarray(K), self._B_lin, self._dt_Ib_inv,
+                self._var_r, self._var_I / (self.dt * self.dt), self._var_m_coef, self.sigma_w,
+                float(yaw_step), bool(self.cfg.tighten_first_step), G_yaw,
+                self.multipliers[contact_seq.sum(axis=1)], contact_seq.astype(float), self.max_tightening)
+            self.last_sigma = sigma
+            return t
         B_sub = np.empty((n, SUB_DIM, 3 * NUM_LEGS))
         B_sub[:, 0:3, :] = np.swapaxes(Bw_yaw, 1, 2).reshape(n, 3, 3 * NUM_LEGS)
         B_sub[:, 3:6, :] = self._B_lin

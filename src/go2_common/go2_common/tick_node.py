@@ -156,6 +156,19 @@ class TickNode(Node):
                     handled += self._drain(tick_sub)
         return handled
 
+    def drain_ticks(self) -> int:
+        """Handle every queued message of every tick subscription, without waiting; return
+        how many.  For a node that paces itself by the wall clock and reads its inputs when
+        it acts (the realtime bridge): its subscriptions can then be passive, and it sleeps
+        instead of being woken by each message (~0.1 ms of CPU per wake-up here).  Needs
+        the lean path (``lean_wait``): without it the executor serves the subscriptions."""
+        if not self.lean_wait:
+            raise ValueError("drain_ticks needs rclpy's wait-set binding (see lean_wait)")
+        with contextlib.ExitStack() as stack:
+            for tick_sub in self._tick_subs:
+                stack.enter_context(tick_sub.subscription.handle)
+            return sum(self._drain(t) for t in self._tick_subs)
+
     @staticmethod
     def _drain(tick_sub: _TickSubscription) -> int:
         """Take and handle every queued message of ``tick_sub``; return how many."""

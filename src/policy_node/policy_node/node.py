@@ -37,6 +37,9 @@ tick 0 until the stack answers) is answered again with the same action.
 ``max_mpc_age_ticks`` older than the due one; otherwise, or with an unusable
 LowState, it publishes nothing for that tick (it waits until its inputs are present
 and valid) and counts it.
+Between policy ticks it sleeps until 1.5 ticks before the next one is due
+(``go2_common.timing.TickSleeper``, from the wall time per tick it measures) instead
+of being woken by each of the 9 LowStates it does not use; they wait in the queue.
 
 The 500 Hz topics are read as raw CDR (``go2_common.fast_cdr``); a LowState or an MPC
 output is decoded only when a policy tick uses it (1 in ``policy_period_ticks``), and the
@@ -59,7 +62,7 @@ from go2_common.fast_cdr import (decode_lowstate, decode_mpc_output, encode_poli
 from go2_common.command_input import CommandInput
 from go2_common.heading import yaw_of_quaternion
 from go2_common.diagnostics import StampWindow
-from go2_common.timing import TimingPolicy, is_restart
+from go2_common.timing import TickSleeper, TimingPolicy, is_restart
 from go2_common.ros_support import CONTROL_QOS, declare_config, run_tick_node
 from go2_common.tick_node import TickNode
 from go2_common.types import MpcOutputData, PolicyActionData
@@ -112,13 +115,15 @@ class PolicyNode(TickNode):
         self.create_decoded_subscription(MpcOutput, "/ccmpc/output", _peek_mpc_output, self._on_mpc,
                                          CONTROL_QOS, wakes=self.rules.inputs_wake)
         self._mpc: dict[int, bytes] = {}  # serialized MpcOutput by tick (see _mpc_record)
+        # Realtime: sleep until shortly before the next policy tick (go2_common.timing).
+        self._sleeper = TickSleeper(self.cfg.policy_period_ticks) if self.rules.sleeps_between_ticks else None
         self._pending = None
         self._pending_since = 0.0
         self._last_tick = -1
         self._last_msg: bytes | None = None  # the last /policy/action, serialized
         self._last_timing_log = time.monotonic()
         self.stats = {"published": 0, "fallbacks": 0, "late_mpc": 0, "default_reference": 0,
-                      "skipped": 0, "undecodable": self.undecodable}
+                      "skipped": 0, "sleeps": 0, "undecodable": self.undecodable}
         self._actions = StampWindow()
         self.report_diagnostics("policy", lambda: {
             **{k: v for k, v in self.stats.items() if k != "undecodable"},
@@ -140,11 +145,15 @@ class PolicyNode(TickNode):
 
     def _on_lowstate(self, tick_and_raw: tuple[int, bytes]) -> None:
         tick, raw = tick_and_raw
+        if self._sleeper is not None:
+            self._sleeper.seen(tick, time.monotonic())
         if is_restart(tick, self._last_tick):  # the simulation started over from tick 0
             self.get_logger().warn("LowState ticks restarted; resetting the policy state")
             self.core.reset()
             self.input.reset()
             self._mpc.clear()
+            if self._sleeper is not None:
+                self._sleeper.reset()
             self._pending = None
             self._last_tick = -1
             self._last_msg = None
@@ -208,6 +217,8 @@ class PolicyNode(TickNode):
         self._process(state, mpc)
 
     def _process(self, state, mpc: MpcOutputData | None) -> None:
+        if self._sleeper is not None:
+            self._sleeper.acted(state.tick, self._pending_since)
         command = self.input.at(state.stamp, yaw_of_quaternion(*state.quaternion))
         result = self.core.step(state, mpc, command)
         if not result.ok:
@@ -241,6 +252,9 @@ class PolicyNode(TickNode):
 
     def run(self, executor) -> None:
         while rclpy.ok():
+            if self._sleeper is not None and (pause := self._sleeper.sleep_s(time.monotonic())) > 5e-4:
+                time.sleep(pause)  # the LowStates meanwhile wait in the queue (depth 20)
+                self.stats["sleeps"] += 1
             self.spin_ticks(0.05, executor)
             self.spin_others(executor)
             first = self._last_tick < 0

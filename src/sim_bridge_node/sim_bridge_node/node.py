@@ -82,7 +82,11 @@ class SimBridgeNode(TickNode):
         self._pub_truth = self.create_publisher(Odometry, "/sim/ground_truth", STREAM_QOS)
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         # /lowcmd is read raw and decoded with the numpy CDR codec (go2_common.fast_cdr).
-        self.create_decoded_subscription(LowCmd, "/lowcmd", decode_lowcmd, self._on_lowcmd, CONTROL_QOS)
+        # Realtime: passive, drained at each step's deadline (the bridge sleeps until then
+        # instead of being woken by every command: one wake-up per tick instead of two).
+        self._sleep_to_deadline = self.rules.paced_by_wall_clock and self.lean_wait
+        self.create_decoded_subscription(LowCmd, "/lowcmd", decode_lowcmd, self._on_lowcmd, CONTROL_QOS,
+                                         wakes=not self._sleep_to_deadline)
         self.create_subscription(WrenchStamped, "/sim/push", self._on_push_topic, 10)
         self.create_service(ApplyPush, "/sim/apply_push", self._on_apply_push)
         self.create_service(SetPayload, "/sim/set_payload", self._on_set_payload)
@@ -306,6 +310,12 @@ class SimBridgeNode(TickNode):
         return deadline
 
     def _realtime_wait(self, executor, deadline: float) -> None:
+        if self._sleep_to_deadline:
+            remaining = deadline - time.monotonic()
+            if remaining > 0:
+                time.sleep(remaining)
+            self.drain_ticks()
+            return
         while time.monotonic() < deadline:
             self.spin_ticks(max(0.0, deadline - time.monotonic()), executor)
 
