@@ -51,7 +51,7 @@ SUPPORTED_PYTHONS = ((3, 10), (3, 11), (3, 12), (3, 13))
 #: Files of a package whose change requires ``colcon build`` of that package.
 BUILD_INPUT_NAMES = ("package.xml", "CMakeLists.txt", "setup.py", "setup.cfg")
 BUILD_INPUT_DIRS = ("msg", "srv", "action", "resource", "launch", "config")
-BUILD_INPUT_SUFFIXES = (".py", ".xml", ".yaml", ".msg", ".srv", ".pt", ".onnx", ".json")
+BUILD_INPUT_SUFFIXES = (".py", ".xml", ".urdf", ".yaml", ".msg", ".srv", ".pt", ".onnx", ".json")
 #: Bump when the way the workspace is built changes (forces a clean rebuild).
 WORKSPACE_LAYOUT = 2  # 2: copies instead of --symlink-install
 
