@@ -29,6 +29,10 @@ from go2_msgs.msg import LowState, MpcOutput, PolicyAction  # noqa: E402
 
 from harness import NodeProcess, spin_until  # noqa: E402
 
+#: This test plays the bridge and the MPC itself: the node takes their topics directly
+#: (the stack feeds it through the LLC's relay, go2_common.topics).
+DIRECT = {"lowstate_topic": "/lowstate", "mpc_output_topic": "/ccmpc/output"}
+
 pytestmark = pytest.mark.dds
 
 
@@ -92,7 +96,7 @@ def ros():
 def test_lockstep_one_action_per_policy_tick_waits_for_mpc_never_nan(tmp_path, ros, policy_file):
     feeder, executor = ros
     node = NodeProcess("policy_node", "policy_node",
-                       {"policy_path": str(policy_file), "mode": "lockstep", "input_timeout_s": 20.0},
+                       {"policy_path": str(policy_file), "mode": "lockstep", "input_timeout_s": 20.0, **DIRECT},
                        tmp_path / "policy.log")
     try:
         assert _spin(feeder, executor, feeder.connected, 30.0), node.log()[-3000:]
@@ -149,7 +153,8 @@ def test_lockstep_one_action_per_policy_tick_waits_for_mpc_never_nan(tmp_path, r
 def test_realtime_waits_until_inputs_are_present_and_valid(tmp_path, ros, policy_file):
     feeder, executor = ros
     node = NodeProcess("policy_node", "policy_node",
-                       {"policy_path": str(policy_file), "mode": "realtime", "timing_log_period_s": 0.5},
+                       {"policy_path": str(policy_file), "mode": "realtime", "timing_log_period_s": 0.5,
+                        **DIRECT},
                        tmp_path / "policy.log")
     try:
         assert _spin(feeder, executor, feeder.connected, 30.0), node.log()[-3000:]

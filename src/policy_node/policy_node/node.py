@@ -1,7 +1,10 @@
 """ROS 2 node ``policy``: the RL policy at 50 Hz on sim time.
 
 Topics:
-  subscribes /lowstate (go2_msgs/LowState, raw CDR), /ccmpc/output (go2_msgs/MpcOutput),
+  subscribes /policy/input/lowstate (go2_msgs/LowState, raw CDR) and /policy/input/ccmpc_output
+             (go2_msgs/MpcOutput): the LLC's relay of the LowStates of the policy ticks and of
+             the MPC outputs the policy may use (``lowstate_topic``/``mpc_output_topic``;
+             "/lowstate" and "/ccmpc/output" take them at 500 Hz from their sources),
              /cmd_vel (geometry_msgs/Twist, reliable volatile QoS (matches latched and plain publishers); the ``cmd_vel`` parameter is the
              command until one arrives), /controller/status (std_msgs/String, for the heading
              hold, the same rule as the MPC's: go2_common.command_input)
@@ -37,13 +40,12 @@ tick 0 until the stack answers) is answered again with the same action.
 ``max_mpc_age_ticks`` older than the due one; otherwise, or with an unusable
 LowState, it publishes nothing for that tick (it waits until its inputs are present
 and valid) and counts it.
-Between policy ticks it sleeps until 1.5 ticks before the next one is due
-(``go2_common.timing.TickSleeper``, from the wall time per tick it measures) instead
-of being woken by each of the 9 LowStates it does not use; they wait in the queue.
 
-The 500 Hz topics are read as raw CDR (``go2_common.fast_cdr``); a LowState or an MPC
-output is decoded only when a policy tick uses it (1 in ``policy_period_ticks``), and the
-action is published as raw CDR.
+The inputs are read as raw CDR (``go2_common.fast_cdr``); a LowState or an MPC output
+is decoded only when a policy tick uses it, and the action is published as raw CDR.
+Every message a node takes costs it ~0.1 ms of CPU on the development VM (the DDS
+delivery and the wake-up), so the relay's 3 messages per policy period instead of 20
+leave the policy ~1 ms of CPU per action instead of ~2.5 (docs/performance.md).
 
 The inference time (observation + network + action mapping) is in every message
 and its median / p99 / max are logged every ``timing_log_period_s``.
@@ -62,7 +64,7 @@ from go2_common.fast_cdr import (decode_lowstate, decode_mpc_output, encode_poli
 from go2_common.command_input import CommandInput
 from go2_common.heading import yaw_of_quaternion
 from go2_common.diagnostics import StampWindow
-from go2_common.timing import TickSleeper, TimingPolicy, is_restart
+from go2_common.timing import TimingPolicy, is_restart
 from go2_common.ros_support import CONTROL_QOS, declare_config, run_tick_node
 from go2_common.tick_node import TickNode
 from go2_common.types import MpcOutputData, PolicyActionData
@@ -104,7 +106,7 @@ class PolicyNode(TickNode):
         self.input = CommandInput(self, self.cfg.cmd_vel, self.cfg.heading)
         self._pub = self.create_publisher(PolicyAction, "/policy/action", CONTROL_QOS)
         # Decoded only on policy ticks (see _on_lowstate).
-        self.create_decoded_subscription(LowState, "/lowstate", _peek_lowstate, self._on_lowstate,
+        self.create_decoded_subscription(LowState, self.cfg.lowstate_topic, _peek_lowstate, self._on_lowstate,
                                          CONTROL_QOS)
         # 500 Hz MPC outputs, of which one in policy_period_ticks is used: kept raw (the tick
         # read after the header and length checks of decode_mpc_output) and decoded when used.
@@ -112,18 +114,16 @@ class PolicyNode(TickNode):
         # lockstep ran 3x slower (the MPC output of k - 2 often comes after the LowState of
         # k).  Realtime takes the newest output there is when a policy tick's LowState
         # comes, so there it is passive: 500 wake-ups a second fewer.
-        self.create_decoded_subscription(MpcOutput, "/ccmpc/output", _peek_mpc_output, self._on_mpc,
+        self.create_decoded_subscription(MpcOutput, self.cfg.mpc_output_topic, _peek_mpc_output, self._on_mpc,
                                          CONTROL_QOS, wakes=self.rules.inputs_wake)
         self._mpc: dict[int, bytes] = {}  # serialized MpcOutput by tick (see _mpc_record)
-        # Realtime: sleep until shortly before the next policy tick (go2_common.timing).
-        self._sleeper = TickSleeper(self.cfg.policy_period_ticks) if self.rules.sleeps_between_ticks else None
         self._pending = None
         self._pending_since = 0.0
         self._last_tick = -1
         self._last_msg: bytes | None = None  # the last /policy/action, serialized
         self._last_timing_log = time.monotonic()
         self.stats = {"published": 0, "fallbacks": 0, "late_mpc": 0, "default_reference": 0,
-                      "skipped": 0, "sleeps": 0, "undecodable": self.undecodable}
+                      "skipped": 0, "undecodable": self.undecodable}
         self._actions = StampWindow()
         self.report_diagnostics("policy", lambda: {
             **{k: v for k, v in self.stats.items() if k != "undecodable"},
@@ -145,15 +145,11 @@ class PolicyNode(TickNode):
 
     def _on_lowstate(self, tick_and_raw: tuple[int, bytes]) -> None:
         tick, raw = tick_and_raw
-        if self._sleeper is not None:
-            self._sleeper.seen(tick, time.monotonic())
         if is_restart(tick, self._last_tick):  # the simulation started over from tick 0
             self.get_logger().warn("LowState ticks restarted; resetting the policy state")
             self.core.reset()
             self.input.reset()
             self._mpc.clear()
-            if self._sleeper is not None:
-                self._sleeper.reset()
             self._pending = None
             self._last_tick = -1
             self._last_msg = None
@@ -217,8 +213,6 @@ class PolicyNode(TickNode):
         self._process(state, mpc)
 
     def _process(self, state, mpc: MpcOutputData | None) -> None:
-        if self._sleeper is not None:
-            self._sleeper.acted(state.tick, self._pending_since)
         command = self.input.at(state.stamp, yaw_of_quaternion(*state.quaternion))
         result = self.core.step(state, mpc, command)
         if not result.ok:
@@ -252,9 +246,6 @@ class PolicyNode(TickNode):
 
     def run(self, executor) -> None:
         while rclpy.ok():
-            if self._sleeper is not None and (pause := self._sleeper.sleep_s(time.monotonic())) > 5e-4:
-                time.sleep(pause)  # the LowStates meanwhile wait in the queue (depth 20)
-                self.stats["sleeps"] += 1
             self.spin_ticks(0.05, executor)
             self.spin_others(executor)
             first = self._last_tick < 0

@@ -6,6 +6,7 @@ import dataclasses
 from typing import Literal
 
 from go2_common.heading import HeadingConfig
+from go2_common.topics import POLICY_INPUT_LOWSTATE, POLICY_INPUT_MPC_OUTPUT
 
 
 @dataclasses.dataclass
@@ -32,6 +33,12 @@ class PolicyNodeConfig:
     cmd_vel: tuple[float, float, float] = (0.0, 0.0, 0.0)
     #: Log the inference time statistics every this many wall seconds (0: never).
     timing_log_period_s: float = 10.0
+    #: Where the LowStates of the policy ticks come from: by default the LLC's relay of them
+    #: at the policy's rate (state_estimator_node TimingConfig.relay_policy_inputs); "/lowstate"
+    #: takes every one from the bridge (500 Hz, of which 1 in policy_period_ticks is used).
+    lowstate_topic: str = POLICY_INPUT_LOWSTATE
+    #: ... and the MPC outputs: the relay, or "/ccmpc/output" (500 Hz).
+    mpc_output_topic: str = POLICY_INPUT_MPC_OUTPUT
     #: Heading hold of the commanded yaw rate (go2_common.heading; the same rule as the MPC's).
     heading: HeadingConfig = dataclasses.field(default_factory=HeadingConfig)
 

@@ -290,12 +290,22 @@ class TimingConfig:
     first_tick_timeout_s: float = 60.0
     #: Publish /odom every this many ticks (10 = 50 Hz; /state_estimate is every tick).
     odom_every_ticks: int = 10
+    #: Relay the policy's inputs at its rate (go2_common.topics.POLICY_INPUT_*): the LowState
+    #: of each policy tick k and the MPC outputs of ticks k - policy_mpc_latency_ticks and
+    #: the one before (and of tick 0, for the start).  The policy then takes 3 messages per
+    #: period instead of 20 at 500 Hz: ~2.5 -> ~1 ms of its CPU per action, so that its
+    #: action is not late (docs/performance.md).  Only with a policy controller.
+    relay_policy_inputs: bool = True
+    #: The policy's ``PolicyNodeConfig.mpc_latency_ticks`` (the same default; a test checks it).
+    policy_mpc_latency_ticks: int = 1
 
     def __post_init__(self) -> None:
         if self.mpc_latency_ticks < 1 or self.policy_latency_ticks < 1:
             raise ValueError("latencies must be >= 1 tick (the inputs are computed in parallel)")
         if self.odom_every_ticks < 1:
             raise ValueError("odom_every_ticks must be >= 1")
+        if self.policy_mpc_latency_ticks < 1:
+            raise ValueError("policy_mpc_latency_ticks must be >= 1")
         if self.policy_period_ticks < 1 or not self.input_timeout_s > 0:
             raise ValueError("policy_period_ticks must be >= 1 and input_timeout_s > 0")
         if not self.first_tick_timeout_s > 0:

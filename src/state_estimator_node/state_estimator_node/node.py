@@ -4,6 +4,9 @@ Topics:
   subscribes /lowstate (go2_msgs/LowState), /ccmpc/output (go2_msgs/MpcOutput),
              /policy/action (go2_msgs/PolicyAction)
   publishes  /lowcmd (go2_msgs/LowCmd), /state_estimate (go2_msgs/EstimatedState),
+             /policy/input/lowstate and /policy/input/ccmpc_output (the relay of the policy's
+             inputs at its rate, TimingConfig.relay_policy_inputs: raw copies of the LowStates
+             of policy ticks and of the MPC outputs the policy may use),
              /odom (nav_msgs/Odometry, every ``odom_every_ticks``), /controller/status (std_msgs/String "STATE: reason (t=SIM_TIME s)",
              latched, one per transition), /diagnostics (diagnostic_msgs/DiagnosticArray,
              status "state_estimator": the counters of ``stats`` and the sim-time window
@@ -38,6 +41,7 @@ from std_msgs.msg import String
 from go2_common.fast_cdr import (decode_lowstate, decode_mpc_output, decode_policy_action,
                                  encode_estimate_odometry, encode_estimated_state, encode_lowcmd)
 from go2_common.diagnostics import StampWindow
+from go2_common.topics import POLICY_INPUT_LOWSTATE, POLICY_INPUT_MPC_OUTPUT
 from go2_common.timing import TimingPolicy, is_restart
 from go2_common.ros_support import CONTROL_QOS, LATCHED_QOS, STREAM_QOS, declare_config, run_tick_node
 from go2_common.tick_node import TickNode
@@ -62,15 +66,20 @@ class StateEstimatorNode(TickNode):
         self._pub_est = self.create_publisher(EstimatedState, "/state_estimate", CONTROL_QOS)
         self._pub_odom = self.create_publisher(Odometry, "/odom", STREAM_QOS)
         self._pub_status = self.create_publisher(String, "/controller/status", LATCHED_QOS)
-        self.create_decoded_subscription(LowState, "/lowstate", decode_lowstate, self._on_lowstate,
+        # With the relay (TimingConfig.relay_policy_inputs) the raw bytes are kept too.
+        self._relay = self._uses_policy and self.timing.relay_policy_inputs
+        if self._relay:
+            self._pub_policy_state = self.create_publisher(LowState, POLICY_INPUT_LOWSTATE, CONTROL_QOS)
+            self._pub_policy_mpc = self.create_publisher(MpcOutput, POLICY_INPUT_MPC_OUTPUT, CONTROL_QOS)
+        self.create_decoded_subscription(LowState, "/lowstate", self._decode_lowstate, self._on_lowstate_sample,
                                          CONTROL_QOS)
         # Lockstep waits for the MPC output and the action due at a tick, so they wake the
         # node.  Realtime uses whatever has arrived when a LowState comes: there they are
         # passive (tick_node), taken on the LowState's wake-up -- one wake-up per tick
         # instead of two, ~70 us of CPU each on this machine.
         inputs_wake = self.rules.inputs_wake
-        self.create_decoded_subscription(MpcOutput, "/ccmpc/output", decode_mpc_output, self._on_mpc,
-                                         CONTROL_QOS, wakes=inputs_wake)
+        self.create_decoded_subscription(MpcOutput, "/ccmpc/output", self._decode_mpc_output,
+                                         self._on_mpc_sample, CONTROL_QOS, wakes=inputs_wake)
         self.create_decoded_subscription(PolicyAction, "/policy/action", decode_policy_action,
                                          self._on_policy, CONTROL_QOS, wakes=inputs_wake)
         self._pending = None  # LowStateData waiting for its inputs (lockstep)
@@ -96,6 +105,35 @@ class StateEstimatorNode(TickNode):
         self.get_logger().info(f"controller {self.core.safety.variant}, {self.timing.mode} mode")
 
     # ------------------------------------------------------------------ inputs
+
+    @staticmethod
+    def _decode_lowstate(raw: bytes):
+        return decode_lowstate(raw), raw
+
+    @staticmethod
+    def _decode_mpc_output(raw: bytes):
+        return decode_mpc_output(raw), raw
+
+    def _on_lowstate_sample(self, sample) -> None:
+        state, raw = sample
+        if self._relay and state.tick % self.timing.policy_period_ticks == 0:
+            # As it arrives (republished ticks too): the policy works in parallel with this tick.
+            self._pub_policy_state.publish(raw)
+        self._on_lowstate(state)
+
+    def _on_mpc_sample(self, sample) -> None:
+        data, raw = sample
+        if self._relay and self._policy_uses(data.tick):
+            self._pub_policy_mpc.publish(raw)
+        self._on_mpc(data)
+
+    def _policy_uses(self, mpc_tick: int) -> bool:
+        """Whether the policy may use the MPC output of ``mpc_tick`` (the relay's rule): the
+        one due at a policy tick, the one before it (realtime, if the due one is late),
+        and that of tick 0 (the policy starts once an MPC output has reached it)."""
+        t = self.timing
+        ahead = (mpc_tick + t.policy_mpc_latency_ticks) % t.policy_period_ticks
+        return mpc_tick == 0 or ahead in (0, t.policy_period_ticks - 1)
 
     def _on_lowstate(self, state) -> None:
         if state.tick <= self._last_tick:
