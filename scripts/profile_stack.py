@@ -5,7 +5,8 @@
 
 Starts ``bringup.py`` (flat, 0.5 m/s), waits until the robot walks, then samples each
 node process with ``py-spy record --idle`` for ``--seconds`` (all nodes at once, at
-``--rate`` Hz, without pausing them).  For each node it prints the share of samples
+``--rate`` Hz; py-spy stops a node for each sample, ~0.1 ms: reading a running
+process gave inconsistent stacks).  For each node it prints the share of samples
 per leaf line ("self") and per function on the stack ("total"), with the waits
 (the lean wait of ``tick_node``, sleeps) counted apart, so that the busy share is
 what the node computes.  Output under ``--out`` (default ``runs/profile_stack/``):
@@ -172,7 +173,7 @@ def main() -> int:
             wall_before = time.monotonic()
             spies = {name: subprocess.Popen(
                 [py_spy, "record", "--pid", str(pid), "--duration", f"{args.seconds:g}", "--rate",
-                 str(args.rate), "--idle", "--nonblocking", "--full-filenames", "--format", "raw", "--output",
+                 str(args.rate), "--idle", "--full-filenames", "--format", "raw", "--output",
                  str(out / f"{name}.txt")], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
                 for name, pid in pids.items()}
             errors = {name: spy.communicate()[1] for name, spy in spies.items()}
