@@ -228,13 +228,23 @@ def _repair_cmake_exports() -> int:
     return fixed
 
 
+#: Packages under src/ that stand in for ROS packages the PyPI wheels lack; a native ROS
+#: install that has them provides them instead (they are then not built).
+STAND_IN_PACKAGES = ("tf2_msgs",)
+
+
 def _package_dirs() -> dict[str, Path]:
-    """Packages under src/: name -> directory (a package is a folder with package.xml)."""
+    """Packages under src/ to build: name -> directory (a package is a folder with
+    package.xml), without the stand-ins that a native ROS install provides."""
     packages = {}
+    native = native_ros_prefix()
     for xml in sorted(SRC_DIR.glob("*/package.xml")):
         text = xml.read_text()
         start = text.find("<name>") + len("<name>")
-        packages[text[start:text.find("</name>", start)].strip()] = xml.parent
+        name = text[start:text.find("</name>", start)].strip()
+        if name in STAND_IN_PACKAGES and native is not None and (native / "share" / name).is_dir():
+            continue
+        packages[name] = xml.parent
     return packages
 
 

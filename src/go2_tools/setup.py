@@ -21,6 +21,8 @@ setup(
             # `ros2 run go2_tools plot_bag BAG` and `ros2 run go2_tools ros2cli topic list`
             "plot_bag = go2_tools.plot_bag:main",
             "ros2cli = go2_tools.ros2cli.main:main",
+            # Stand-in for ros-jazzy-robot-state-publisher (go2_tools.robot_state_publisher).
+            "robot_state_publisher = go2_tools.robot_state_publisher:main",
         ],
     },
 )

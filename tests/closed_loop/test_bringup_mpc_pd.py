@@ -63,6 +63,34 @@ def test_summary_carries_rmse_and_rates(trot_summary):
     assert s["estimator_vel_rmse"] <= 0.05
 
 
+def test_the_ros_conventions_reach_a_recording(trot_summary):
+    """What RViz or Foxglove need, as recorded during the run: odom -> base_link on /tf, the
+    legs' frames from /joint_states (12 named joints) on /tf, the fixed frames on /tf_static
+    and a URDF on /robot_description that pinocchio loads with the MJCF's mass."""
+    import pinocchio as pin
+
+    from go2_common import constants as C
+    from go2_tools.bag_reader import BagReader
+
+    with BagReader(Path(trot_summary["bag"])) as reader:
+        def first(topic):
+            return next(iter(reader.messages([topic]))).message
+
+        joints = first("/joint_states")
+        urdf = first("/robot_description").data
+        static = {t.child_frame_id for t in first("/tf_static").transforms}
+        frames = set()
+        for message in reader.messages(["/tf"]):
+            frames |= {(t.header.frame_id, t.child_frame_id) for t in message.message.transforms}
+            if len(frames) >= 13:
+                break
+    assert list(joints.name) == list(C.JOINT_NAMES) and len(joints.position) == 12
+    assert ("odom", "base_link") in frames and ("FR_thigh", "FR_calf") in frames
+    assert {"FR_foot", "FL_foot", "RR_foot", "RL_foot", "imu"} <= static
+    model = pin.buildModelFromXML(urdf)
+    assert sum(i.mass for i in model.inertias) == pytest.approx(15.206408, rel=0.02)
+
+
 def test_the_recorded_bag_is_complete_and_replays(trot_summary, tmp_path):
     from go2_tools.bag_reader import BagReader
 
@@ -72,7 +100,7 @@ def test_the_recorded_bag_is_complete_and_replays(trot_summary, tmp_path):
         counts = {name: t.count for name, t in reader.topics.items()}
         stamps = [m.timestamp for m in reader.messages(["/lowstate"])]
     for topic in ("/lowstate", "/lowcmd", "/ccmpc/output", "/state_estimate", "/sim/ground_truth",
-                  "/clock", "/controller/status"):
+                  "/clock", "/controller/status", "/tf", "/tf_static", "/joint_states", "/robot_description"):
         assert counts.get(topic, 0) > 0, (topic, counts)
     # 10 s of sim time at 500 Hz; the recorder may join a little late.
     assert 4000 <= counts["/lowstate"] <= 5100 and counts["/lowcmd"] >= 4000

@@ -30,7 +30,7 @@ from go2_msgs.msg import LowState, MpcOutput, PolicyAction  # noqa: E402
 from harness import NodeProcess, spin_until  # noqa: E402
 
 #: This test plays the bridge and the MPC itself: the node takes their topics directly
-#: (the stack feeds it through the LLC's relay, go2_common.topics).
+#: (the stack feeds it through the LLC's relay, go2_common.names).
 DIRECT = {"lowstate_topic": "/lowstate", "mpc_output_topic": "/ccmpc/output"}
 
 pytestmark = pytest.mark.dds

@@ -35,11 +35,11 @@ from go2_tools.dds_teardown import TEARDOWN_TIMEOUT_S, finish_within
 
 #: Node name (as in ``ros2 node list``) of each process, for the start-up wait.
 NODE_NAMES = {"bridge": "sim_bridge", "estimator": "state_estimator", "ccmpc": "ccmpc",
-              "policy": "policy"}
+              "policy": "policy", "robot_state": "robot_state_publisher"}
 #: The topic each node starts publishing once its set-up (model, MPC, policy) is done:
 #: a node counts as up when it has a publisher there, not merely a name in the graph.
 READY_TOPICS = {"bridge": "/lowstate", "estimator": "/lowcmd", "ccmpc": "/ccmpc/output",
-                "policy": "/policy/action"}
+                "policy": "/policy/action", "robot_state": "/robot_description"}
 #: After a fall the run goes on this long (sim time) so the recording shows it, s.
 AFTER_FALL_S = 1.0
 #: ``--sched nice`` / ``fifo``: niceness per process.  The 500 Hz loop that must answer
@@ -228,6 +228,8 @@ def _node_specs(args, controller: str) -> list[NodeSpec]:
                               _config_file("policy_node"),
                               {**common, "policy_path": str(policy),
                                "cmd_vel": list(args.cmd_vel)}))
+    # The robot model and the legs' frames for RViz / Foxglove (a normal-priority observer).
+    specs.append(NodeSpec("robot_state", "go2_tools", "robot_state_publisher"))
     bridge_params = {"mode": args.mode, "duration_s": float(args.duration), "scenario": scenario_spec,
                      "seed": args.seed, "sensor_noise": bool(args.sensor_noise),
                      "realtime_factor": float(args.realtime_factor)}

@@ -14,8 +14,9 @@ from __future__ import annotations
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Pose, Quaternion, Twist, Vector3
+from geometry_msgs.msg import Pose, Quaternion, TransformStamped, Twist, Vector3
 from nav_msgs.msg import Odometry
+from sensor_msgs.msg import JointState
 
 from go2_common import constants as C
 from go2_common.rotations import (quaternion_to_rotation_matrix, quaternion_to_rpy,
@@ -25,8 +26,7 @@ from go2_common.types import (EstimatedStateData, GroundTruthData, LowStateData,
 from go2_msgs.msg import (EstimatedState, LowCmd, LowState, MotorCmd, MpcOutput,
                           MotorState, PolicyAction)
 
-ODOM_FRAME = "odom"
-BASE_FRAME = "base"
+from go2_common.names import BASE_FRAME, GROUND_TRUTH_BASE_FRAME, ODOM_FRAME, WORLD_FRAME
 
 
 # ----------------------------------------------------------------------------- time
@@ -289,11 +289,11 @@ def estimated_state_to_odometry(data: EstimatedStateData) -> Odometry:
 
 
 def ground_truth_to_odometry(data: GroundTruthData) -> Odometry:
-    """Ground truth as nav_msgs/Odometry: pose in odom; twist linear in the BODY frame
-    (REP-105 child frame), angular in the body frame."""
+    """Ground truth as nav_msgs/Odometry: pose in ``world``; twist linear in the BODY frame
+    (child frame ``base_link_gt``), angular in the body frame."""
     msg = Odometry()
-    _set_header(msg, data.stamp, ODOM_FRAME)
-    msg.child_frame_id = BASE_FRAME
+    _set_header(msg, data.stamp, WORLD_FRAME)
+    msg.child_frame_id = GROUND_TRUTH_BASE_FRAME
     msg.pose.pose = pose_to_msg(data.position, data.quaternion)
     rot = quaternion_to_rotation_matrix(data.quaternion)
     msg.twist.twist.linear = vector3_to_msg(rot.T @ np.asarray(data.linear_velocity_world))
@@ -310,3 +310,35 @@ def odometry_to_ground_truth(msg: Odometry, tick: int = 0) -> GroundTruthData:
         tick=tick, stamp=time_to_seconds(msg.header.stamp), position=np.array([p.x, p.y, p.z]),
         quaternion=quat, linear_velocity_world=rot @ vector3_msg_to_array(msg.twist.twist.linear),
         angular_velocity_body=vector3_msg_to_array(msg.twist.twist.angular))
+
+
+# ----------------------------------------------------------------------------- tf and joints
+
+
+def transform_stamped(stamp: float, parent: str, child: str, position, quaternion_wxyz) -> TransformStamped:
+    """geometry_msgs/TransformStamped of ``child`` in ``parent`` (position m, quaternion w, x, y, z)."""
+    msg = TransformStamped()
+    _set_header(msg, stamp, parent)
+    msg.child_frame_id = child
+    msg.transform.translation = vector3_to_msg(position)
+    w, x, y, z = (float(v) for v in quaternion_wxyz)
+    msg.transform.rotation = Quaternion(x=x, y=y, z=z, w=w)
+    return msg
+
+
+def estimate_to_tf(data: EstimatedStateData) -> TransformStamped:
+    """The estimated base pose as the REP 105 transform ``odom`` -> ``base_link``."""
+    return transform_stamped(data.stamp, ODOM_FRAME, BASE_FRAME, data.position, data.quaternion)
+
+
+def lowstate_to_joint_states(data: LowStateData) -> JointState:
+    """sensor_msgs/JointState of the 12 joints (``constants.JOINT_NAMES``, motor order): measured
+    position, velocity and, where the LowState has it, the estimated torque as effort."""
+    msg = JointState()
+    _set_header(msg, data.stamp, "")
+    msg.name = list(C.JOINT_NAMES)
+    msg.position = [float(v) for v in data.q]
+    msg.velocity = [float(v) for v in data.dq]
+    if data.tau_est is not None:
+        msg.effort = [float(v) for v in data.tau_est]
+    return msg

@@ -32,6 +32,7 @@ import struct
 import numpy as np
 
 from go2_common import constants as C
+from go2_common.names import BASE_FRAME, GROUND_TRUTH_BASE_FRAME, ODOM_FRAME, WORLD_FRAME
 from go2_common.rotations import quaternion_to_rotation_matrix, quaternion_to_rpy, rpy_to_quaternion
 from go2_common.types import (EstimatedStateData, GroundTruthData, LowStateData, MotorCommand,
                               MpcOutputData, PolicyActionData)
@@ -110,7 +111,7 @@ def decode_lowcmd(buf: bytes) -> MotorCommand:
                         tick=int(tick), stamp=stamp)
 
 
-def encode_lowcmd(cmd: MotorCommand, frame_id: str = "base") -> bytes:
+def encode_lowcmd(cmd: MotorCommand, frame_id: str = BASE_FRAME) -> bytes:
     """MotorCommand -> serialized go2_msgs/LowCmd (decodes like rclpy's serialize_message output)."""
     motors = np.zeros(C.NUM_JOINTS, MOTOR_CMD_DTYPE)
     for name in ("q", "dq", "tau", "kp", "kd"):
@@ -143,7 +144,7 @@ def decode_lowstate(buf: bytes) -> LowStateData:
         rpy=floats[10:13], foot_force=floats[13:17])
 
 
-def encode_lowstate(data: LowStateData, frame_id: str = "base") -> bytes:
+def encode_lowstate(data: LowStateData, frame_id: str = BASE_FRAME) -> bytes:
     """LowStateData -> serialized go2_msgs/LowState (decodes like rclpy's serialize_message output)."""
     motors = np.zeros(C.NUM_JOINTS, MOTOR_STATE_DTYPE)
     motors["q"], motors["dq"] = data.q, data.dq
@@ -232,7 +233,7 @@ def decode_mpc_output(buf: bytes) -> MpcOutputData:
         command_clamped=bool(clamped))
 
 
-def encode_mpc_output(data: MpcOutputData, frame_id: str = "odom") -> bytes:
+def encode_mpc_output(data: MpcOutputData, frame_id: str = ODOM_FRAME) -> bytes:
     """MpcOutputData -> serialized go2_msgs/MpcOutput, as ``conversions.mpc_output_to_msg``
     (missing optional arrays are zeros; the base orientation is ``rpy_to_quaternion(base_rpy_ref)``)."""
     f = np.zeros(_MPC_FLOATS)
@@ -291,7 +292,7 @@ def decode_estimated_state(buf: bytes) -> EstimatedStateData:
         covariance_diagonal=f[_EST_COV], joint_positions=f[_EST_Q])
 
 
-def encode_estimated_state(data: EstimatedStateData, frame_id: str = "odom") -> bytes:
+def encode_estimated_state(data: EstimatedStateData, frame_id: str = ODOM_FRAME) -> bytes:
     """EstimatedStateData -> serialized go2_msgs/EstimatedState, as ``conversions.estimated_state_to_msg``."""
     f = np.empty(_EST_FLOATS)
     f[_EST_POS] = _f64(data.position, 3)
@@ -324,7 +325,7 @@ def decode_policy_action(buf: bytes) -> PolicyActionData:
     return PolicyActionData(tick=int(tick), stamp=stamp, action=f[:12], inference_time_ms=float(f[12]))
 
 
-def encode_policy_action(data: PolicyActionData, frame_id: str = "base") -> bytes:
+def encode_policy_action(data: PolicyActionData, frame_id: str = BASE_FRAME) -> bytes:
     """PolicyActionData -> serialized go2_msgs/PolicyAction, as ``conversions.policy_action_to_msg``."""
     f = np.empty(_POLICY_FLOATS)
     f[:12] = _f64(data.action, 12)
@@ -350,8 +351,8 @@ def _string_bytes(text: bytes) -> bytes:
 
 
 def encode_odometry(stamp: float, position, quaternion_wxyz, linear, angular, *,
-                    pose_covariance=None, twist_covariance=None, frame_id: str = "odom",
-                    child_frame_id: str = "base") -> bytes:
+                    pose_covariance=None, twist_covariance=None, frame_id: str = ODOM_FRAME,
+                    child_frame_id: str = BASE_FRAME) -> bytes:
     """A serialized nav_msgs/Odometry: pose (position m, orientation w, x, y, z) in
     ``frame_id``, twist (linear m/s, angular rad/s) in ``child_frame_id``; covariances
     (36,) row-major, zero when None."""
@@ -395,14 +396,14 @@ def _odometry_floats(buf: bytes) -> tuple[float, np.ndarray]:
     return stamp, np.frombuffer(buf, "<f8", _ODOM_FLOATS, start).copy()
 
 
-def encode_ground_truth(data: GroundTruthData, frame_id: str = "odom") -> bytes:
+def encode_ground_truth(data: GroundTruthData, frame_id: str = WORLD_FRAME) -> bytes:
     """GroundTruthData -> serialized nav_msgs/Odometry, as ``conversions.ground_truth_to_odometry``:
-    pose in ``frame_id``; twist in the body frame (REP-105 child frame ``base``): the world
+    pose in ``frame_id``; twist in the body frame (child frame ``base_link_gt``): the world
     linear velocity rotated into it, covariances zero."""
     rot = quaternion_to_rotation_matrix(data.quaternion)
     return encode_odometry(data.stamp, data.position, data.quaternion,
                            rot.T @ np.asarray(data.linear_velocity_world), data.angular_velocity_body,
-                           frame_id=frame_id)
+                           frame_id=frame_id, child_frame_id=GROUND_TRUTH_BASE_FRAME)
 
 
 def decode_ground_truth(buf: bytes, tick: int = 0) -> GroundTruthData:

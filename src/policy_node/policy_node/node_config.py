@@ -6,7 +6,7 @@ import dataclasses
 from typing import Literal
 
 from go2_common.heading import HeadingConfig
-from go2_common.topics import POLICY_INPUT_LOWSTATE, POLICY_INPUT_MPC_OUTPUT
+from go2_common.names import POLICY_INPUT_LOWSTATE, POLICY_INPUT_MPC_OUTPUT
 
 
 @dataclasses.dataclass

@@ -290,7 +290,7 @@ class TimingConfig:
     first_tick_timeout_s: float = 60.0
     #: Publish /odom every this many ticks (10 = 50 Hz; /state_estimate is every tick).
     odom_every_ticks: int = 10
-    #: Relay the policy's inputs at its rate (go2_common.topics.POLICY_INPUT_*): the LowState
+    #: Relay the policy's inputs at its rate (go2_common.names.POLICY_INPUT_*): the LowState
     #: of each policy tick k and the MPC outputs of ticks k - policy_mpc_latency_ticks and
     #: the one before (and of tick 0, for the start).  The policy then takes 3 messages per
     #: period instead of 20 at 500 Hz: ~2.5 -> ~1 ms of its CPU per action, so that its

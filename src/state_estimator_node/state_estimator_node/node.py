@@ -7,7 +7,8 @@ Topics:
              /policy/input/lowstate and /policy/input/ccmpc_output (the relay of the policy's
              inputs at its rate, TimingConfig.relay_policy_inputs: raw copies of the LowStates
              of policy ticks and of the MPC outputs the policy may use),
-             /odom (nav_msgs/Odometry, every ``odom_every_ticks``), /controller/status (std_msgs/String "STATE: reason (t=SIM_TIME s)",
+             /odom (nav_msgs/Odometry), /tf (tf2_msgs/TFMessage: odom -> base_link) and
+             /joint_states (sensor_msgs/JointState, 12 named joints), every ``odom_every_ticks``, /controller/status (std_msgs/String "STATE: reason (t=SIM_TIME s)",
              latched, one per transition), /diagnostics (diagnostic_msgs/DiagnosticArray,
              status "state_estimator": the counters of ``stats`` and the sim-time window
              of the commands sent, once per wall second: go2_common.diagnostics)
@@ -36,12 +37,15 @@ import time
 
 import rclpy
 from nav_msgs.msg import Odometry
+from sensor_msgs.msg import JointState
+from tf2_msgs.msg import TFMessage
 from std_msgs.msg import String
 
 from go2_common.fast_cdr import (decode_lowstate, decode_mpc_output, decode_policy_action,
                                  encode_estimate_odometry, encode_estimated_state, encode_lowcmd)
+from go2_common.conversions import estimate_to_tf, lowstate_to_joint_states
 from go2_common.diagnostics import StampWindow
-from go2_common.topics import POLICY_INPUT_LOWSTATE, POLICY_INPUT_MPC_OUTPUT
+from go2_common.names import POLICY_INPUT_LOWSTATE, POLICY_INPUT_MPC_OUTPUT
 from go2_common.timing import TimingPolicy, is_restart
 from go2_common.ros_support import CONTROL_QOS, LATCHED_QOS, STREAM_QOS, declare_config, run_tick_node
 from go2_common.tick_node import TickNode
@@ -65,6 +69,10 @@ class StateEstimatorNode(TickNode):
         self._pub_cmd = self.create_publisher(LowCmd, "/lowcmd", CONTROL_QOS)
         self._pub_est = self.create_publisher(EstimatedState, "/state_estimate", CONTROL_QOS)
         self._pub_odom = self.create_publisher(Odometry, "/odom", STREAM_QOS)
+        # For RViz / Foxglove, at the /odom rate: odom -> base_link, and the measured joints
+        # (go2_tools' robot_state_publisher turns them into the legs' frames).
+        self._pub_tf = self.create_publisher(TFMessage, "/tf", STREAM_QOS)
+        self._pub_joints = self.create_publisher(JointState, "/joint_states", STREAM_QOS)
         self._pub_status = self.create_publisher(String, "/controller/status", LATCHED_QOS)
         # With the relay (TimingConfig.relay_policy_inputs) the raw bytes are kept too.
         self._relay = self._uses_policy and self.timing.relay_policy_inputs
@@ -290,6 +298,8 @@ class StateEstimatorNode(TickNode):
         self._commands.add(state.stamp)
         if estimate is not None and state.tick % self.timing.odom_every_ticks == 0:
             self._pub_odom.publish(encode_estimate_odometry(estimate))
+            self._pub_tf.publish(TFMessage(transforms=[estimate_to_tf(estimate)]))
+            self._pub_joints.publish(lowstate_to_joint_states(state))
         for tr in self.core.safety.pop_transitions():
             text = f"{tr.to_state}: {tr.reason}"
             self.get_logger().info(f"t={tr.time:.3f} s {tr.from_state} -> {text}")

@@ -88,7 +88,7 @@ def test_ground_truth_odometry_twist_is_in_the_body_frame():
                          linear_velocity_world=np.array([1.0, 0.0, 0.0]),
                          angular_velocity_body=np.array([0.0, 0.0, 0.5]))
     odom = cv.ground_truth_to_odometry(gt)
-    assert odom.header.frame_id == "odom" and odom.child_frame_id == "base"
+    assert odom.header.frame_id == "world" and odom.child_frame_id == "base_link_gt"  # not the estimate's
     np.testing.assert_allclose([odom.twist.twist.linear.x, odom.twist.twist.linear.y], [0.0, -1.0],
                                atol=1e-12)
     back = cv.odometry_to_ground_truth(odom, tick=1)

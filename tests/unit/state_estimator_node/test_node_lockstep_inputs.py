@@ -128,7 +128,7 @@ def test_realtime_sends_the_estimate_before_the_command_and_the_same_bytes(node_
         node = node_factory("mpc_pd", mode=mode)
         log = sent[mode] = []
         node._pub_cmd, node._pub_est = _Recorder("cmd", log), _Recorder("est", log)
-        node._pub_odom = _Recorder("odom", [])
+        node._pub_odom = node._pub_tf = node._pub_joints = _Recorder("odom", [])
         for k in range(1, 40):
             node.core.on_mpc_output(_mpc(k - 1))
             node._process(_lowstate(k))

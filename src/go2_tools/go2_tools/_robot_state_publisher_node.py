@@ -1,0 +1,65 @@
+"""The ROS 2 node of ``go2_tools.robot_state_publisher`` (see there)."""
+
+from __future__ import annotations
+
+import rclpy
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+from tf2_msgs.msg import TFMessage
+
+from go2_common.conversions import transform_stamped
+from go2_common.urdf import GO2_URDF_PATH
+from go2_tools.robot_state_publisher import JointTransforms, UrdfError
+
+#: As ROS 2's robot_state_publisher: late joiners (RViz, Foxglove) still get the model and
+#: the static frames.
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+class RobotStatePublisher(Node):
+    def __init__(self, **kwargs) -> None:
+        super().__init__("robot_state_publisher", **kwargs)
+        urdf = self.declare_parameter("robot_description", GO2_URDF_PATH.read_text()).value
+        self.transforms = JointTransforms(urdf)  # UrdfError: a clear message, no node
+        self._pub_description = self.create_publisher(String, "/robot_description", LATCHED)
+        self._pub_static = self.create_publisher(TFMessage, "/tf_static", LATCHED)
+        self._pub_tf = self.create_publisher(TFMessage, "/tf", 10)
+        self.create_subscription(JointState, "/joint_states", self._on_joint_states, 10)
+        self._pub_description.publish(String(data=urdf))
+        self._pub_static.publish(TFMessage(transforms=[
+            transform_stamped(0.0, j.parent, j.child, *self.transforms.transform(j)) for j in self.transforms.fixed]))
+        self.rejected = 0
+        self.get_logger().info(f"{len(self.transforms.moving)} moving and {len(self.transforms.fixed)} fixed "
+                               "joints; publishing /robot_description, /tf_static and /tf from /joint_states")
+
+    def _on_joint_states(self, msg: JointState) -> None:
+        if len(msg.name) != len(msg.position):
+            self.rejected += 1
+            self.get_logger().warn(f"/joint_states with {len(msg.name)} names and {len(msg.position)} "
+                                   "positions ignored", throttle_duration_sec=1.0)
+            return
+        stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        transforms = [transform_stamped(stamp, joint.parent, joint.child, xyz, quat)
+                      for joint, xyz, quat in self.transforms.moving_transforms(msg.name, msg.position)]
+        if transforms:
+            self._pub_tf.publish(TFMessage(transforms=transforms))
+
+
+def run(args=None) -> None:
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = RobotStatePublisher()
+        rclpy.spin(node)
+    except UrdfError as exc:
+        print(f"robot_state_publisher: {exc}", flush=True)
+        raise SystemExit(2) from None
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
