@@ -15,7 +15,7 @@ import pytest
 
 rclpy = pytest.importorskip("rclpy", reason="needs the ROS environment (run via scripts/test.py)")
 
-from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
@@ -81,6 +81,7 @@ class MpcStandIn(TickNode):
         for status in msg.status:
             if status.name == "state_estimator":
                 self.diagnostics = {kv.key: kv.value for kv in status.values}
+                self.diagnostics_status = (status.level, status.message)
 
 
 def test_stand_up_hold_then_damping_on_stale_mpc(tmp_path):
@@ -98,6 +99,10 @@ def test_stand_up_hold_then_damping_on_stale_mpc(tmp_path):
                           timeout=150.0, executor=executor)
         assert done, (f"statuses {mpc.statuses}\nestimator log:\n{llc.log()[-3000:]}\n"
                       f"bridge log:\n{bridge.log()[-2000:]}")
+        # /diagnostics says so: ERROR while the safety stop damps the motors.
+        assert spin_until(mpc, lambda: getattr(mpc, "diagnostics_status", (None,))[0] == DiagnosticStatus.ERROR,
+                          timeout=10.0, executor=executor), getattr(mpc, "diagnostics_status", None)
+        assert "safety stop" in mpc.diagnostics_status[1]
     finally:
         llc.stop()
         bridge.stop()

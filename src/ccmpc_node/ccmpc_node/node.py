@@ -36,7 +36,7 @@ from go2_common.fast_cdr import decode_estimated_state, encode_mpc_output
 from go2_common.kinematics import Go2Model
 from go2_common.command_input import CommandInput
 from go2_common.config import flatten
-from go2_common.diagnostics import CycleTimeHistogram, StampWindow
+from go2_common.diagnostics import CounterWatch, CycleTimeHistogram, StampWindow
 from go2_common.timing import TimingPolicy, is_restart
 from go2_common.ros_support import CONTROL_QOS, declare_config, run_tick_node
 from go2_common.tick_node import TickNode
@@ -68,7 +68,10 @@ class CcmpcNode(TickNode):
         self.stats = {"solved": 0, "fallbacks": 0, "skipped_ticks": 0, "undecodable": self.undecodable}
         self._cycles = CycleTimeHistogram()
         self._outputs = StampWindow()
-        self.report_diagnostics("ccmpc", self._diagnostic_values)
+        # WARN while QP fallbacks happen or (realtime) more than 1 % of the ticks are skipped.
+        fallbacks, skipped = CounterWatch(("fallbacks",)), CounterWatch(("skipped_ticks",), "solved", 0.01)
+        self.report_diagnostics("ccmpc", self._diagnostic_values, lambda v: max(
+            fallbacks.check(v), skipped.check(v), key=lambda status: status[0]))
         defaults = flatten(CcmpcConfig())
         changed = {k: v for k, v in flatten(self.controller.cfg).items() if defaults.get(k) != v}
         if changed:

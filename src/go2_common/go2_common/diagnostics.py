@@ -17,6 +17,9 @@ import math
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
+#: diagnostic_msgs/DiagnosticStatus levels (as bytes in the message).
+OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
+
 
 class CycleTimeHistogram:
     """Percentiles of a run's cycle times in fixed memory: ``bin_ms``-wide bins up to
@@ -62,9 +65,34 @@ class StampWindow:
         return {} if self.first is None else {"first_stamp": self.first, "last_stamp": self.last}
 
 
-def diagnostic_array(name: str, message: str, values: dict) -> DiagnosticArray:
-    """One OK status ``name`` with ``values`` as key/value strings (floats with repr: exact)."""
-    status = DiagnosticStatus(level=DiagnosticStatus.OK, name=name, message=message)
+class CounterWatch:
+    """The level of a node's status from its counters: WARN while a fault counter grows.
+
+    ``check(values)`` compares with the values of the previous report: WARN if a counter of
+    ``faults`` grew by more than ``share`` of the ticks that passed (``ticks_key``; without
+    it, by more than 0), naming the counters and by how much; else OK.  Only the growth
+    counts, so a fault in the past does not keep the node at WARN.
+    """
+
+    def __init__(self, faults: tuple[str, ...], ticks_key: str | None = None, share: float = 0.0) -> None:
+        self.faults, self.ticks_key, self.share = faults, ticks_key, share
+        self._last: dict = {}
+
+    def check(self, values: dict) -> tuple[bytes, str]:
+        last, self._last = self._last, dict(values)
+        ticks = (int(values.get(self.ticks_key, 0) or 0) - int(last.get(self.ticks_key, 0) or 0)
+                 if self.ticks_key else 0)
+        grown = []
+        for key in self.faults:
+            delta = int(values.get(key, 0) or 0) - int(last.get(key, 0) or 0)
+            if delta > self.share * max(ticks, 0):
+                grown.append(f"{key} +{delta}" + (f" in {ticks} ticks" if self.ticks_key else ""))
+        return (WARN, "; ".join(grown)) if grown else (OK, "ok")
+
+
+def diagnostic_array(name: str, message: str, values: dict, level: bytes = OK) -> DiagnosticArray:
+    """One status ``name`` with ``values`` as key/value strings (floats with repr: exact)."""
+    status = DiagnosticStatus(level=level, name=name, message=message)
     status.values = [KeyValue(key=str(k), value=repr(v) if isinstance(v, float) else str(v))
                      for k, v in values.items()]
     return DiagnosticArray(status=[status])

@@ -61,23 +61,27 @@ class TickNode(Node):
         self._diagnostics = None  # (publisher, status name, values callable) once enabled
         self._last_diagnostics = 0.0
 
-    def report_diagnostics(self, name: str, values: Callable[[], dict]) -> None:
+    def report_diagnostics(self, name: str, values: Callable[[], dict],
+                           level: Callable[[dict], tuple[bytes, str]] | None = None) -> None:
         """Publish ``values()`` on /diagnostics as status ``name`` once per wall second (from
-        ``spin_others``) and once more when the node stops (``publish_diagnostics``); see
+        ``spin_others``) and once more when the node stops (``publish_diagnostics``), with
+        the level and message ``level(values)`` gives (default OK); see
         ``go2_common.diagnostics``."""
         from diagnostic_msgs.msg import DiagnosticArray  # noqa: PLC0415
 
-        self._diagnostics = (self.create_publisher(DiagnosticArray, "/diagnostics", 10), name, values)
+        self._diagnostics = (self.create_publisher(DiagnosticArray, "/diagnostics", 10), name, values, level)
 
     def publish_diagnostics(self) -> None:
         """Publish the diagnostics now (no-op unless ``report_diagnostics`` was called)."""
         if self._diagnostics is None:
             return
-        from go2_common.diagnostics import diagnostic_array  # noqa: PLC0415
+        from go2_common.diagnostics import OK, diagnostic_array  # noqa: PLC0415
 
-        publisher, name, values = self._diagnostics
+        publisher, name, values, level = self._diagnostics
         self._last_diagnostics = time.monotonic()
-        publisher.publish(diagnostic_array(name, f"{self.get_name()} running", values()))
+        current = values()
+        status, message = level(current) if level is not None else (OK, "ok")
+        publisher.publish(diagnostic_array(name, message, current, status))
 
     def create_tick_subscription(self, msg_type, topic: str, handler: Callable[[Any], None], qos,
                                  raw: bool = False, wakes: bool = True):

@@ -63,7 +63,7 @@ from go2_common.fast_cdr import (decode_lowstate, decode_mpc_output, encode_poli
                                  read_lowstate_tick, read_mpc_output_tick)
 from go2_common.command_input import CommandInput
 from go2_common.heading import yaw_of_quaternion
-from go2_common.diagnostics import StampWindow
+from go2_common.diagnostics import CounterWatch, StampWindow
 from go2_common.timing import TimingPolicy, is_restart
 from go2_common.ros_support import CONTROL_QOS, declare_config, run_tick_node
 from go2_common.tick_node import TickNode
@@ -125,9 +125,10 @@ class PolicyNode(TickNode):
         self.stats = {"published": 0, "fallbacks": 0, "late_mpc": 0, "default_reference": 0,
                       "skipped": 0, "undecodable": self.undecodable}
         self._actions = StampWindow()
+        faults = CounterWatch(("fallbacks", "late_mpc", "skipped"))  # WARN while any grows
         self.report_diagnostics("policy", lambda: {
             **{k: v for k, v in self.stats.items() if k != "undecodable"},
-            "undecodable": sum(self.undecodable.values()), **self._actions.items()})
+            "undecodable": sum(self.undecodable.values()), **self._actions.items()}, faults.check)
         meta = policy.meta
         self.get_logger().info(
             f"{self.cfg.mode} policy {meta.get('method', '?')} from {path} "

@@ -23,7 +23,7 @@ import time
 
 import numpy as np
 import rclpy
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
 from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
@@ -31,6 +31,7 @@ from rosgraph_msgs.msg import Clock
 
 from go2_common import constants as C
 from go2_common import conversions as cv
+from go2_common.diagnostics import CounterWatch, diagnostic_array
 from go2_common.fast_cdr import decode_lowcmd, encode_ground_truth, encode_lowstate
 from go2_common.ros_support import CONTROL_QOS, STREAM_QOS, declare_config, run_tick_node
 from go2_common.scenario import parse_scenario
@@ -100,6 +101,9 @@ class SimBridgeNode(TickNode):
         #: late one: the LLC answers tick 0 again when a republished tick 0 reaches it).
         self._applied_ticks: collections.deque[int] = collections.deque(maxlen=64)
         self._timeouts_in_a_row = 0
+        self._faults = CounterWatch(("rejected_commands", "command_timeouts", "lockstep_timeouts",
+                                     "undecodable_commands", "divergences"))
+        self._late = CounterWatch(("late_commands",), "tick", 0.01)
         self._video = None
         if self.cfg.render_path:
             from sim_bridge_node.video import FollowCameraVideo  # noqa: PLC0415 (needs GL)
@@ -201,10 +205,11 @@ class SimBridgeNode(TickNode):
         }
 
     def _publish_diagnostics(self, wall_elapsed: float) -> None:
-        status = DiagnosticStatus(level=DiagnosticStatus.OK, name="sim_bridge",
-                                  message=f"{self.cfg.mode} tick {self.sim.tick}")
-        status.values = [KeyValue(key=k, value=str(v)) for k, v in self.diagnostics(wall_elapsed).items()]
-        msg = DiagnosticArray(status=[status])
+        values = self.diagnostics(wall_elapsed)
+        # WARN while commands are rejected, time out or (realtime) come late for > 1 % of ticks.
+        level, why = max(self._faults.check(values), self._late.check(values), key=lambda status: status[0])
+        msg = diagnostic_array("sim_bridge", f"{self.cfg.mode} tick {self.sim.tick}"
+                               + ("" if why == "ok" else f": {why}"), values, level)
         msg.header.stamp = cv.seconds_to_time(self.sim.tick * C.CONTROL_DT)
         self._pub_diag.publish(msg)
 

@@ -44,7 +44,7 @@ from std_msgs.msg import String
 from go2_common.fast_cdr import (decode_lowstate, decode_mpc_output, decode_policy_action,
                                  encode_estimate_odometry, encode_estimated_state, encode_lowcmd)
 from go2_common.conversions import estimate_to_tf, lowstate_to_joint_states
-from go2_common.diagnostics import StampWindow
+from go2_common.diagnostics import ERROR, CounterWatch, StampWindow
 from go2_common.names import POLICY_INPUT_LOWSTATE, POLICY_INPUT_MPC_OUTPUT
 from go2_common.timing import TimingPolicy, is_restart
 from go2_common.ros_support import CONTROL_QOS, LATCHED_QOS, STREAM_QOS, declare_config, run_tick_node
@@ -53,6 +53,7 @@ from go2_common.types import MpcOutputData, PolicyActionData
 from go2_msgs.msg import EstimatedState, LowCmd, LowState, MpcOutput, PolicyAction
 from state_estimator_node.config import StateEstimatorConfig, TimingConfig
 from state_estimator_node.core import ControlCore
+from state_estimator_node.safety import SafetyState
 
 
 #: Lockstep inputs held for later ticks at most (a few ticks' worth are in flight).
@@ -105,9 +106,12 @@ class StateEstimatorNode(TickNode):
                       "skipped_lowstates": 0, "repeated_inputs": 0,
                       "undecodable": self.undecodable}
         self._commands = StampWindow()  # sim-time window of the /lowcmd sent
+        self._late = CounterWatch(("late_mpc", "late_policy", "skipped_lowstates"), "ticks", 0.01)
+        self._timeouts = CounterWatch(("input_timeouts",))
         self.report_diagnostics("state_estimator", lambda: {
             **{k: v for k, v in self.stats.items() if k != "undecodable"},
-            "undecodable": sum(self.undecodable.values()), **self._commands.items()})
+            "undecodable": sum(self.undecodable.values()), "state": str(self.core.state),
+            **self._commands.items()}, self._diagnostic_level)
         self._publish_status(f"{self.core.state}: node started ({self.core.safety.variant}, "
                              f"{self.timing.mode})")
         self.get_logger().info(f"controller {self.core.safety.variant}, {self.timing.mode} mode")
@@ -306,6 +310,14 @@ class StateEstimatorNode(TickNode):
             self._publish_status(f"{text} (t={tr.time:.3f} s)")
         for rej in self.core.safety.pop_rejections():
             self.get_logger().warn(f"rejected input: {rej.reason}", throttle_duration_sec=1.0)
+
+    def _diagnostic_level(self, values: dict) -> tuple[bytes, str]:
+        """ERROR while the safety stop damps the motors; WARN while inputs come late (more than
+        1 % of the ticks) or time out; else OK."""
+        late, timeouts = self._late.check(values), self._timeouts.check(values)
+        if self.core.safety.state is SafetyState.DAMPING:
+            return ERROR, f"safety stop: {self.core.safety.transitions[-1].reason}"
+        return max(late, timeouts, key=lambda status: status[0])
 
     def _publish_status(self, text: str) -> None:
         self._pub_status.publish(String(data=text))

@@ -40,3 +40,16 @@ def test_values_round_trip_through_the_message():
     back = {kv.key: parse_value(kv.value) for kv in msg.status[0].values}
     assert back == {"solved": 12, "cycle_ms_p50": 0.73, "first_stamp": 0.002, "last_stamp": 19.998}
     assert parse_value("None") == "None" and parse_value("1e-05") == 1e-05
+
+
+def test_counter_watch_warns_while_a_fault_counter_grows():
+    from go2_common.diagnostics import OK, WARN, CounterWatch
+
+    late = CounterWatch(("late_mpc",), "ticks", share=0.01)
+    assert late.check({"ticks": 500, "late_mpc": 20}) == (WARN, "late_mpc +20 in 500 ticks")
+    assert late.check({"ticks": 1000, "late_mpc": 25}) == (OK, "ok")  # 5 of 500: 1 %, not above
+    assert late.check({"ticks": 1500, "late_mpc": 31})[0] == WARN  # 6 of 500
+    assert late.check({"ticks": 2000, "late_mpc": 31}) == (OK, "ok")  # the past does not count
+    faults = CounterWatch(("fallbacks", "rejected"))
+    assert faults.check({"fallbacks": 0, "rejected": 0}) == (OK, "ok")
+    assert faults.check({"fallbacks": 2, "rejected": 1}) == (WARN, "fallbacks +2; rejected +1")
