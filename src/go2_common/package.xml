@@ -10,6 +10,7 @@
   <exec_depend>go2_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -179,3 +179,56 @@ def test_realtime_skips_a_backlog_to_the_newest_tick(tmp_path):
     # node's count does.
     skipped = re.search(r"'skipped_ticks': (\d+)", node.log())
     assert skipped and int(skipped.group(1)) > 0, node.log()[-1000:]
+
+
+def _set_parameters(client, executor, **values):
+    """Set parameters of /ccmpc as `ros2 param set` does (its parameter services); the results."""
+    from rclpy.parameter import Parameter
+    from rclpy.parameter_client import AsyncParameterClient
+
+    params = AsyncParameterClient(client, "/ccmpc")
+    assert params.wait_for_services(timeout_sec=30.0)
+    future = params.set_parameters([Parameter(name.replace("__", "."), value=v) for name, v in values.items()])
+    executor.spin_until_future_complete(future, timeout_sec=30.0)
+    return future.result().results
+
+
+def test_live_parameters_change_the_running_mpc_and_bad_ones_are_refused(tmp_path):
+    """``chance.*`` change the tightening while the node runs: a confidence of 1 - 1e-7 with a
+    cap of 400 N asks for margins the friction pyramids cannot give, and the forces no longer
+    carry the weight (measured: 36 N of the 149 N); with the chance constraints turned off
+    they carry it again.  A structural parameter and an out-of-range value are refused with
+    the reason."""
+    with _mpc_node(tmp_path, {}) as (node, client, executor):
+        tick = [0]
+
+        def run(n: int = 100) -> tuple[float, float]:
+            """(mean vertical force sum, N; share of solved outputs) over the next n ticks."""
+            sums, solved = [], 0
+            for _ in range(n):
+                tick[0] += 1
+                client.send(tick[0])
+                assert spin_until(client, lambda: tick[0] in client.outputs, 10.0, executor), node.log()[-2000:]
+                out = client.outputs[tick[0]]
+                sums.append(np.array(out.grf).reshape(4, 3)[:, 2].sum())
+                solved += out.status in (MPC_STATUS_SOLVED, MPC_STATUS_SOLVED_INACCURATE)
+            return float(np.mean(sums)), solved / n
+
+        weight = TOTAL_MASS * 9.81
+        fz, solved = run()
+        assert fz == pytest.approx(weight, rel=0.1) and solved == 1.0
+        results = _set_parameters(client, executor, chance__alpha=0.9999999, chance__max_tightening=400.0)
+        assert all(r.successful for r in results), [r.reason for r in results]
+        run(20)  # the change is taken between ticks, at the node's ~10 Hz parameter service
+        fz, solved = run()
+        assert fz < 0.5 * weight, (fz, solved)
+        results = _set_parameters(client, executor, chance__chance_constrained=False)
+        assert results[0].successful
+        run(100)  # the change, and the warm start and the force history recovering
+        fz, solved = run(200)
+        assert fz > 0.8 * weight and solved == 1.0, (fz, solved)  # measured: 134 N, rising
+        refused = _set_parameters(client, executor, mpc__horizon=12)
+        assert not refused[0].successful and "cannot change while the node runs" in refused[0].reason
+        refused = _set_parameters(client, executor, chance__alpha=1.5)
+        assert not refused[0].successful and "chance.alpha must be in (0, 1)" in refused[0].reason
+        assert "live parameter change: chance.alpha=0.9999999" in node.log()

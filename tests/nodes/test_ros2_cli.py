@@ -382,3 +382,32 @@ def test_play_republishes(bags):
     assert re.fullmatch(r"\d+", echo.lines[0]) and echo.lines[1] == "---"
     assert play_code == 0, play.stderr
     assert "played" in play.stderr or play.popen.returncode == 0
+
+
+# ----------------------------------------------------------------------------- param
+
+
+def test_param_get_set_dump_against_a_running_ccmpc(tmp_path):
+    """`ros2 param` through the node's parameter services: a live parameter changes, a
+    structural one is refused with the reason (exit 1), and dump is the YAML of a params file."""
+    from harness import NodeProcess
+
+    node = NodeProcess("ccmpc_node", "ccmpc_node", {}, tmp_path / "ccmpc.log")
+    try:
+        got = ros2("param", "get", "/ccmpc", "chance.alpha", "--timeout", "60", timeout=120)
+        assert got.returncode == 0 and got.stdout.strip() == "Double value is: 0.95", got.stdout + got.stderr
+        assert ros2("param", "set", "/ccmpc", "chance.alpha", "0.99", timeout=120).stdout.strip() \
+            == "Set parameter successful"
+        assert ros2("param", "get", "/ccmpc", "chance.alpha", timeout=120).stdout.strip() == "Double value is: 0.99"
+        refused = ros2("param", "set", "/ccmpc", "mpc.horizon", "12", timeout=120)
+        assert refused.returncode == 1 and "mpc.horizon cannot change while the node runs" in refused.stdout
+        dump = ros2("param", "dump", "/ccmpc", timeout=120)
+        assert dump.returncode == 0 and "/ccmpc:\n  ros__parameters:\n" in dump.stdout
+        assert "alpha: 0.99" in dump.stdout and "horizon: 10" in dump.stdout
+    finally:
+        node.stop()
+
+
+def test_param_on_a_missing_node_is_a_clear_error():
+    missing = ros2("param", "get", "/no_such_node", "x", "--timeout", "2")
+    assert missing.returncode != 0 and "Node not found: /no_such_node" in missing.stderr + missing.stdout

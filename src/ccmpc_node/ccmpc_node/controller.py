@@ -61,7 +61,7 @@ from go2_common.types import (
 )
 
 from .chance import ChanceTightener, cross3
-from .config import CcmpcConfig, RobotParams
+from .config import CcmpcConfig, ChanceConfig, RobotParams
 from .constraints import project_forces
 from .footholds import FootholdPlanner, swing_trajectory
 from .gait import GaitScheduler, GaitState
@@ -283,15 +283,9 @@ class CcmpcController:
         nominal[:, :2] = self.planner.nominal_xy
         nominal[:, 2] = FOOT_RADIUS - mpc.desired_height
         nominal -= self.com_b
-        self.chance = ChanceTightener(
-            config.chance,
-            mpc.friction_coefficient,
-            robot.mass,
-            robot.inertia_body,
-            self.dt,
-            self.N,
-            nominal,
-        )
+        self._nominal_feet_yaw = nominal
+        self._robot = robot
+        self.chance = self._tightener(config.chance)
         self._k_dt = np.arange(self.N) * self.dt
         self._k1_dt = np.arange(1, self.N + 1) * self.dt
         self._lo = config.command_limits.lower()
@@ -354,6 +348,17 @@ class CcmpcController:
         U = np.zeros((self.N, NUM_LEGS, 3))
         U[:, :, 2] = np.where(contact_seq, np.minimum(fz, self.f_max), 0.0)
         return U
+
+    def _tightener(self, chance: ChanceConfig) -> ChanceTightener:
+        return ChanceTightener(chance, self.cfg.mpc.friction_coefficient, self._robot.mass,
+                               self._robot.inertia_body, self.dt, self.N, self._nominal_feet_yaw)
+
+    def set_chance_config(self, chance: ChanceConfig) -> None:
+        """Use ``chance`` from the next step on (a live parameter change: the risk level, the
+        uncertainty bounds, chance constraints on or off).  The tightener is rebuilt, with
+        its gains; the QP's structure does not depend on it."""
+        self.chance = self._tightener(chance)
+        self.cfg.chance = chance
 
     # ------------------------------------------------------------------- step
     def step(self, base_state: BaseState, q: Any, command: Any, t: float) -> ControllerOutput:

@@ -6,6 +6,9 @@ Topics:
              clamped to the dataset grid with a warning), /controller/status
              (std_msgs/String, for the heading hold: go2_common.command_input)
   publishes  /ccmpc/output (go2_msgs/MpcOutput): one per estimate tick k, tagged k
+  parameters the CcmpcConfig and CcmpcNodeConfig fields; ``LIVE_PARAMETERS`` may change while
+             it runs (``ros2 param set /ccmpc chance.alpha 0.99``), the others are refused
+             with the reason
              /diagnostics (status "ccmpc": the counters of ``stats``, the cycle time's
              p50/p99 over the run, ``cycle_ms_p50``/``cycle_ms_p99``, and the sim-time
              window of the outputs, once per wall second: go2_common.diagnostics)
@@ -38,7 +41,7 @@ from go2_common.command_input import CommandInput
 from go2_common.config import flatten
 from go2_common.diagnostics import CounterWatch, CycleTimeHistogram, StampWindow
 from go2_common.timing import TimingPolicy, is_restart
-from go2_common.ros_support import CONTROL_QOS, declare_config, run_tick_node
+from go2_common.ros_support import CONTROL_QOS, accept_live_changes, declare_config, run_tick_node
 from go2_common.tick_node import TickNode
 from go2_common.types import EstimatedStateData
 from go2_msgs.msg import EstimatedState, MpcOutput
@@ -46,6 +49,10 @@ from ccmpc_node.config import CcmpcConfig
 from ccmpc_node.node_config import CcmpcNodeConfig
 from ccmpc_node.controller import BaseState, CcmpcController
 
+#: Parameters ``ros2 param set`` may change while the node runs (the chance constraints:
+#: they only change the tightening, not the QP's structure); the others are refused.
+LIVE_PARAMETERS = ("chance.chance_constrained", "chance.alpha", "chance.max_tightening",
+                   "chance.sigma_multiplier")
 #: Keep this many unsolved estimates (realtime: a backlog is skipped; lockstep: one at most).
 _MAX_BUFFER = 50
 
@@ -56,6 +63,8 @@ class CcmpcNode(TickNode):
         self.node_cfg: CcmpcNodeConfig = declare_config(self, CcmpcNodeConfig())
         self.rules = TimingPolicy(self.node_cfg.mode)
         self.controller = CcmpcController.from_model(declare_config(self, CcmpcConfig()), Go2Model())
+        accept_live_changes(self, self.controller.cfg, LIVE_PARAMETERS,
+                            lambda cfg: self.controller.set_chance_config(cfg.chance))
         self.input = CommandInput(self, self.node_cfg.cmd_vel, self.node_cfg.heading,
                                   on_change=self._check_command_clamp)
         self._check_command_clamp(self.input.command)

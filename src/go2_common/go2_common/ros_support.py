@@ -64,6 +64,43 @@ def declare_config(node: Node, default: T) -> T:
     return config_from_dict(type(default), unflatten(values))
 
 
+def accept_live_changes(node: Node, config, live: tuple[str, ...], apply) -> None:
+    """Let ``ros2 param set`` change the parameters ``live`` of ``config`` (declared with
+    ``declare_config``) while ``node`` runs; any other one is refused with the reason.
+
+    A change is checked as the config dataclass checks it at start-up (its
+    ``__post_init__``): the candidate config is built from the current values and the new
+    ones, and ``apply(candidate)`` gets it only if that succeeds (a ``ValueError`` is the
+    refusal's reason).  rclpy runs the callback from the node's executor (``spin_others``,
+    10 Hz), between ticks."""
+    from rcl_interfaces.msg import SetParametersResult  # noqa: PLC0415
+
+    names = set(flatten(config))
+
+    def on_set(params) -> SetParametersResult:
+        changes = {p.name: p.value for p in params if p.name in names}
+        if not changes:
+            return SetParametersResult(successful=True)  # not this config's parameters
+        frozen = sorted(set(changes) - set(live))
+        if frozen:
+            return SetParametersResult(successful=False, reason=(
+                f"{', '.join(frozen)} cannot change while the node runs (restart it with "
+                f"-p NAME:=VALUE); live parameters: {', '.join(live)}"))
+        current = flatten(state["config"])
+        current.update(changes)
+        try:
+            candidate = config_from_dict(type(state["config"]), unflatten(current))
+        except (ValueError, TypeError) as exc:  # ConfigError is a ValueError
+            return SetParametersResult(successful=False, reason=str(exc))
+        apply(candidate)
+        state["config"] = candidate
+        node.get_logger().info("live parameter change: " + ", ".join(f"{k}={v}" for k, v in changes.items()))
+        return SetParametersResult(successful=True)
+
+    state = {"config": config}
+    node.add_on_set_parameters_callback(on_set)
+
+
 def run_tick_node(node_factory, args=None) -> None:
     """``main()`` of a node with a ``run(executor)`` loop: init, run, clean shutdown.
 

@@ -2,7 +2,7 @@
 
 Implements, with ros2cli's flags, the subset of ros2cli this project relies on (the
 PyPI ROS wheels have no ros2cli): ``topic`` (list, info, type, find, echo, hz, pub),
-``node`` (list, info), ``run``, ``pkg`` (list, prefix, executables), ``interface``
+``node`` (list, info), ``param`` (list, get, set, dump), ``run``, ``pkg`` (list, prefix, executables), ``interface``
 (show, list, package, packages) and ``bag`` (record, info, play, reindex).
 
 When a real ros2cli is importable (a native ROS 2 install), that one runs instead;
@@ -17,10 +17,10 @@ import os
 import sys
 from pathlib import Path
 
-from . import bag, interface, node, pkg, run, topic
+from . import bag, interface, node, param, pkg, run, topic
 from ._common import CliError, teardown_hung
 
-COMMANDS = (bag, interface, node, pkg, run, topic)
+COMMANDS = (bag, interface, node, param, pkg, run, topic)
 FORCE_BUILTIN = "GO2_ROS2CLI"
 _MARKER = b"go2_tools.ros2cli"
 
