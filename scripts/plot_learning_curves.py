@@ -7,7 +7,7 @@ ours, baseline and baseline_dr (whichever exist) and plots the mean episode rewa
 (``--metric``, default ``mean_reward``; ``mean_step_reward`` is the mean reward per
 policy step) against environment steps and against wall time, side by side, as PNG, and
 prints per method the iterations, env steps, wall time and the change of the metric over
-the last 20 % of the iterations (< 2 %: flat, ``policy_node.train.reward_plateau``).
+the last 20 % of the iterations (< 2 %: flat, ``policy_node.convergence.reward_plateau``).
 
     python3 scripts/plot_learning_curves.py [--runs runs/train] [--out runs/train/learning_curves.png]
 """
@@ -28,7 +28,7 @@ project_env.ensure_environment()
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "src" / "policy_node"))
-from policy_node.train import PLATEAU_TOLERANCE, PLATEAU_WINDOW, reward_plateau  # noqa: E402
+from policy_node.convergence import PLATEAU_TOLERANCE, PLATEAU_WINDOW, reward_plateau  # noqa: E402
 
 METHODS = (("ours", "Ours"), ("baseline", "Baseline"), ("baseline_dr", "Baseline-DR"))
 

@@ -130,7 +130,7 @@ def test_old_checkpoints_are_pruned_to_the_newest(tmp_path):
 
 
 def test_reward_plateau_of_hand_made_curves():
-    from policy_node.train import reward_plateau
+    from policy_node.convergence import reward_plateau
 
     flat = [{"mean_reward": 10.0 + (0.01 if i % 2 else -0.01)} for i in range(100)]
     assert abs(reward_plateau(flat)) < 0.005
