@@ -402,22 +402,62 @@ class CcmpcController:
         return p, v, R, rpy, quat, w, qv
 
     def _step(self, base: BaseState, q_in: Any, command: Any, t: float) -> ControllerOutput:
+        """One cycle: measured state -> gait -> feet and joint references -> horizon -> QP ->
+        forces and ``tau_ff`` (the steps below, in that order)."""
         if not math.isfinite(t):
             raise ValueError("non-finite time")
         cfg = self.cfg
-        mpc = cfg.mpc
         p, v, R, rpy, quat, w, q = self._parse(base, q_in)
         cmd, clamped = self.clamp_command(command)
-        standing = cfg.gait.stand_when_idle and self.gait.is_idle(cmd)
-        gs = self.gait.evaluate(t, standing)
+        gs = self.gait.evaluate(t, cfg.gait.stand_when_idle and self.gait.is_idle(cmd))
         contact = gs.contact
         yaw = float(rpy[2])
         cy, sy = math.cos(yaw), math.sin(yaw)
-        vx, vy, wz = float(cmd[0]), float(cmd[1]), float(cmd[2])
-        v_cmd_w = np.array([cy * vx - sy * vy, sy * vx + cy * vy, 0.0])
-
-        # --- measured feet, foot memory
+        v_cmd_w = np.array([cy * cmd[0] - sy * cmd[1], sy * cmd[0] + cy * cmd[1], 0.0])
         feet_meas, J_meas, kin_handle = self._kin.feet(p, R, quat, q)
+        self._update_foot_memory(feet_meas, contact, t)
+        footholds, foot_ref, foot_vel = self._foot_references(p, yaw, v, v_cmd_w, float(cmd[2]), gs)
+        if cfg.joint_reference_base == "reference":
+            p_ik = np.array([p[0], p[1], cfg.mpc.desired_height])
+            R_ik = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
+        else:
+            p_ik, R_ik = p, R
+        q_ref, dq_ref = self._joint_references(p, v, R, w, foot_ref, foot_vel, J_meas, p_ik, R_ik)
+        grf, status, res, states, grf_h, tight, detail = self._solve_horizon(
+            p, v, R, rpy, w, cmd, gs, feet_meas, footholds, t)
+        tau = self._kin.torques(kin_handle, J_meas, R, grf).reshape(NUM_LEGS, 3)
+        tau[~contact] = 0.0
+        return ControllerOutput(
+            t=t,
+            grf_world=grf,
+            tau_ff=tau.reshape(NUM_JOINTS),
+            q_ref=q_ref,
+            dq_ref=dq_ref,
+            contact=contact.copy(),
+            phase_time_left=gs.phase_time_left.copy(),
+            swing_fraction=gs.swing_fraction,
+            foot_position_ref=foot_ref,
+            foot_velocity_ref=foot_vel,
+            base_position_ref=np.array([p[0], p[1], cfg.mpc.desired_height]),
+            base_rpy_ref=np.array([0.0, 0.0, yaw]),
+            base_lin_vel_ref=v_cmd_w,
+            base_ang_vel_ref=np.array([0.0, 0.0, float(cmd[2])]),
+            command=cmd,
+            command_clamped=clamped,
+            status=status,
+            qp_status=res.status,
+            solve_time_s=res.run_time_s,
+            cycle_time_s=0.0,
+            iterations=res.iterations,
+            standing=gs.standing,
+            grf_horizon=grf_h,
+            state_horizon=states,
+            tightening=self._zero_t.copy() if tight is None else tight,
+            detail=detail,
+        )
+
+    def _update_foot_memory(self, feet_meas: np.ndarray, contact: np.ndarray, t: float) -> None:
+        """Anchor (touchdown) and lift-off positions of the feet, world (4, 3), m."""
         mem = self._mem
         if not mem.valid or t < mem.prev_t:
             mem.anchor = feet_meas.copy()
@@ -434,28 +474,29 @@ class CcmpcController:
             mem.prev_contact = contact.copy()
         mem.prev_t = t
 
-        # --- footholds and foot references at t
-        t_left = gs.phase_time_left
-        footholds = self.planner.footholds(p, yaw, v, v_cmd_w, wz, t_left, mem.liftoff[:, 2])
+    def _foot_references(self, p, yaw: float, v, v_cmd_w, wz: float, gs: GaitState):
+        """(footholds, foot position references, foot velocity references), world (4, 3):
+        stance feet at their anchors, swing feet on their trajectory to the foothold."""
+        cfg, mem = self.cfg, self._mem
+        footholds = self.planner.footholds(p, yaw, v, v_cmd_w, wz, gs.phase_time_left, mem.liftoff[:, 2])
         sw_pos, sw_vel = swing_trajectory(
             mem.liftoff, footholds, gs.swing_fraction, cfg.gait.swing_time, cfg.footholds.swing_apex_height
         )
-        c3 = contact[:, None]
-        foot_ref = np.where(c3, mem.anchor, sw_pos)
-        foot_vel = np.where(c3, 0.0, sw_vel)
-        if cfg.joint_reference_base == "reference":
-            p_ik = np.array([p[0], p[1], mpc.desired_height])
-            R_ik = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
-        else:
-            p_ik, R_ik = p, R
-        q_ref, dq_ref = self._joint_references(p, v, R, w, foot_ref, foot_vel, J_meas, p_ik, R_ik)
+        c3 = gs.contact[:, None]
+        return footholds, np.where(c3, mem.anchor, sw_pos), np.where(c3, 0.0, sw_vel)
 
+    def _solve_horizon(self, p, v, R, rpy, w, cmd, gs: GaitState, feet_meas, footholds, t: float):
+        """Reference trajectory and linearisation over the horizon, chance tightening, the QP;
+        (grf (4, 3), status, QP result, state horizon, force horizon, tightening, detail)."""
+        cfg, mpc, N = self.cfg, self.cfg.mpc, self.N
+        vx, vy, wz = float(cmd[0]), float(cmd[1]), float(cmd[2])
+        yaw = float(rpy[2])
+        contact = gs.contact
         # --- MPC reference trajectory (steps 1..N) and linearisation (steps 0..N-1)
         com_w = R @ self.com_b
         p_com = p + com_w
         v_com = v + cross3(w, com_w)
         x0 = np.concatenate([rpy, p_com, w, v_com])
-        N = self.N
         yaw_ref = yaw + wz * self._k1_dt  # steps 1..N
         c_ref, s_ref = np.cos(yaw_ref), np.sin(yaw_ref)
         v_ref = np.zeros((N, 3))
@@ -474,10 +515,9 @@ class CcmpcController:
         # Foot positions over the horizon: stance feet where they are, swing feet
         # at their footholds from touchdown on.
         cseq = gs.contact_sequence
-        feet_now = np.where(c3, feet_meas, footholds)
+        feet_now = np.where(contact[:, None], feet_meas, footholds)
         r = feet_now[None, :, :] - p_lin[:, None, :]
         Rz, A_rw, B_w, B_rpy, r_yaw, Bw_yaw = self.model.blocks_with_yaw_frame(yaw_lin, r)
-
         # --- chance-constraint tightening
         if cfg.chance.chance_constrained:
             U_prev = self._last_U if (self._last_U is not None and t - self._last_t <= cfg.fallback_max_age) \
@@ -488,7 +528,6 @@ class CcmpcController:
         # --- solve
         self.qp.set_problem(A_rw, B_w, B_rpy, x0, x_ref, -self.g, cseq, tight)
         res = self.qp.solve()
-        detail = ""
         if res.usable(cfg.qp.max_accepted_residual):
             states, U = self.qp.unpack(res.x)  # fresh arrays (res.x is a copy)
             U[~cseq] = 0.0  # swing feet: exactly zero (they are zero to solver tolerance)
@@ -497,47 +536,12 @@ class CcmpcController:
             status = MpcStatus.SOLVED if res.status == QpStatus.SOLVED else MpcStatus.SOLVED_INACCURATE
             self._last_U = U.copy()
             self._last_t = t
-            grf_h = U
-        else:
-            detail = f"qp {res.status.name}"
-            grf, status = self._fallback_forces(t, contact)
-            self.qp.solver.warm_start(x=np.zeros(self.qp.n), y=np.zeros(self.qp.m))
-            grf_h = np.zeros((N, NUM_LEGS, 3))
-            grf_h[0] = grf
-            states = self._nan_states.copy()
-
-        tau = self._kin.torques(kin_handle, J_meas, R, grf)
-        tau = tau.reshape(NUM_LEGS, 3)
-        tau[~contact] = 0.0
-
-        return ControllerOutput(
-            t=t,
-            grf_world=grf,
-            tau_ff=tau.reshape(NUM_JOINTS),
-            q_ref=q_ref,
-            dq_ref=dq_ref,
-            contact=contact.copy(),
-            phase_time_left=gs.phase_time_left.copy(),
-            swing_fraction=gs.swing_fraction,
-            foot_position_ref=foot_ref,
-            foot_velocity_ref=foot_vel,
-            base_position_ref=np.array([p[0], p[1], mpc.desired_height]),
-            base_rpy_ref=np.array([0.0, 0.0, yaw]),
-            base_lin_vel_ref=v_cmd_w,
-            base_ang_vel_ref=np.array([0.0, 0.0, wz]),
-            command=cmd,
-            command_clamped=clamped,
-            status=status,
-            qp_status=res.status,
-            solve_time_s=res.run_time_s,
-            cycle_time_s=0.0,
-            iterations=res.iterations,
-            standing=gs.standing,
-            grf_horizon=grf_h,
-            state_horizon=states,
-            tightening=self._zero_t.copy() if tight is None else tight,
-            detail=detail,
-        )
+            return grf, status, res, states, U, tight, ""
+        grf, status = self._fallback_forces(t, contact)
+        self.qp.solver.warm_start(x=np.zeros(self.qp.n), y=np.zeros(self.qp.m))
+        grf_h = np.zeros((N, NUM_LEGS, 3))
+        grf_h[0] = grf
+        return grf, status, res, self._nan_states.copy(), grf_h, tight, f"qp {res.status.name}"
 
     def _joint_references(self, p, v, R, w, foot_ref, foot_vel, J_meas, p_ik, R_ik
                           ) -> tuple[np.ndarray, np.ndarray]:
