@@ -584,30 +584,19 @@ class CcmpcController:
                     return f, MpcStatus.FALLBACK_PREVIOUS
         return self.static_forces(contact), MpcStatus.FALLBACK_STATIC
 
-    def _emergency(self, base: BaseState, q_in: Any, command: Any, t: Any, reason: str) -> ControllerOutput:
-        """Static fallback output for invalid inputs or an internal error (never raises)."""
+    def _safe_gait(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(contact, phase time left, swing fraction) at ``t``; all feet in stance if the gait
+        cannot be evaluated."""
         try:
-            tf = float(t)
-            if not math.isfinite(tf):
-                tf = 0.0
+            gs = self.gait.evaluate(t, False)
+            return gs.contact.copy(), gs.phase_time_left.copy(), gs.swing_fraction
         except Exception:  # noqa: BLE001
-            tf = 0.0
-        try:
-            gs: GaitState | None = self.gait.evaluate(tf, False)
-            contact = gs.contact.copy()
-            ptl = gs.phase_time_left.copy()
-            swf = gs.swing_fraction
-        except Exception:  # noqa: BLE001
-            contact = np.ones(NUM_LEGS, dtype=bool)
-            ptl = np.zeros(NUM_LEGS)
-            swf = np.zeros(NUM_LEGS)
-        try:
-            cmd, clamped = self.clamp_command(command)
-        except Exception:  # noqa: BLE001
-            cmd, clamped = np.zeros(3), True
-        grf = self.static_forces(contact)
-        tau = np.zeros(NUM_JOINTS)
-        q_ref = DEFAULT_JOINT_POSITIONS.copy()
+            return np.ones(NUM_LEGS, dtype=bool), np.zeros(NUM_LEGS), np.zeros(NUM_LEGS)
+
+    def _safe_static_torques(self, base: BaseState, q_in: Any, contact: np.ndarray, grf: np.ndarray):
+        """(tau_ff (12,), q_ref (12,), base position reference (3,), yaw, feet (4, 3)) of the
+        static forces ``grf``, from the measured state where it can be read; zero torques,
+        the default pose and the origin where it cannot."""
         try:
             p, v, R, rpy, quat, w, q = self._parse(base, q_in)
             feet, J, handle = self._kin.feet(p, R, quat, q)
@@ -616,13 +605,25 @@ class CcmpcController:
             tau = tau.reshape(NUM_JOINTS)
             if not np.all(np.isfinite(tau)):
                 tau = np.zeros(NUM_JOINTS)
-            q_ref = q.copy()
-            pos_ref = np.array([p[0], p[1], self.cfg.mpc.desired_height])
-            yaw = float(rpy[2])
+            return tau, q.copy(), np.array([p[0], p[1], self.cfg.mpc.desired_height]), float(rpy[2]), feet
         except Exception:  # noqa: BLE001
-            pos_ref = np.array([0.0, 0.0, self.cfg.mpc.desired_height])
-            yaw = 0.0
-            feet = np.zeros((NUM_LEGS, 3))
+            return (np.zeros(NUM_JOINTS), DEFAULT_JOINT_POSITIONS.copy(),
+                    np.array([0.0, 0.0, self.cfg.mpc.desired_height]), 0.0, np.zeros((NUM_LEGS, 3)))
+
+    def _emergency(self, base: BaseState, q_in: Any, command: Any, t: Any, reason: str) -> ControllerOutput:
+        """Static fallback output for invalid inputs or an internal error (never raises)."""
+        try:
+            tf = float(t)
+        except Exception:  # noqa: BLE001
+            tf = 0.0
+        tf = tf if math.isfinite(tf) else 0.0
+        contact, ptl, swf = self._safe_gait(tf)
+        try:
+            cmd, clamped = self.clamp_command(command)
+        except Exception:  # noqa: BLE001
+            cmd, clamped = np.zeros(3), True
+        grf = self.static_forces(contact)
+        tau, q_ref, pos_ref, yaw, feet = self._safe_static_torques(base, q_in, contact, grf)
         return ControllerOutput(
             t=tf,
             grf_world=grf,
