@@ -281,6 +281,32 @@ class _PublicOsqp:
         return self._result
 
 
+class _ConstraintPattern:
+    """Entries (row, column) of the constraint matrix and the source of each value: a
+    constant, or an index into the per-solve source vector (``MpcQp.set_problem``) times
+    a sign (-1 for a constant)."""
+
+    def __init__(self) -> None:
+        self.rows: list[np.ndarray] = []
+        self.cols: list[np.ndarray] = []
+        self.const: list[np.ndarray] = []
+        self.src: list[np.ndarray] = []
+        self.sign: list[np.ndarray] = []
+
+    def add(self, r, c, value=0.0, s=-1, sg=1.0) -> None:
+        r = np.atleast_1d(np.asarray(r, dtype=np.int64))
+        c = np.atleast_1d(np.asarray(c, dtype=np.int64))
+        self.rows.append(r)
+        self.cols.append(c)
+        self.const.append(np.broadcast_to(np.asarray(value, float), r.shape).copy())
+        self.src.append(np.broadcast_to(np.asarray(s, np.int64), r.shape).copy())
+        self.sign.append(np.broadcast_to(np.asarray(sg, float), r.shape).copy())
+
+    def arrays(self) -> tuple[np.ndarray, ...]:
+        """(rows, cols, constants, sources, signs), one entry each."""
+        return tuple(np.concatenate(x) for x in (self.rows, self.cols, self.const, self.src, self.sign))
+
+
 class MpcQp:
     """The sparse MPC QP (see the module docstring) with precomputed index maps.
 
@@ -339,27 +365,36 @@ class MpcQp:
         self._q = np.zeros(self.n)
         self._m2Q = -2.0 * self.Qd
 
-        # ---------------- constraint pattern.
-        rows: list[np.ndarray] = []
-        cols: list[np.ndarray] = []
-        const: list[np.ndarray] = []  # constant value (used where src < 0)
-        src: list[np.ndarray] = []  # index into the per-solve source vector, -1: constant
-        sign: list[np.ndarray] = []
-
-        def add(r, c, value=0.0, s=-1, sg=1.0):
-            r = np.atleast_1d(np.asarray(r, dtype=np.int64))
-            c = np.atleast_1d(np.asarray(c, dtype=np.int64))
-            rows.append(r)
-            cols.append(c)
-            const.append(np.broadcast_to(np.asarray(value, float), r.shape).copy())
-            src.append(np.broadcast_to(np.asarray(s, np.int64), r.shape).copy())
-            sign.append(np.broadcast_to(np.asarray(sg, float), r.shape).copy())
-
+        # ---------------- constraint pattern: which entries exist, and where each value comes from.
         # Source vector layout: [A_rw (N, 3, 3), B_w (N, 3, 12), B_rpy (N, 3, 12)], flat.
         self._src_A = 0
         self._src_Bw = N * 9
         self._src_Brpy = N * 9 + N * 3 * NU
         self._src_len = N * 9 + 2 * N * 3 * NU
+        pattern = _ConstraintPattern()
+        self._add_dynamics(pattern, mass)
+        self._add_friction(pattern, mu)
+        nnz = self._index_maps(pattern)
+
+        # Initial values: identity yaw block and a nominal B (values only).
+        A0 = sp.csc_matrix((self._Ax.copy(), self._A_indices, self._A_indptr), shape=(self.m, self.n))
+        self._l = np.zeros(self.m)
+        self._u = np.zeros(self.m)
+        self._u[self.m_dyn : self.m_dyn + self.m_c] = np.inf
+        self.solver = OsqpQp(P, self._q, A0, self._l, self._u, qp_cfg.osqp_settings())
+        self.A_nnz = nnz
+        self.f_min = float(f_min)
+        self.f_max = float(f_max)
+        self.weight = float(weight)
+        self._bound_cache: dict[bytes, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self._g_rhs = np.tile(np.array([0, 0, 0, 0, 0, 0.5 * self.dt * self.dt if self.zoh else 0.0,
+                                        0, 0, 0, 0, 0, self.dt]), N)
+        self._q_x = self._q[: self.n_x].reshape(N, NX)
+
+    def _add_dynamics(self, pattern: "_ConstraintPattern", mass: float) -> None:
+        """Rows of ``x_{k+1} = A_k x_k + B_k u_k + g``: identities, the constant dt and dt/m
+        blocks, and the per-solve entries (A's rpy <- omega block, B's omega and rpy rows)."""
+        N, s_f, add = self.N, self.force_scale, pattern.add
         hp = 0.5 * self.dt * self.dt / mass if self.zoh else 0.0
         hv = self.dt / mass
         ident12 = np.arange(NX)
@@ -387,25 +422,27 @@ class MpcQp:
                 add(np.full(NUM_LEGS, r0 + 9 + a), uk + legs, -hv * s_f)
                 if self.zoh:
                     add(np.full(NUM_LEGS, r0 + 3 + a), uk + legs, -hp * s_f)
+
+    def _add_friction(self, pattern: "_ConstraintPattern", mu: float) -> None:
+        """The friction-pyramid rows of each foot and step (constant), and the box rows."""
         G = friction_rows(mu)
-        for k in range(N):
+        for k in range(self.N):
             uk = self.n_x + k * NU
             for leg in range(NUM_LEGS):
                 rc = self.m_dyn + (k * NUM_LEGS + leg) * ROWS_PER_FOOT
                 for j in range(ROWS_PER_FOOT):
                     for c in range(3):
                         if G[j, c] != 0.0:
-                            add(rc + j, uk + 3 * leg + c, G[j, c])
+                            pattern.add(rc + j, uk + 3 * leg + c, G[j, c])
                 if self.box_rows:
                     rb = self.m_dyn + self.m_c + (k * NUM_LEGS + leg) * 2
-                    add(rb, uk + 3 * leg, 1.0)
-                    add(rb + 1, uk + 3 * leg + 1, 1.0)
+                    pattern.add(rb, uk + 3 * leg, 1.0)
+                    pattern.add(rb + 1, uk + 3 * leg + 1, 1.0)
 
-        rows_a = np.concatenate(rows)
-        cols_a = np.concatenate(cols)
-        const_a = np.concatenate(const)
-        src_a = np.concatenate(src)
-        sign_a = np.concatenate(sign)
+    def _index_maps(self, pattern: "_ConstraintPattern") -> int:
+        """The CSC structure of A and the maps that write a solve's values into it in place
+        (``set_problem``); returns the number of entries."""
+        rows_a, cols_a, const_a, src_a, sign_a = pattern.arrays()
         nnz = rows_a.shape[0]
         tag = sp.coo_matrix((np.arange(1, nnz + 1, dtype=float), (rows_a, cols_a)), shape=(self.m, self.n)).tocsc()
         tag.sort_indices()
@@ -420,24 +457,10 @@ class MpcQp:
         self._dyn_src = src_a[perm][dyn]
         # B entries multiply scaled forces: fold the scale into their sign factor.
         is_b = src_a[perm][dyn] >= self._src_Bw
-        self._dyn_sign = sign_a[perm][dyn] * np.where(is_b, s_f, 1.0)
+        self._dyn_sign = sign_a[perm][dyn] * np.where(is_b, self.force_scale, 1.0)
         self._Ax = self._Ax_const.copy()
         self._srcbuf = np.zeros(self._src_len)
-
-        # Initial values: identity yaw block and a nominal B (values only).
-        A0 = sp.csc_matrix((self._Ax.copy(), self._A_indices, self._A_indptr), shape=(self.m, self.n))
-        self._l = np.zeros(self.m)
-        self._u = np.zeros(self.m)
-        self._u[self.m_dyn : self.m_dyn + self.m_c] = np.inf
-        self.solver = OsqpQp(P, self._q, A0, self._l, self._u, qp_cfg.osqp_settings())
-        self.A_nnz = nnz
-        self.f_min = float(f_min)
-        self.f_max = float(f_max)
-        self.weight = float(weight)
-        self._bound_cache: dict[bytes, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
-        self._g_rhs = np.tile(np.array([0, 0, 0, 0, 0, 0.5 * self.dt * self.dt if self.zoh else 0.0,
-                                        0, 0, 0, 0, 0, self.dt]), N)
-        self._q_x = self._q[: self.n_x].reshape(N, NX)
+        return nnz
 
     # ----------------------------------------------------------------- access
     def constraint_matrix(self) -> sp.csc_matrix:
