@@ -16,9 +16,8 @@ Topics:
 /state_estimate is read as raw CDR and /ccmpc/output written as raw CDR with
 ``go2_common.fast_cdr`` (a message that does not decode is counted in ``undecodable``).
 
-The MPC solves tick k from the estimate of k alone.  (It used to take the joint
-angles from /lowstate as well: a second 500 Hz wake-up per tick, and the solve of k
-waited for whichever of the two messages came last.)  In ``lockstep`` mode every
+The MPC solves tick k from the estimate of k alone (it carries the measured joint
+angles of its tick, so one 500 Hz message wakes the node per tick).  In ``lockstep`` mode every
 estimate is solved in order, as it arrives; in ``realtime`` mode the node first takes
 every message that is waiting and then solves only the newest tick, so that a
 backlog (a cycle that ran over its 2 ms) is skipped instead of worked through in

@@ -55,8 +55,8 @@ MONITOR_NICE = 5
 #: has 20 ms; the other way round the policy's inference made 32 % of the MPC outputs
 #: late (20 s realtime run, ours), against 1.9 % in this order.  Lockstep runs are
 #: the same either way (deterministic), only faster: the critical path bridge ->
-#: estimator -> bridge no longer waits behind the MPC and the monitor (real-time
-#: factor 0.87 -> 1.21, 20 s, ours, on the 2-core development VM).
+#: estimator -> bridge does not wait behind the MPC and the monitor (real-time
+#: factor 1.21 against 0.87 without FIFO, 20 s, ours, on the 2-core development VM).
 FIFO_PRIORITY = {"bridge": 80, "estimator": 70, "ccmpc": 60, "policy": 50}
 #: Realtime: the bag recorder runs below them all but above normal processes (as a
 #: normal process it fell behind); the monitor stays a normal process, as every FIFO
