@@ -13,6 +13,8 @@
   <exec_depend>ccmpc_node</exec_depend>  <!-- reference dataset loader (training) -->
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
 
   <export>
     <build_type>ament_python</build_type>
