@@ -100,7 +100,8 @@ def test_the_recorded_bag_is_complete_and_replays(trot_summary, tmp_path):
         counts = {name: t.count for name, t in reader.topics.items()}
         stamps = [m.timestamp for m in reader.messages(["/lowstate"])]
     for topic in ("/lowstate", "/lowcmd", "/ccmpc/output", "/state_estimate", "/sim/ground_truth",
-                  "/clock", "/controller/status", "/tf", "/tf_static", "/joint_states", "/robot_description"):
+                  "/clock", "/controller/status", "/tf", "/tf_static", "/joint_states", "/robot_description",
+                  "/ccmpc/markers"):
         assert counts.get(topic, 0) > 0, (topic, counts)
     # 10 s of sim time at 500 Hz; the recorder may join a little late.
     assert 4000 <= counts["/lowstate"] <= 5100 and counts["/lowcmd"] >= 4000

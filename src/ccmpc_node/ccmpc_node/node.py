@@ -6,6 +6,8 @@ Topics:
              clamped to the dataset grid with a warning), /controller/status
              (std_msgs/String, for the heading hold: go2_common.command_input)
   publishes  /ccmpc/output (go2_msgs/MpcOutput): one per estimate tick k, tagged k
+             /ccmpc/markers (visualization_msgs/MarkerArray: forces, foot references, the
+             predicted CoM path; every ``markers_every_ticks``, ccmpc_node.markers)
   parameters the CcmpcConfig and CcmpcNodeConfig fields; ``LIVE_PARAMETERS`` may change while
              it runs (``ros2 param set /ccmpc chance.alpha 0.99``), the others are refused
              with the reason
@@ -40,13 +42,15 @@ from go2_common.command_input import CommandInput
 from go2_common.config import flatten
 from go2_common.diagnostics import CounterWatch, CycleTimeHistogram, StampWindow
 from go2_common.timing import TimingPolicy, is_restart
-from go2_common.ros_support import CONTROL_QOS, accept_live_changes, declare_config, run_tick_node
+from go2_common.ros_support import CONTROL_QOS, STREAM_QOS, accept_live_changes, declare_config, run_tick_node
 from go2_common.tick_node import TickNode
 from go2_common.types import EstimatedStateData
 from go2_msgs.msg import EstimatedState, MpcOutput
+from visualization_msgs.msg import MarkerArray
 from ccmpc_node.config import CcmpcConfig
 from ccmpc_node.node_config import CcmpcNodeConfig
 from ccmpc_node.controller import BaseState, CcmpcController
+from ccmpc_node.markers import plan_markers
 
 #: Parameters ``ros2 param set`` may change while the node runs (the chance constraints:
 #: they only change the tightening, not the QP's structure); the others are refused.
@@ -68,6 +72,7 @@ class CcmpcNode(TickNode):
                                   on_change=self._check_command_clamp)
         self._check_command_clamp(self.input.command)
         self._pub = self.create_publisher(MpcOutput, "/ccmpc/output", CONTROL_QOS)
+        self._pub_markers = self.create_publisher(MarkerArray, "/ccmpc/markers", STREAM_QOS)
         self.create_decoded_subscription(EstimatedState, "/state_estimate", decode_estimated_state,
                                          self._on_estimate, CONTROL_QOS)
         self._estimates: dict[int, object] = {}
@@ -148,6 +153,10 @@ class CcmpcNode(TickNode):
             self._pub.publish(self._last_output)
             self._cycles.add(record.solve_time_ms)
             self._outputs.add(est.stamp)
+            every = self.node_cfg.markers_every_ticks
+            if every and tick % every == 0:
+                self._pub_markers.publish(plan_markers(out.grf_world, out.contact, out.foot_position_ref,
+                                                       out.state_horizon, est.stamp))
             if out.status.is_fallback:
                 self.stats["fallbacks"] += 1
                 self.get_logger().warn(f"tick {tick}: MPC fallback ({out.status.name}: {out.detail})",

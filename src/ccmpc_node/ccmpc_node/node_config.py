@@ -14,5 +14,12 @@ class CcmpcNodeConfig:
     mode: Literal["lockstep", "realtime"] = "lockstep"
     #: Initial velocity command (vx m/s, vy m/s, wz rad/s, body frame) until /cmd_vel arrives.
     cmd_vel: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    #: Publish /ccmpc/markers (the plan for RViz / Foxglove, ``ccmpc_node.markers``) every this
+    #: many solved ticks: 17 = ~29 Hz, a display rate; 0: never.
+    markers_every_ticks: int = 17
     #: Heading hold of the commanded yaw rate (go2_common.heading).
     heading: HeadingConfig = dataclasses.field(default_factory=HeadingConfig)
+
+    def __post_init__(self) -> None:
+        if self.markers_every_ticks < 0:
+            raise ValueError(f"markers_every_ticks must be >= 0, got {self.markers_every_ticks!r}")
