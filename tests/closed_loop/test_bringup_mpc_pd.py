@@ -132,7 +132,7 @@ def test_realtime_mode_runs_to_the_wall_clock_and_reports_deadline_misses(tmp_pa
     # estimator on another, and each node says it pinned itself there.
     cpus = sorted(os.sched_getaffinity(0))
     if len(cpus) >= 2:
-        assert s["cpu_affinity"] == {"bridge": [cpus[0]], "estimator": [cpus[0]], "ccmpc": [cpus[1]]}
+        assert s["cpu_affinity"] == {"bridge": [cpus[0]], "estimator": [cpus[0]], "ccmpc": [cpus[1]]}, s
         for name, node, cpu in (("bridge", "sim_bridge", cpus[0]), ("estimator", "state_estimator", cpus[0]),
                                 ("ccmpc", "ccmpc", cpus[1])):
             assert re.search(rf"\[{name}\] .*\[{node}\]: pinned to CPU\(s\) \[{cpu}\]", output[0]), name
@@ -147,15 +147,16 @@ def test_realtime_mode_runs_to_the_wall_clock_and_reports_deadline_misses(tmp_pa
     else:
         assert d["ticks"] == pytest.approx(2000, abs=5), d
     # The estimator counts the MPC's misses up to its last once-per-second report.
-    assert 1000 <= d["llc_ticks"] <= d["ticks"] + 5
+    assert 1000 <= d["llc_ticks"] <= d["ticks"] + 5, (d, s["bridge"])
     for key, of in (("lowcmd_late", d["ticks"]), ("mpc_late", d["llc_ticks"]),
                     ("bridge_overruns", d["ticks"])):
-        assert 0 <= d[key] <= of
-        assert d[f"{key}_pct"] == pytest.approx(100.0 * d[key] / of, abs=1e-3)
-    assert s["deadline_misses"] == d["lowcmd_late"]
+        assert 0 <= d[key] <= of, (key, d)
+        assert d[f"{key}_pct"] == pytest.approx(100.0 * d[key] / of, abs=1e-3), (key, d)
+    assert s["deadline_misses"] == d["lowcmd_late"], (s["deadline_misses"], d)
     # Wall time the bridge gave up after a hold-up (no fast-forward): counted and said.
     assert d["bridge_lost_ticks"] >= 0
-    assert (d["bridge_lost_ticks"] > 0) == bool(re.search(r"\[bridge\] .*gave up \d+ ticks of wall time", output[0]))
+    assert (d["bridge_lost_ticks"] > 0) == bool(re.search(r"\[bridge\] .*gave up \d+ ticks of wall time", output[0])), \
+        (d, output[0][-3000:])
     # Paced to the wall clock: never faster than real time (a loaded machine runs slower).
-    assert 0.3 < s["rtf"] <= 1.05
-    assert s["llc_rate_hz"] > 200 and s["mpc_rate_hz"] > 100
+    assert 0.3 < s["rtf"] <= 1.05, s
+    assert s["llc_rate_hz"] > 200 and s["mpc_rate_hz"] > 100, (s, output[0][-3000:])
