@@ -27,6 +27,22 @@ except ImportError:  # pragma: no cover - numba is pinned in requirements/base.l
 AVAILABLE = numba is not None
 
 
+def _congruence(A, S, tmp, out):
+    """``out = A S A^T`` for 6 x 6 matrices (``tmp``: scratch), in two passes."""
+    for p in range(6):
+        for q in range(6):
+            acc = 0.0
+            for j in range(6):
+                acc += A[p, j] * S[j, q]
+            tmp[p, q] = acc
+    for p in range(6):
+        for q in range(6):
+            acc = 0.0
+            for j in range(6):
+                acc += tmp[p, j] * A[q, j]
+            out[p, q] = acc
+
+
 def _tighten(u_yaw, Bw_yaw, K, B_lin, dt_Ib_inv, var_r, var_I, var_m_coef, sigma_w, yaw_step,
              tighten_first_step, G_yaw, step_multiplier, contact, max_tightening):
     """Tightening (N, 4, 5) and covariances Sigma_k (N, 6, 6).
@@ -55,6 +71,8 @@ def _tighten(u_yaw, Bw_yaw, K, B_lin, dt_Ib_inv, var_r, var_I, var_m_coef, sigma
     M = np.zeros((3, 3))
     S = np.zeros((3, 3))
     tmp = np.zeros((6, 6))
+    tmp2 = np.zeros((6, 6))
+    tb = np.zeros(3)
     c, s = math.cos(yaw_step), math.sin(yaw_step)
     rotate = yaw_step != 0.0
     T = np.eye(6)
@@ -70,9 +88,7 @@ def _tighten(u_yaw, Bw_yaw, K, B_lin, dt_Ib_inv, var_r, var_I, var_m_coef, sigma
     for k in range(n):
         # --- process noise W_k (chance.ChanceTightener.process_noise)
         M[:, :] = 0.0
-        tb0 = 0.0
-        tb1 = 0.0
-        tb2 = 0.0
+        tb[:] = 0.0
         F0 = 0.0
         F1 = 0.0
         F2 = 0.0
@@ -98,17 +114,10 @@ def _tighten(u_yaw, Bw_yaw, K, B_lin, dt_Ib_inv, var_r, var_I, var_m_coef, sigma
                         acc += S[p, j] * var_r[j] * S[q, j]
                     M[p, q] += acc
             for p in range(3):
-                tb_p = Bw_yaw[k, i, p, 0] * a + Bw_yaw[k, i, p, 1] * b + Bw_yaw[k, i, p, 2] * cc
-                if p == 0:
-                    tb0 += tb_p
-                elif p == 1:
-                    tb1 += tb_p
-                else:
-                    tb2 += tb_p
+                tb[p] += Bw_yaw[k, i, p, 0] * a + Bw_yaw[k, i, p, 1] * b + Bw_yaw[k, i, p, 2] * cc
         # sum_i Bw_i f_i = dt I_b^-1 tau: var_I comes divided by dt^2 (see the docstring).
-        M[0, 0] += var_I[0] * tb0 * tb0
-        M[1, 1] += var_I[1] * tb1 * tb1
-        M[2, 2] += var_I[2] * tb2 * tb2
+        for p in range(3):
+            M[p, p] += var_I[p] * tb[p] * tb[p]
         Fv = (F0, F1, F2)
         for p in range(6):
             for q in range(6):
@@ -140,16 +149,8 @@ def _tighten(u_yaw, Bw_yaw, K, B_lin, dt_Ib_inv, var_r, var_I, var_m_coef, sigma
             for p in range(6):
                 for q in range(6):
                     Acl[k, p, q] = tmp[p, q]
-            for p in range(6):
-                for q in range(6):
-                    acc = 0.0
-                    for j in range(6):
-                        for l in range(6):
-                            acc += T[p, j] * W[k, j, l] * T[q, l]
-                    tmp[p, q] = acc
-            for p in range(6):
-                for q in range(6):
-                    W[k, p, q] = tmp[p, q]
+            _congruence(T, W[k], tmp, tmp2)
+            W[k, :, :] = tmp2
     # --- covariance propagation (chance.ChanceTightener.covariances)
     if tighten_first_step:
         for p in range(6):
@@ -157,18 +158,8 @@ def _tighten(u_yaw, Bw_yaw, K, B_lin, dt_Ib_inv, var_r, var_I, var_m_coef, sigma
                 sigma_out[0, p, q] = sigma_w[p, q]
     for k in range(1, n):
         # Sigma_k = A_{k-1} Sigma_{k-1} A_{k-1}^T + W_{k-1}; Sigma_1 from Sigma_0.
-        for p in range(6):
-            for q in range(6):
-                acc = 0.0
-                for j in range(6):
-                    acc += Acl[k - 1, p, j] * sigma_out[k - 1, j, q]
-                tmp[p, q] = acc
-        for p in range(6):
-            for q in range(6):
-                acc = 0.0
-                for j in range(6):
-                    acc += tmp[p, j] * Acl[k - 1, q, j]
-                sigma_out[k, p, q] = acc + W[k - 1, p, q]
+        _congruence(Acl[k - 1], sigma_out[k - 1], tmp, tmp2)
+        sigma_out[k, :, :] = tmp2 + W[k - 1]
     # --- row standard deviations and the tightening (chance.ChanceTightener.row_std)
     gk = np.zeros(6)
     for k in range(n):
@@ -189,6 +180,8 @@ def _tighten(u_yaw, Bw_yaw, K, B_lin, dt_Ib_inv, var_r, var_I, var_m_coef, sigma
     return t_out, sigma_out
 
 
+if AVAILABLE:
+    _congruence = numba.njit(cache=True)(_congruence)
 tighten = numba.njit(cache=True, fastmath=False)(_tighten) if AVAILABLE else None
 
 
