@@ -52,6 +52,16 @@ def main() -> int:
                     help="keep only the newest N checkpoints in --out (default 0: all)")
     ap.add_argument("--steps-per-env", type=int, default=24, help="rollout length per iteration")
     ap.add_argument("--threads", type=int, default=2, help="rollout and torch threads")
+    ap.add_argument("--sustained-force", type=float, default=0.0, metavar="N",
+                    help="sustained horizontal base forces up to N newtons in training "
+                         "(policy_node/sustained_force.py; default 0: none, as the paper)")
+    ap.add_argument("--force-probability", type=float, default=0.5,
+                    help="with --sustained-force: share of the 4 s intervals that carry a force")
+    ap.add_argument("--no-force-compensation", action="store_true",
+                    help="with --sustained-force: no static MPC compensation in ours' tau_ff")
+    ap.add_argument("--stance-reference", choices=("dataset", "anchored"), default="dataset",
+                    help="stance legs' reference joint positions: the dataset's (default) or the IK "
+                         "of the touchdown feet relative to the base, as the online CCMPC gives them")
     ap.add_argument("--no-install", action="store_true",
                     help="do not copy the exported policy to src/policy_node/policies/<method>/")
     args = ap.parse_args()
@@ -63,11 +73,19 @@ def main() -> int:
     project_env.ensure_environment()
     for pkg in ("go2_common", "ccmpc_node", "policy_node"):
         sys.path.insert(0, str(ROOT / "src" / pkg))
-    from policy_node.env import EnvConfig  # noqa: PLC0415
+    from policy_node.env import EnvConfig, RandomizationConfig  # noqa: PLC0415
+    from policy_node.sustained_force import SustainedForceConfig  # noqa: PLC0415
     from policy_node.train import PPOConfig, TrainConfig, train  # noqa: PLC0415
 
     ppo = PPOConfig(save_interval=args.save_interval, num_steps_per_env=args.steps_per_env)
-    env = EnvConfig(method=args.method, num_envs=args.envs, seed=args.seed, nthread=args.threads)
+    try:
+        forces = SustainedForceConfig(max_n=args.sustained_force, probability=args.force_probability,
+                                      compensate=not args.no_force_compensation)
+    except ValueError as exc:
+        ap.error(str(exc))
+    env = EnvConfig(method=args.method, num_envs=args.envs, seed=args.seed, nthread=args.threads,
+                    randomization=RandomizationConfig(sustained_force=forces),
+                    stance_reference=args.stance_reference)
     cfg = TrainConfig(method=args.method, iterations=args.iterations, num_envs=args.envs, seed=args.seed,
                       out_dir=args.out, dataset=args.dataset, torch_threads=args.threads, ppo=ppo, env=env,
                       keep_checkpoints=args.keep_checkpoints)

@@ -415,6 +415,28 @@ class CommandLimits:
 
 
 @dataclass
+class ExternalForceConfig:
+    """The MPC's external horizontal force estimate (``disturbance.py``; beyond the paper,
+    so off by default)."""
+
+    enabled: bool = False
+    #: Low-pass time constant of the estimate, s (longer than the 0.4 s gait cycle).
+    time_constant_s: float = 0.5
+    #: Largest estimated horizontal force, N (a bound against a runaway estimate).
+    max_force_n: float = 120.0
+    #: Ticks further apart than this restart the estimate's difference, s.
+    max_tick_gap_s: float = 0.05
+
+    def __post_init__(self) -> None:
+        _check(isinstance(self.enabled, bool), "external_force.enabled must be a bool")
+        _check(_finite(self.time_constant_s) and self.time_constant_s > 0.0,
+               "external_force.time_constant_s must be > 0")
+        _check(_finite(self.max_force_n) and self.max_force_n > 0.0, "external_force.max_force_n must be > 0")
+        _check(_finite(self.max_tick_gap_s) and self.max_tick_gap_s > 0.0,
+               "external_force.max_tick_gap_s must be > 0")
+
+
+@dataclass
 class CcmpcConfig:
     """Everything the CCMPC needs except the robot's inertial parameters."""
 
@@ -423,6 +445,8 @@ class CcmpcConfig:
     mpc: MpcConfig = field(default_factory=MpcConfig)
     chance: ChanceConfig = field(default_factory=ChanceConfig)
     qp: QpConfig = field(default_factory=QpConfig)
+    #: External-force estimate in the MPC model (``disturbance.py``; off: the paper's MPC).
+    external_force: ExternalForceConfig = field(default_factory=ExternalForceConfig)
     command_limits: CommandLimits = field(default_factory=CommandLimits)
     #: A failed solve may reuse the last good solution (shifted in time) if it is
     #: at most this old, s; otherwise the static force distribution is used.

@@ -63,6 +63,7 @@ from go2_common.types import (
 from .chance import ChanceTightener, cross3
 from .config import CcmpcConfig, ChanceConfig, RobotParams
 from .constraints import project_forces
+from .disturbance import ExternalForceObserver
 from .footholds import FootholdPlanner, swing_trajectory
 from .gait import GaitScheduler, GaitState
 from .qp import NX, MpcQp, QpStatus
@@ -297,6 +298,10 @@ class CcmpcController:
         self._last_U: np.ndarray | None = None
         self._last_t = -math.inf
         self._nan_states = np.full((self.N, NX), np.nan)
+        self.force_observer = (ExternalForceObserver(config.external_force, robot.mass, self.g)
+                               if config.external_force.enabled else None)
+        #: Sum of the ground reaction forces of the last output, world, N (the observer's input).
+        self._applied_grf_sum: np.ndarray | None = None
 
     # ---------------------------------------------------------------- helpers
     @classmethod
@@ -313,6 +318,9 @@ class CcmpcController:
         self._mem = _FootMemory()
         self._last_U = None
         self._last_t = -math.inf
+        self._applied_grf_sum = None
+        if self.force_observer is not None:
+            self.force_observer.reset()
         self.qp.solver.warm_start(x=np.zeros(self.qp.n), y=np.zeros(self.qp.m))
 
     def clamp_command(self, command: Any) -> tuple[np.ndarray, bool]:
@@ -427,6 +435,7 @@ class CcmpcController:
             p, v, R, rpy, w, cmd, gs, feet_meas, footholds, t)
         tau = self._kin.torques(kin_handle, J_meas, R, grf).reshape(NUM_LEGS, 3)
         tau[~contact] = 0.0
+        self._applied_grf_sum = grf.sum(axis=0)
         return ControllerOutput(
             t=t,
             grf_world=grf,
@@ -497,6 +506,8 @@ class CcmpcController:
         p_com = p + com_w
         v_com = v + cross3(w, com_w)
         x0 = np.concatenate([rpy, p_com, w, v_com])
+        external_force = (None if self.force_observer is None
+                          else self.force_observer.update(t, v_com, self._applied_grf_sum))
         yaw_ref = yaw + wz * self._k1_dt  # steps 1..N
         c_ref, s_ref = np.cos(yaw_ref), np.sin(yaw_ref)
         v_ref = np.zeros((N, 3))
@@ -526,7 +537,7 @@ class CcmpcController:
         else:
             tight = None
         # --- solve
-        self.qp.set_problem(A_rw, B_w, B_rpy, x0, x_ref, -self.g, cseq, tight)
+        self.qp.set_problem(A_rw, B_w, B_rpy, x0, x_ref, -self.g, cseq, tight, external_force)
         res = self.qp.solve()
         if res.usable(cfg.qp.max_accepted_residual):
             states, U = self.qp.unpack(res.x)  # fresh arrays (res.x is a copy)
@@ -612,6 +623,7 @@ class CcmpcController:
 
     def _emergency(self, base: BaseState, q_in: Any, command: Any, t: Any, reason: str) -> ControllerOutput:
         """Static fallback output for invalid inputs or an internal error (never raises)."""
+        self._applied_grf_sum = None  # what the emergency output applies is not the plan
         try:
             tf = float(t)
         except Exception:  # noqa: BLE001

@@ -390,6 +390,11 @@ class MpcQp:
         self._g_rhs = np.tile(np.array([0, 0, 0, 0, 0, 0.5 * self.dt * self.dt if self.zoh else 0.0,
                                         0, 0, 0, 0, 0, self.dt]), N)
         self._q_x = self._q[: self.n_x].reshape(N, NX)
+        # A constant force F (world, N) at the CoM adds E F to every step: p rows
+        # dt^2 / (2 m) (ZOH only), v rows dt / m, the way gravity enters.
+        self._force_rhs = np.zeros((NX, 3))
+        self._force_rhs[3:6] = np.eye(3) * (0.5 * self.dt * self.dt / mass if self.zoh else 0.0)
+        self._force_rhs[9:12] = np.eye(3) * (self.dt / mass)
 
     def _add_dynamics(self, pattern: "_ConstraintPattern", mass: float) -> None:
         """Rows of ``x_{k+1} = A_k x_k + B_k u_k + g``: identities, the constant dt and dt/m
@@ -516,6 +521,7 @@ class MpcQp:
         g_state: float,
         contact_seq: np.ndarray,
         tightening: np.ndarray | None,
+        external_force: np.ndarray | None = None,
     ) -> None:
         """Write one solve's data into OSQP (values only).
 
@@ -527,6 +533,8 @@ class MpcQp:
             g_state: the gravity state value (-g).
             contact_seq: (N, 4) bool contact plan.
             tightening: (N, 4, 5) chance-constraint tightening (N), or None.
+            external_force: (3,) constant force on the CoM over the horizon, world, N
+                (``disturbance.ExternalForceObserver``), or None.
 
         Raises:
             QpUpdateError: non-finite data (nothing is written then).
@@ -546,6 +554,8 @@ class MpcQp:
         rhs[:NX] += x0
         rhs[0:3] += A_rw[0] @ x0[6:9]
         rhs[3:6] += self.dt * x0[9:12]
+        if external_force is not None:
+            rhs.reshape(self.N, NX)[:] += self._force_rhs @ np.asarray(external_force, dtype=float)
         u[:md] = rhs
         lf, uf, mask, q_u = self._bound_pattern(contact_seq)
         self._q[self.n_x :] = q_u

@@ -184,6 +184,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="CCMPC parameters over its defaults (ros__parameters of node ccmpc), e.g. "
                         "src/ccmpc_node/config/ablations/original_ccmpc.yaml; the policies were "
                         "trained on the default CCMPC's reference dataset")
+    p.add_argument("--policy", metavar="FILE.pt", default=None,
+                   help="run this exported policy instead of the committed one of --controller "
+                        "(e.g. a checkpoint exported with scripts/export_policy.py); its method "
+                        "must be the controller's")
     p.add_argument("--start-timeout", type=_number("positive"), default=60.0,
                    help="wall seconds to wait for each node to come up")
     return p
@@ -219,7 +223,7 @@ def _node_specs(args, controller: str) -> list[NodeSpec]:
                  params={**common, "cmd_vel": list(args.cmd_vel)}),
     ]
     if controller_spec(controller).needs_policy:
-        policy = trained_policy(controller)
+        policy = Path(args.policy).resolve() if args.policy else trained_policy(controller)
         if policy is None:
             raise LaunchError(f"no trained policy for {controller!r} "
                               f"(expected src/policy_node/policies/{controller}/policy.pt); "
@@ -325,6 +329,29 @@ def ccmpc_params_problem(path: Path) -> str | None:
     return None
 
 
+def policy_file_problem(path: Path, controller: str) -> str | None:
+    """Why ``--policy path`` cannot drive ``controller`` (None if it can): the file must be
+    an exported policy (a TorchScript zip with ``policy_meta.json``) whose method is
+    ``controller``.  Read with zipfile, so the check needs no torch."""
+    import zipfile  # noqa: PLC0415
+
+    if not controller_spec(controller).needs_policy:
+        return f"controller {controller} runs no policy"
+    if not path.is_file():
+        return f"'{path}' is not a file"
+    try:
+        with zipfile.ZipFile(path) as archive:
+            names = [n for n in archive.namelist() if n.endswith("/extra/policy_meta.json")]
+            if not names:
+                return f"'{path}' has no policy_meta.json: not exported by train_policy.py / export_policy.py"
+            meta = json.loads(archive.read(names[0]))
+    except (zipfile.BadZipFile, OSError, ValueError) as exc:
+        return f"'{path}' is not an exported policy ({exc})"
+    if meta.get("method") != controller:
+        return f"'{path}' is a {meta.get('method')!r} policy, not {controller!r}"
+    return None
+
+
 def _record_problem(bag: Path) -> str | None:
     """Why ``--record DIR`` cannot be written (None if it can): rosbag2 creates DIR
     itself and refuses one that exists; its parent must be a writable directory."""
@@ -403,6 +430,11 @@ def _bringup(argv: list[str], stop: "_StopRequest") -> int:
             print(f"bringup: --record: {problem}", file=sys.stderr)
             return 2
     controller = args.controller or default_controller()
+    if args.policy:
+        problem = policy_file_problem(Path(args.policy), controller)
+        if problem:
+            print(f"bringup: --policy: {problem}", file=sys.stderr)
+            return 2
     run_dir = _repo_root() / "runs" / datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
     env = dict(os.environ)
     if args.render:
@@ -414,6 +446,7 @@ def _bringup(argv: list[str], stop: "_StopRequest") -> int:
     print(f"bringup: controller {controller}, {args.mode} (scheduling {args.sched}), {args.duration:g} s, "
           f"cmd_vel {tuple(args.cmd_vel)}, {scenario.describe()}"
           + (f", CCMPC parameters {args.ccmpc_params}" if args.ccmpc_params else "")
+          + (f", policy {args.policy}" if args.policy else "")
           + f"; logs in {run_dir / 'logs'}")
     try:
         specs = _node_specs(args, controller)
@@ -476,6 +509,7 @@ def _bringup(argv: list[str], stop: "_StopRequest") -> int:
                             estimator_stats=monitor.estimator_stats)
         summary["scheduling"] = args.sched
         summary["ccmpc_params"] = str(Path(args.ccmpc_params).resolve()) if args.ccmpc_params else None
+        summary["policy"] = str(Path(args.policy).resolve()) if args.policy else None
         if TimingPolicy(args.mode).paced_by_wall_clock:
             summary["realtime_factor_target"] = args.realtime_factor
         summary["cpu_affinity"] = {name: list(cpus) for name, cpus in pinned.items()}

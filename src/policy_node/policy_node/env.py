@@ -74,19 +74,22 @@ from tensordict import TensorDict
 
 from go2_common import constants as C
 from go2_common import controllers
+from go2_common import leg_kinematics
 from go2_common.controllers import POLICY_CONTROLLERS
 from go2_common import scene
 from go2_common.mujoco_indexing import actuator_name, build_indices
 from policy_node.action import ActionConfig, action_to_joint_targets, clip_raw_action
 from policy_node.observation import OBS_DIM, OBS_SLICES, ObservationConfig, build_observation_batch
-from policy_node.quaternions import quat_rotate_inverse
+from policy_node.quaternions import quat_rotate_inverse, quat_to_rotation_matrix, quat_yaw
 from policy_node.reference import ReferenceTable
 from policy_node.rewards import RewardConfig, RewardState, compute_rewards
+from policy_node.sustained_force import SustainedForceConfig, SustainedForceSchedule, static_force_compensation
 
 METHODS = POLICY_CONTROLLERS
 
 _FULLPHYSICS = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
 _CTRL = mujoco.mjtState.mjSTATE_CTRL.value
+_CTRL_XFRC = _CTRL | mujoco.mjtState.mjSTATE_XFRC_APPLIED.value
 
 
 @dataclasses.dataclass
@@ -99,6 +102,8 @@ class RandomizationConfig:
     #: Max push velocity, m/s (1 for Ours/Baseline, 1.5 for Baseline-DR); 0 disables pushes.
     max_push_vel: float | None = None
     push_interval_s: float = 15.0
+    #: Sustained horizontal forces on the base (``sustained_force.py``; off by default).
+    sustained_force: SustainedForceConfig = dataclasses.field(default_factory=SustainedForceConfig)
 
 
 #: The paper's Domain Randomization table: (added mass range, max push velocity) per method.
@@ -146,6 +151,12 @@ class EnvConfig:
     max_projected_gravity_z: float = -0.7
     kp: float = C.LLC_KP
     kd: float = C.LLC_KD
+    #: Stance legs' reference joint positions (observation and joint tracking reward):
+    #: "dataset" (the dataset's q_ref at the command and phase) or "anchored" (IK of each
+    #: stance foot's touchdown position relative to the simulated base, the reference the
+    #: online CCMPC gives with ``joint_reference_base: measured``; swing legs keep the
+    #: dataset's).  See docs/training.md.
+    stance_reference: Literal["dataset", "anchored"] = "dataset"
     randomization: RandomizationConfig = dataclasses.field(default_factory=RandomizationConfig)
     noise: ObservationNoiseConfig = dataclasses.field(default_factory=ObservationNoiseConfig)
     observation: ObservationConfig = dataclasses.field(default_factory=ObservationConfig)
@@ -155,6 +166,8 @@ class EnvConfig:
     def __post_init__(self) -> None:
         if self.method not in METHODS:
             raise ValueError(f"method must be one of {METHODS}, got {self.method!r}")
+        if self.stance_reference not in ("dataset", "anchored"):
+            raise ValueError(f"stance_reference must be 'dataset' or 'anchored', got {self.stance_reference!r}")
         if self.num_envs < 1 or self.substeps < 1 or self.num_models < 1 or self.nthread < 0:
             raise ValueError("num_envs, substeps, num_models must be >= 1 and nthread >= 0")
         if abs(self.physics_dt * self.substeps - C.POLICY_DT) > 1e-9:
@@ -260,7 +273,18 @@ class Go2TrackingEnv(VecEnv):
         # Buffers.
         self._state = np.zeros((n, self._nstate))
         self._out = np.zeros((n, config.substeps, self._nstate))
-        self._control = np.zeros((n, config.substeps, self.model.nu))
+        forces = config.randomization.sustained_force
+        self._control_spec = _CTRL_XFRC if forces.enabled else _CTRL
+        # Control vector: ctrl (nu), then, with forces, xfrc_applied (nbody x [force, torque]).
+        self._control = np.zeros((n, config.substeps, mujoco.mj_stateSize(self.model, self._control_spec)))
+        self._base_force_col = self.model.nu + 6 * self._base_body
+        self.forces = SustainedForceSchedule(forces, n, config.policy_dt, self.rng) if forces.enabled else None
+        #: World-frame force on the base in the last step, N, (N, 3).
+        self.applied_base_force = np.zeros((n, 3))
+        #: Touchdown positions of the feet, world, m (N, 4, 3), and the reference contact they
+        #: were taken with (``stance_reference == "anchored"``).
+        self._anchor = np.zeros((n, 4, 3))
+        self._anchor_contact = np.zeros((n, 4), dtype=bool)
         self._ep_len = np.zeros(n, dtype=np.int64)
         self._phase = np.zeros(n, dtype=np.int64)
         self._cmd_idx = np.zeros(n, dtype=np.int64)
@@ -381,14 +405,16 @@ class Go2TrackingEnv(VecEnv):
             tau = np.clip(ref_now.tau_ff, -C.TORQUE_LIMITS, C.TORQUE_LIMITS)
         else:
             tau = np.zeros_like(targets)
+        if self.forces is not None:
+            tau = self._apply_sustained_forces(tau, ref_now.contact)
         self.joint_targets[:] = targets
         self.applied_tau_ff[:] = tau
-        self._control[:] = (targets + tau / cfg.kp)[:, None, :]
+        self._control[:, :, :self.model.nu] = (targets + tau / cfg.kp)[:, None, :]
         self._prev_joint_vel[:] = self._state[:, self._jv]
         t_before = self._state[:, 0].copy()
 
         self._rollout.rollout(self._model_list, self._datas, self._state, self._control,
-                              control_spec=_CTRL, skip_checks=True, nstep=cfg.substeps,
+                              control_spec=self._control_spec, skip_checks=True, nstep=cfg.substeps,
                               state=self._out, sensordata=None, chunk_size=self._chunk_size)
         self._state[:] = self._out[:, -1]
         self._ep_len += 1
@@ -401,11 +427,12 @@ class Go2TrackingEnv(VecEnv):
         self.last_base_lin_vel_body[:] = v_body
         self.last_base_ang_vel_body[:] = s[:, self._bv + 3:self._bv + 6]
         ref = self.reference.lookup(self._cmd_idx, self._phase)
+        ref_q = self._stance_q_ref(ref, update_anchors=True)
         rs = RewardState(
             base_quat=quat, ref_roll_pitch=ref.roll_pitch,
             base_lin_vel=v_body, ref_lin_vel=ref.lin_vel_body,
             base_ang_vel=s[:, self._bv + 3:self._bv + 6], ref_ang_vel=ref.ang_vel_body,
-            joint_pos=s[:, self._jq], ref_joint_pos=ref.q_ref,
+            joint_pos=s[:, self._jq], ref_joint_pos=ref_q,
             action=self._action, previous_action=self._prev_action,
             joint_vel=s[:, self._jv], previous_joint_vel=self._prev_joint_vel, dt=cfg.policy_dt)
         total, terms = compute_rewards(rs, cfg.rewards)
@@ -420,6 +447,21 @@ class Go2TrackingEnv(VecEnv):
         total = np.where(finite, total, 0.0)
         self._rew[:] = total
         return rs, terms, terminated
+
+    def _apply_sustained_forces(self, tau: np.ndarray, contact: np.ndarray) -> np.ndarray:
+        """Put this step's sustained forces on the base (held over the substeps) and, with
+        ``compensate`` and feed-forward, add their static compensation to ``tau``."""
+        s = self._state
+        quat = s[:, self._bq + 3:self._bq + 7]
+        self.forces.update(self._ep_len)
+        force = self.forces.world_forces(quat_yaw(quat))
+        self.applied_base_force[:] = force
+        self._control[:, :, self._base_force_col:self._base_force_col + 3] = force[:, None, :]
+        if self.cfg.feedforward and self.cfg.randomization.sustained_force.compensate:
+            dtau, _ = static_force_compensation(s[:, self._jq], quat_to_rotation_matrix(quat),
+                                                contact > 0.5, force)
+            tau = np.clip(tau + dtau, -C.TORQUE_LIMITS, C.TORQUE_LIMITS)
+        return tau
 
     def _apply_pushes(self, alive: np.ndarray) -> None:
         r = self.cfg.randomization
@@ -457,6 +499,35 @@ class Go2TrackingEnv(VecEnv):
         self._action[ids] = 0.0
         self._prev_action[ids] = 0.0
         self._prev_joint_vel[ids] = s[:, self._jv]
+        if cfg.stance_reference == "anchored":
+            # A reset robot's feet are its first anchors (the MPC's foot memory starts the same way).
+            self._anchor[ids] = self._foot_positions_world(ids)
+            self._anchor_contact[ids] = self.reference.lookup(self._cmd_idx[ids], self._phase[ids]).contact > 0.5
+
+    def _foot_positions_world(self, ids: np.ndarray | slice = slice(None)) -> np.ndarray:
+        """(B, 4, 3) foot-sphere centres of envs ``ids`` in the world frame, m."""
+        s = self._state[ids]
+        rot = quat_to_rotation_matrix(s[:, self._bq + 3:self._bq + 7])
+        feet = leg_kinematics.foot_positions_base(s[:, self._jq])
+        return s[:, None, self._bq:self._bq + 3] + np.einsum("nij,nlj->nli", rot, feet)
+
+    def _stance_q_ref(self, ref, update_anchors: bool) -> np.ndarray:
+        """The reference joint positions (N, 12) per ``EnvConfig.stance_reference``.  With
+        ``update_anchors``, a foot whose reference contact starts now takes its present
+        position as its anchor (the online CCMPC's touchdown memory)."""
+        if self.cfg.stance_reference == "dataset":
+            return ref.q_ref
+        contact = ref.contact > 0.5
+        if update_anchors:
+            touchdown = contact & ~self._anchor_contact
+            if touchdown.any():
+                self._anchor[touchdown] = self._foot_positions_world()[touchdown]
+            self._anchor_contact[:] = contact
+        s = self._state
+        rot = quat_to_rotation_matrix(s[:, self._bq + 3:self._bq + 7])
+        rel = np.einsum("nji,nlj->nli", rot, self._anchor - s[:, None, self._bq:self._bq + 3])
+        q_anchor = leg_kinematics.inverse_kinematics(rel, clamp=True)
+        return np.where(np.repeat(contact, 3, axis=1), q_anchor, ref.q_ref)
 
     # ------------------------------------------------------------------ observations
 
@@ -476,7 +547,8 @@ class Go2TrackingEnv(VecEnv):
             dq = dq + u(nz.joint_vel, C.NUM_JOINTS)
         ref = self.reference.lookup(self._cmd_idx, self._phase)
         build_observation_batch(
-            ang_vel, quat, self.reference.commands[self._cmd_idx], q, dq, self._action, ref.q_ref,
+            ang_vel, quat, self.reference.commands[self._cmd_idx], q, dq, self._action,
+            self._stance_q_ref(ref, update_anchors=False),
             ref.contact, ref.phase_time_left, config=cfg.observation, out=self._obs)
         if nz.enabled and nz.level > 0 and nz.gravity > 0:
             # Gravity noise on the projected gravity itself (it is computed inside the builder).

@@ -59,3 +59,13 @@ def quat_rotate_inverse(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     w = q[:, :1]
     u = q[:, 1:]
     return v * (2.0 * w * w - 1.0) - np.cross(u, v) * (2.0 * w) + u * (2.0 * np.sum(u * v, axis=1, keepdims=True))
+
+
+def quat_to_rotation_matrix(q: np.ndarray) -> np.ndarray:
+    """(B, 3, 3) rotation matrices (world <- base) of (B, 4) w-x-y-z quaternions."""
+    q = q / np.linalg.norm(q, axis=1, keepdims=True)
+    w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    return np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], axis=1),
+        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], axis=1),
+        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=1)], axis=1)

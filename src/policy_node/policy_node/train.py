@@ -373,6 +373,60 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, install
     return result
 
 
+class CheckpointError(RuntimeError):
+    """A run folder or checkpoint that cannot be exported (missing file, foreign layout)."""
+
+
+def export_checkpoint(run_dir: str | Path, out_path: str | Path, checkpoint: str | Path | None = None) -> Path:
+    """Export a checkpoint of a (possibly unfinished) training run as a ``policy.pt``.
+
+    ``run_dir`` holds the run's ``config.json``, ``progress.csv`` and ``model_<it>.pt``;
+    ``checkpoint`` defaults to its newest.  The actor is rebuilt with the run's hidden
+    sizes and activation, and the metadata (observation / action scales, command range,
+    iterations, env steps, wall time, dataset) is that of the run at the checkpoint's
+    iteration, so ``load_policy`` and the policy node treat it like a finished run's
+    export (``interim: true`` marks it).  No environment is built.  Returns ``out_path``.
+    """
+    from policy_node.action import ActionConfig  # noqa: PLC0415
+    from policy_node.observation import ObservationConfig  # noqa: PLC0415
+    from policy_node.policy_io import make_actor  # noqa: PLC0415
+
+    run_dir = Path(run_dir)
+    config_path = run_dir / "config.json"
+    if not config_path.is_file():
+        raise CheckpointError(f"{run_dir} has no config.json: not a train_policy.py output folder")
+    if checkpoint is None:
+        found = latest_checkpoint(run_dir)
+        if found is None:
+            raise CheckpointError(f"{run_dir} has no model_<it>.pt checkpoint")
+        checkpoint = found[0]
+    checkpoint = Path(checkpoint)
+    if not checkpoint.is_file():
+        raise CheckpointError(f"checkpoint {checkpoint} not found")
+    cfg = json.loads(config_path.read_text())
+    state = torch.load(checkpoint, map_location="cpu", weights_only=False)
+    if not isinstance(state, dict) or "actor_state_dict" not in state or "iter" not in state:
+        raise CheckpointError(f"{checkpoint} is not an rsl-rl-lib checkpoint (no actor_state_dict / iter)")
+    iteration = int(state["iter"])
+    ppo, env = cfg["ppo"], cfg["env"]
+    actor = make_actor(hidden_dims=tuple(ppo["hidden_dims"]), activation=ppo["activation"])
+    actor.load_state_dict(state["actor_state_dict"])
+    rows = _read_rows(run_dir / "progress.csv", iteration)
+    last = rows[-1] if rows else {}
+    observation = ObservationConfig(**{k: tuple(v) if isinstance(v, list) else v
+                                       for k, v in env["observation"].items()})
+    action = ActionConfig(**env["action"])
+    reference = load_reference(cfg["dataset"])
+    meta = policy_meta(cfg["method"], observation, action, reference.command_range,
+                       iterations=iteration + 1, env_steps=int(last.get("env_steps", 0)),
+                       wall_time_s=round(float(last.get("wall_time_s", 0.0)), 1),
+                       final_mean_reward=float(last.get("mean_reward", math.nan)),
+                       dataset=repo_relative(cfg["dataset"]), dataset_sha256=cfg.get("dataset_sha256", ""),
+                       seed=cfg["seed"], num_envs=cfg["num_envs"], physics_dt=env["physics_dt"],
+                       substeps=env["substeps"], interim=True, checkpoint=repo_relative(checkpoint))
+    return export_policy(actor, out_path, meta)
+
+
 def model_card(meta: dict, rows: list[dict]) -> str:
     """MODEL_CARD.md of an exported policy."""
     last = rows[-1] if rows else {}

@@ -118,3 +118,53 @@ def test_the_private_fast_path_and_the_public_api_agree(monkeypatch):
         solver.update(Ax=sp.csc_matrix(Ax).data, u=np.array([2.0, np.inf, np.inf]))
         solver.warm_start(x=np.array([0.4, 0.8]))
         np.testing.assert_allclose(solver.solve().x, [0.4, 0.8], atol=1e-6)
+
+
+def test_an_external_force_enters_the_dynamics_rhs_like_a_foot_force(robot):
+    """A constant force F at the CoM adds dt/m F to every step's velocity rows and
+    dt^2/(2m) F to the position rows (ZOH), by hand; nothing with F = None."""
+    cfg = CcmpcConfig()
+    N, dt = 3, 0.02
+    rng = np.random.default_rng(5)
+    model = HorizonModel(robot.mass, robot.inertia_body, dt, "zoh")
+    qp = MpcQp(N, dt, np.ones(13), 1e-4, 0.6, robot.mass, True, cfg.qp, box_rows=True)
+    yaws, r = _random_problem(rng, N)
+    _, A_rw, B_w, B_rpy = model.blocks(yaws, r)
+    x0 = rng.normal(size=NX)
+    contact = np.ones((N, 4), bool)
+    qp.set_problem(A_rw, B_w, B_rpy, x0, np.zeros((N, NX)), -9.81, contact, None)
+    plain = qp.bounds()[0][:N * NX].copy()
+    force = np.array([-60.0, 25.0, 0.0])
+    qp.set_problem(A_rw, B_w, B_rpy, x0, np.zeros((N, NX)), -9.81, contact, None, force)
+    l, u = qp.bounds()
+    delta = (l[:N * NX] - plain).reshape(N, NX)
+    expected = np.zeros(NX)
+    expected[3:6] = 0.5 * dt * dt * force / robot.mass
+    expected[9:12] = dt * force / robot.mass
+    np.testing.assert_allclose(delta, np.tile(expected, (N, 1)), atol=1e-12)
+    np.testing.assert_array_equal(l[:N * NX], u[:N * NX])
+
+
+def test_standing_under_a_known_force_the_plan_pushes_back(robot):
+    """With F known to the model, the optimal standing plan's horizontal forces sum to -F
+    (zero velocity reference: anything else accelerates the CoM; four stance feet can also
+    cancel the moment, a trot's diagonal pair cannot do it about its own axis).  Nominal MPC:
+    the chance margins (about 20-30 N per friction row at the default sigmas) would take
+    most of a standing foot's 0.6 x 37 N friction pyramid from the steps after the first."""
+    from ccmpc_node.controller import BaseState, CcmpcController
+    from ccmpc_node.config import ChanceConfig, ExternalForceConfig, GaitConfig
+
+    cfg = CcmpcConfig(external_force=ExternalForceConfig(enabled=True), gait=GaitConfig(stand_when_idle=True),
+                      chance=ChanceConfig(chance_constrained=False))
+    ctl = CcmpcController(cfg, robot)
+    force = np.array([-40.0, 0.0, 0.0])
+    q = np.tile([0.0, 0.8, -1.5], 4)
+    base = BaseState(position=np.array([0.0, 0.0, 0.3]), lin_vel_world=np.zeros(3),
+                     quat_wxyz=np.array([1.0, 0, 0, 0]), ang_vel_world=np.zeros(3))
+    ctl.force_observer.estimate[:] = force   # as if estimated
+    ctl.force_observer.update = lambda t, v, f: ctl.force_observer.estimate  # held for the test
+    out = ctl.step(base, q, (0.0, 0.0, 0.0), 0.0)
+    planned = out.grf_horizon.sum(axis=1)      # (N, 3)
+    assert out.contact.all()
+    np.testing.assert_allclose(planned[:-1, 0], 40.0, rtol=0.01)  # the last step: 2 % short (the horizon end)
+    assert abs(planned[:, 1].mean()) < 1.0

@@ -193,6 +193,37 @@ def test_ccmpc_params_files_are_checked_and_reach_the_ccmpc_node(tmp_path):
     assert cli._bringup(["--ccmpc-params", str(bad)], cli._StopRequest()) == 2
 
 
+def test_a_policy_file_is_checked_without_torch_and_reaches_the_policy_node(tmp_path):
+    """``--policy``: a TorchScript zip whose policy_meta.json names the controller's method."""
+    import json
+    import zipfile
+
+    from go2_bringup import cli
+
+    def fake_export(path, meta):  # the layout torch.jit.save writes (archive/extra/...)
+        with zipfile.ZipFile(path, "w") as z:
+            z.writestr("policy/extra/policy_meta.json", json.dumps(meta))
+            z.writestr("policy/data.pkl", b"")
+        return path
+
+    ours = fake_export(tmp_path / "ours.pt", {"method": "ours"})
+    assert cli.policy_file_problem(ours, "ours") is None
+    assert "is a 'ours' policy, not 'baseline'" in cli.policy_file_problem(ours, "baseline")
+    assert "runs no policy" in cli.policy_file_problem(ours, "mpc_pd")
+    assert "is not a file" in cli.policy_file_problem(tmp_path / "none.pt", "ours")
+    (tmp_path / "text.pt").write_text("not a zip")
+    assert "not an exported policy" in cli.policy_file_problem(tmp_path / "text.pt", "ours")
+    bare = tmp_path / "bare.pt"
+    with zipfile.ZipFile(bare, "w") as z:
+        z.writestr("policy/data.pkl", b"")
+    assert "has no policy_meta.json" in cli.policy_file_problem(bare, "ours")
+    args = cli.build_parser().parse_args(["--controller", "ours", "--policy", str(ours)])
+    args.sched = "none"
+    policy = next(s for s in cli._node_specs(args, "ours") if s.name == "policy")
+    assert policy.params["policy_path"] == str(ours.resolve())
+    assert cli._bringup(["--controller", "baseline", "--policy", str(ours)], cli._StopRequest()) == 2
+
+
 def test_an_ablation_reaches_every_trial_of_a_protocol():
     import dataclasses
 

@@ -158,3 +158,60 @@ def test_config_checks():
     with pytest.raises(ValueError):
         EnvConfig(method="other")
     assert EnvConfig(physics_dt=0.002, substeps=10).policy_dt == pytest.approx(0.02)
+
+
+def test_sustained_forces_push_the_base_and_ours_gets_their_compensation(make_env, reference):
+    from policy_node.quaternions import quat_to_rotation_matrix
+    from policy_node.sustained_force import SustainedForceConfig, static_force_compensation
+
+    off = make_env(num_envs=4, seed=2, randomization=RandomizationConfig(max_push_vel=0.0))
+    assert off.forces is None and off._control.shape[-1] == off.model.nu  # the paper's default
+    forces = SustainedForceConfig(max_n=60.0, probability=1.0)
+    for method in ("ours", "baseline"):
+        env = make_env(method=method, num_envs=4, seed=2,
+                       randomization=RandomizationConfig(max_push_vel=0.0, sustained_force=forces))
+        env.forces.force_heading[:] = [-60.0, 0.0]  # a backward push, held (no redraw)
+        env.forces.interval_steps = 10**9
+        env._ep_len[:] = 1
+        state = env.physics_state.copy()
+        cmd, phase = env.command_index.copy(), env.phase_step.copy()
+        env.step(torch.zeros(4, 12))
+        np.testing.assert_allclose(np.linalg.norm(env.applied_base_force, axis=1), 60.0)
+        col = env._base_force_col
+        np.testing.assert_allclose(env._control[:, :, col:col + 3],
+                                   np.broadcast_to(env.applied_base_force[:, None, :], (4, env.cfg.substeps, 3)))
+        ref = reference.lookup(cmd, phase)
+        if method == "ours":
+            quat = state[:, env._bq + 3:env._bq + 7]
+            dtau, _ = static_force_compensation(state[:, env._jq], quat_to_rotation_matrix(quat),
+                                                ref.contact > 0.5, env.applied_base_force)
+            expected = np.clip(ref.tau_ff + dtau, -C.TORQUE_LIMITS, C.TORQUE_LIMITS)
+            np.testing.assert_allclose(env.applied_tau_ff, expected)
+            assert np.abs(dtau).max() > 0.5
+        else:
+            np.testing.assert_array_equal(env.applied_tau_ff, 0.0)
+            # Same start, same action, no force: the push slows the base by about F / m * dt.
+            off._state[:] = state
+            off._cmd_idx[:], off._phase[:] = cmd, phase
+            off.step(torch.zeros(4, 12))
+            dv = env.last_base_lin_vel_body[:, 0] - off.last_base_lin_vel_body[:, 0]
+            assert np.all((dv < -0.03) & (dv > -0.15)), dv  # -60 N / 15.2 kg * 0.02 s = -0.079
+
+
+def test_anchored_stance_references_are_the_ik_of_the_touchdown_feet(make_env, reference):
+    """With ``stance_reference="anchored"`` a stance leg's reference is the IK of where its
+    foot touched down, relative to the present base: right after a reset (the feet are
+    the anchors) it is the leg's own joint angles; swing legs keep the dataset's."""
+    env = make_env(num_envs=6, seed=4, stance_reference="anchored", noise=ObservationNoiseConfig(enabled=False))
+    obs = env.get_observations()["policy"].numpy()
+    ref = reference.lookup(env.command_index, env.phase_step)
+    stance = np.repeat(ref.contact > 0.5, 3, axis=1)
+    q = env.physics_state[:, env._jq]
+    got = obs[:, OBS_SLICES["ref_joint_pos"]] + C.DEFAULT_JOINT_POSITIONS
+    np.testing.assert_allclose(got[stance], q[stance], atol=1e-5)        # float32 observation
+    np.testing.assert_allclose(got[~stance], ref.q_ref[~stance], atol=1e-5)
+    dataset = make_env(num_envs=6, seed=4, noise=ObservationNoiseConfig(enabled=False))
+    plain = dataset.get_observations()["policy"].numpy()[:, OBS_SLICES["ref_joint_pos"]] + C.DEFAULT_JOINT_POSITIONS
+    np.testing.assert_allclose(plain, ref.q_ref, atol=1e-5)
+    with pytest.raises(ValueError, match="stance_reference"):
+        EnvConfig(stance_reference="measured")

@@ -114,6 +114,32 @@ def test_resume_restores_the_optimizer_and_goes_on_counting(tmp_path):
     assert not any("normal" in k for k in last["actor_state_dict"])
 
 
+def test_a_checkpoint_of_an_unfinished_run_exports_like_a_finished_one(tmp_path):
+    """export_checkpoint rebuilds the actor from config.json + model_<it>.pt: the export gives
+    the checkpoint's own actor output, and its metadata is the run's at that iteration."""
+    from policy_node.train import CheckpointError, export_checkpoint
+
+    train(_cfg(tmp_path, 2), progress=False, install=False)
+    out = tmp_path / "run"
+    path = export_checkpoint(out, tmp_path / "x" / "policy.pt", out / "model_0.pt")
+    policy = load_policy(path)
+    assert policy.meta["interim"] is True and policy.meta["iterations"] == 1
+    assert policy.meta["env_steps"] == 8 * 4 and policy.meta["method"] == "ours"
+    actor = make_actor()
+    actor.load_state_dict(torch.load(out / "model_0.pt", weights_only=False)["actor_state_dict"])
+    obs = torch.randn(5, 65)
+    from tensordict import TensorDict
+
+    with torch.inference_mode():
+        expected = actor.eval()(TensorDict({"policy": obs}, batch_size=[5])).numpy()
+    np.testing.assert_allclose(policy(obs.numpy()), expected, rtol=1e-5, atol=1e-6)
+    assert load_policy(export_checkpoint(out, tmp_path / "newest.pt")).meta["iterations"] == 2
+    with pytest.raises(CheckpointError, match="config.json"):
+        export_checkpoint(tmp_path, tmp_path / "y.pt")
+    with pytest.raises(CheckpointError, match="not found"):
+        export_checkpoint(out, tmp_path / "y.pt", out / "model_9.pt")
+
+
 def test_old_checkpoints_are_pruned_to_the_newest(tmp_path):
     from policy_node.train import prune_checkpoints
 
