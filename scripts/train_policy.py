@@ -62,6 +62,10 @@ def main() -> int:
     ap.add_argument("--stance-reference", choices=("dataset", "anchored"), default="dataset",
                     help="stance legs' reference joint positions: the dataset's (default) or the IK "
                          "of the touchdown feet relative to the base, as the online CCMPC gives them")
+    ap.add_argument("--velocity-feedforward", action="store_true",
+                    help="ours only: the LLC's velocity reference of mpc_pd, (Kd + D) dq_ref more "
+                         "feed-forward (beyond the paper's LLC; the policy records it and bringup "
+                         "configures the LLC to match)")
     ap.add_argument("--no-install", action="store_true",
                     help="do not copy the exported policy to src/policy_node/policies/<method>/")
     args = ap.parse_args()
@@ -85,7 +89,7 @@ def main() -> int:
         ap.error(str(exc))
     env = EnvConfig(method=args.method, num_envs=args.envs, seed=args.seed, nthread=args.threads,
                     randomization=RandomizationConfig(sustained_force=forces),
-                    stance_reference=args.stance_reference)
+                    stance_reference=args.stance_reference, velocity_feedforward=args.velocity_feedforward)
     cfg = TrainConfig(method=args.method, iterations=args.iterations, num_envs=args.envs, seed=args.seed,
                       out_dir=args.out, dataset=args.dataset, torch_threads=args.threads, ppo=ppo, env=env,
                       keep_checkpoints=args.keep_checkpoints)

@@ -214,20 +214,29 @@ def _node_specs(args, controller: str) -> list[NodeSpec]:
     # ROS clock, so they need no /clock subscription: 100 Hz x 3 nodes of DDS deliveries
     # (~0.25 ms of CPU per 2 ms tick over the stack, docs/performance.md).
     common = {"mode": args.mode, "use_sim_time": False}
-    specs = [
-        NodeSpec("estimator", "state_estimator_node", "state_estimator_node",
-                 _config_file("state_estimator_node"),
-                 {**common, "llc.controller": controller}),
-        NodeSpec("ccmpc", "ccmpc_node", "ccmpc_node", _config_file("ccmpc_node"),
-                 extra_params_files=(Path(args.ccmpc_params).resolve(),) if args.ccmpc_params else (),
-                 params={**common, "cmd_vel": list(args.cmd_vel)}),
-    ]
+    llc = {"llc.controller": controller}
+    policy = None
     if controller_spec(controller).needs_policy:
         policy = Path(args.policy).resolve() if args.policy else trained_policy(controller)
         if policy is None:
             raise LaunchError(f"no trained policy for {controller!r} "
                               f"(expected src/policy_node/policies/{controller}/policy.pt); "
                               "train one with scripts/train_policy.py or use --controller mpc_pd")
+        # The LLC law the policy was trained with (policy_node/env.py: velocity_feedforward).
+        try:
+            meta = policy_metadata(policy)
+        except PolicyFileError as exc:
+            raise LaunchError(str(exc)) from None
+        llc["llc.ours_velocity_reference"] = bool(meta.get("velocity_feedforward", False))
+    specs = [
+        NodeSpec("estimator", "state_estimator_node", "state_estimator_node",
+                 _config_file("state_estimator_node"),
+                 {**common, **llc}),
+        NodeSpec("ccmpc", "ccmpc_node", "ccmpc_node", _config_file("ccmpc_node"),
+                 extra_params_files=(Path(args.ccmpc_params).resolve(),) if args.ccmpc_params else (),
+                 params={**common, "cmd_vel": list(args.cmd_vel)}),
+    ]
+    if policy is not None:
         specs.append(NodeSpec("policy", "policy_node", "policy_node",
                               _config_file("policy_node"),
                               {**common, "policy_path": str(policy),
@@ -329,24 +338,39 @@ def ccmpc_params_problem(path: Path) -> str | None:
     return None
 
 
-def policy_file_problem(path: Path, controller: str) -> str | None:
-    """Why ``--policy path`` cannot drive ``controller`` (None if it can): the file must be
-    an exported policy (a TorchScript zip with ``policy_meta.json``) whose method is
-    ``controller``.  Read with zipfile, so the check needs no torch."""
+class PolicyFileError(ValueError):
+    """A ``--policy`` file that is not an exported policy."""
+
+
+def policy_metadata(path: Path) -> dict:
+    """``policy_meta.json`` of an exported policy (a TorchScript zip), read with zipfile so
+    that no torch is needed.  Raises PolicyFileError."""
     import zipfile  # noqa: PLC0415
 
-    if not controller_spec(controller).needs_policy:
-        return f"controller {controller} runs no policy"
     if not path.is_file():
-        return f"'{path}' is not a file"
+        raise PolicyFileError(f"'{path}' is not a file")
     try:
         with zipfile.ZipFile(path) as archive:
             names = [n for n in archive.namelist() if n.endswith("/extra/policy_meta.json")]
             if not names:
-                return f"'{path}' has no policy_meta.json: not exported by train_policy.py / export_policy.py"
-            meta = json.loads(archive.read(names[0]))
+                raise PolicyFileError(f"'{path}' has no policy_meta.json: not exported by "
+                                      "train_policy.py / export_policy.py")
+            return json.loads(archive.read(names[0]))
     except (zipfile.BadZipFile, OSError, ValueError) as exc:
-        return f"'{path}' is not an exported policy ({exc})"
+        if isinstance(exc, PolicyFileError):
+            raise
+        raise PolicyFileError(f"'{path}' is not an exported policy ({exc})") from None
+
+
+def policy_file_problem(path: Path, controller: str) -> str | None:
+    """Why ``--policy path`` cannot drive ``controller`` (None if it can): the file must be
+    an exported policy whose method is ``controller``."""
+    if not controller_spec(controller).needs_policy:
+        return f"controller {controller} runs no policy"
+    try:
+        meta = policy_metadata(path)
+    except PolicyFileError as exc:
+        return str(exc)
     if meta.get("method") != controller:
         return f"'{path}' is a {meta.get('method')!r} policy, not {controller!r}"
     return None

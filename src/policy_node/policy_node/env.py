@@ -157,6 +157,12 @@ class EnvConfig:
     #: online CCMPC gives with ``joint_reference_base: measured``; swing legs keep the
     #: dataset's).  See docs/training.md.
     stance_reference: Literal["dataset", "anchored"] = "dataset"
+    #: Ours only: the LLC's velocity reference of ``mpc_pd`` (``llc.ours_velocity_reference``):
+    #: ``Kd (dq_ref - dq)`` instead of ``-Kd dq`` and ``D dq_ref`` against the joints'
+    #: damping, i.e. ``(Kd + D) dq_ref`` more feed-forward.  ``dq_ref`` is the dataset's;
+    #: with anchored stance references a stance leg's is its own joint velocity (the
+    #: online MPC's ``dq_ref`` of a foot that does not slip).  Beyond the paper's LLC.
+    velocity_feedforward: bool = False
     randomization: RandomizationConfig = dataclasses.field(default_factory=RandomizationConfig)
     noise: ObservationNoiseConfig = dataclasses.field(default_factory=ObservationNoiseConfig)
     observation: ObservationConfig = dataclasses.field(default_factory=ObservationConfig)
@@ -166,6 +172,8 @@ class EnvConfig:
     def __post_init__(self) -> None:
         if self.method not in METHODS:
             raise ValueError(f"method must be one of {METHODS}, got {self.method!r}")
+        if self.velocity_feedforward and self.method != "ours":
+            raise ValueError("velocity_feedforward is part of the MPC feed-forward: ours only")
         if self.stance_reference not in ("dataset", "anchored"):
             raise ValueError(f"stance_reference must be 'dataset' or 'anchored', got {self.stance_reference!r}")
         if self.num_envs < 1 or self.substeps < 1 or self.num_models < 1 or self.nthread < 0:
@@ -262,6 +270,8 @@ class Go2TrackingEnv(VecEnv):
         self._bv = self._qvel0 + self.idx.base_qvel_adr
         self._base_body = self.idx.base_body_id
         self._nominal_base_mass = float(self.model.body_mass[self._base_body])
+        #: Kd + the joints' own damping D (the model's), per joint: velocity feed-forward gain.
+        self._velocity_gain = config.kd + self.model.dof_damping[self.idx.joint_qvel_adr]
         self._build_model_pool()
 
         self._nthread = config.nthread
@@ -402,7 +412,13 @@ class Go2TrackingEnv(VecEnv):
         targets = action_to_joint_targets(self._action, cfg.action)
         ref_now = self.reference.lookup(self._cmd_idx, self._phase)
         if cfg.feedforward:
-            tau = np.clip(ref_now.tau_ff, -C.TORQUE_LIMITS, C.TORQUE_LIMITS)
+            tau = ref_now.tau_ff
+            if cfg.velocity_feedforward:
+                dq_ref = ref_now.dq_ref
+                if cfg.stance_reference == "anchored":
+                    dq_ref = np.where(np.repeat(ref_now.contact > 0.5, 3, axis=1), self._state[:, self._jv], dq_ref)
+                tau = tau + self._velocity_gain * np.clip(dq_ref, -C.JOINT_VELOCITY_LIMIT, C.JOINT_VELOCITY_LIMIT)
+            tau = np.clip(tau, -C.TORQUE_LIMITS, C.TORQUE_LIMITS)
         else:
             tau = np.zeros_like(targets)
         if self.forces is not None:

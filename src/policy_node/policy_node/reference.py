@@ -24,7 +24,7 @@ from go2_common import constants as C
 from go2_common import leg_kinematics
 
 #: The dataset fields the environment uses.
-_USED = ("tau_ff", "q_ref", "contact", "phase_time_left", "base_rpy", "base_lin_vel_body",
+_USED = ("tau_ff", "q_ref", "dq_ref", "contact", "phase_time_left", "base_rpy", "base_lin_vel_body",
          "base_ang_vel_body")
 
 
@@ -34,6 +34,7 @@ class ReferenceBatch:
 
     tau_ff: np.ndarray  #: (B, 12) N m
     q_ref: np.ndarray  #: (B, 12) rad
+    dq_ref: np.ndarray  #: (B, 12) rad/s
     contact: np.ndarray  #: (B, 4) 1 stance / 0 swing
     phase_time_left: np.ndarray  #: (B, 4) s
     roll_pitch: np.ndarray  #: (B, 2) rad
@@ -84,7 +85,8 @@ class ReferenceTable:
         k = np.asarray(step, dtype=np.int64) % self.steps_per_cycle
         a = self._a
         return ReferenceBatch(
-            tau_ff=a["tau_ff"][c, k], q_ref=a["q_ref"][c, k], contact=a["contact"][c, k],
+            tau_ff=a["tau_ff"][c, k], q_ref=a["q_ref"][c, k], dq_ref=a["dq_ref"][c, k],
+            contact=a["contact"][c, k],
             phase_time_left=a["phase_time_left"][c, k], roll_pitch=a["roll_pitch"][c, k],
             lin_vel_body=a["base_lin_vel_body"][c, k], ang_vel_body=a["base_ang_vel_body"][c, k])
 

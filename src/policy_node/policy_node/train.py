@@ -359,7 +359,9 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, install
                        iterations=total_iters, env_steps=state["env_steps"],
                        wall_time_s=round(state["wall"], 1), final_mean_reward=final_reward,
                        dataset=repo_relative(cfg.dataset), dataset_sha256=dataset_sha, seed=cfg.seed,
-                       num_envs=cfg.num_envs, physics_dt=env_cfg.physics_dt, substeps=env_cfg.substeps)
+                       num_envs=cfg.num_envs, physics_dt=env_cfg.physics_dt, substeps=env_cfg.substeps,
+                       velocity_feedforward=env_cfg.velocity_feedforward,
+                       stance_reference=env_cfg.stance_reference)
     result.policy_path = export_policy(runner.alg.get_policy(), out / "policy.pt", meta)
     (out / "MODEL_CARD.md").write_text(model_card(meta, rows))
     if install:
@@ -423,7 +425,9 @@ def export_checkpoint(run_dir: str | Path, out_path: str | Path, checkpoint: str
                        final_mean_reward=float(last.get("mean_reward", math.nan)),
                        dataset=repo_relative(cfg["dataset"]), dataset_sha256=cfg.get("dataset_sha256", ""),
                        seed=cfg["seed"], num_envs=cfg["num_envs"], physics_dt=env["physics_dt"],
-                       substeps=env["substeps"], interim=True, checkpoint=repo_relative(checkpoint))
+                       substeps=env["substeps"], interim=True, checkpoint=repo_relative(checkpoint),
+                       velocity_feedforward=bool(env.get("velocity_feedforward", False)),
+                       stance_reference=env.get("stance_reference", "dataset"))
     return export_policy(actor, out_path, meta)
 
 

@@ -173,6 +173,12 @@ class LLCConfig:
     #: PD: the swing foot lags its reference by ~D / Kp = 70 ms, lands late and hard)
     #: and every stance sweep.
     mpc_pd_damping_compensation: float = JOINT_DAMPING
+    #: ``ours`` only: the same velocity reference as ``mpc_pd`` (``dq = dq_ref``, ``tau +=
+    #: D dq_ref``), so that the MPC's feed-forward carries the damping of the planned joint
+    #: motion and the policy's PD need not lead its target to overcome it.  Beyond the
+    #: paper's LLC: only for a policy trained with it (its metadata's
+    #: ``velocity_feedforward``; bringup sets this from the policy file).
+    ours_velocity_reference: bool = False
     #: Clip q to the joint limits and tau to the torque limits (``go2_common.constants``)
     #: so that the bridge never rejects a command; in-range values pass unchanged.
     clip_to_limits: bool = True

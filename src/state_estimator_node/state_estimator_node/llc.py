@@ -29,7 +29,9 @@ joint at 10 rad/s gets -30 N m against ``Kp = 28`` N m/rad, so the swing foot la
 its reference by ~(Kd + D) / Kp ~ 0.1 s of a 0.2 s swing (it lands 6 cm short,
 late and hard), and each stance leg's sweep is braked by ~10 N.  The policy
 variants keep ``dq = 0`` and no compensation (the paper's LLC; the policy is
-trained with it).
+trained with it), except ``ours`` with ``ours_velocity_reference``, which gets the same
+velocity reference as ``mpc_pd`` (for a policy trained with it: ``velocity_feedforward``
+in its metadata, ``policy_node/env.py``).
 
 With ``clip_to_limits`` the target is clipped to the joint limits and the torque
 to the motor torque limits (``go2_common.constants``), so the bridge never
@@ -88,6 +90,19 @@ class LowLevelController:
     def uses_mpc(self) -> bool:
         return variant_uses_mpc(self.variant)
 
+    def _velocity_reference(self, dq_ref: np.ndarray | None, tau: np.ndarray) -> np.ndarray | None:
+        """``dq`` to send for the MPC's ``dq_ref`` (clipped to the velocity limit; None where
+        it is missing or not finite: dq = 0), adding ``D dq_ref`` to ``tau`` in place."""
+        if dq_ref is None:
+            return None
+        dq = np.array(dq_ref, dtype=float)
+        if dq.shape != (NUM_JOINTS,) or not np.isfinite(dq).all():
+            return None
+        np.clip(dq, -JOINT_VELOCITY_LIMIT, JOINT_VELOCITY_LIMIT, out=dq)
+        if self.config.mpc_pd_damping_compensation:
+            tau += self.config.mpc_pd_damping_compensation * dq
+        return dq
+
     def compute(
         self,
         action: np.ndarray | None,
@@ -118,14 +133,8 @@ class LowLevelController:
                 raise ValueError("mpc_pd needs the MPC q_ref and tau_ff")
             q = np.array(q_ref, dtype=float)
             tau = np.array(tau_ff, dtype=float)
-            if self.config.mpc_pd_velocity_reference and dq_ref is not None:
-                dq = np.array(dq_ref, dtype=float)
-                if dq.shape != (NUM_JOINTS,) or not np.isfinite(dq).all():
-                    dq = np.zeros(NUM_JOINTS)
-                else:
-                    np.clip(dq, -JOINT_VELOCITY_LIMIT, JOINT_VELOCITY_LIMIT, out=dq)
-                    if self.config.mpc_pd_damping_compensation:
-                        tau += self.config.mpc_pd_damping_compensation * dq
+            if self.config.mpc_pd_velocity_reference:
+                dq = self._velocity_reference(dq_ref, tau)
         else:
             if action is None:
                 raise ValueError(f"{variant} needs a policy action")
@@ -134,6 +143,8 @@ class LowLevelController:
                 if tau_ff is None:
                     raise ValueError("ours needs the MPC tau_ff")
                 tau = np.array(tau_ff, dtype=float)
+                if self.config.ours_velocity_reference:
+                    dq = self._velocity_reference(dq_ref, tau)
             else:  # baseline, baseline_dr
                 tau = np.zeros(NUM_JOINTS)
         if self.config.clip_to_limits:

@@ -221,6 +221,12 @@ def test_a_policy_file_is_checked_without_torch_and_reaches_the_policy_node(tmp_
     args.sched = "none"
     policy = next(s for s in cli._node_specs(args, "ours") if s.name == "policy")
     assert policy.params["policy_path"] == str(ours.resolve())
+    estimator = next(s for s in cli._node_specs(args, "ours") if s.name == "estimator")
+    assert estimator.params["llc.ours_velocity_reference"] is False  # the paper's LLC
+    vff = fake_export(tmp_path / "vff.pt", {"method": "ours", "velocity_feedforward": True})
+    args = cli.build_parser().parse_args(["--controller", "ours", "--policy", str(vff)])
+    estimator = next(s for s in cli._node_specs(args, "ours") if s.name == "estimator")
+    assert estimator.params["llc.ours_velocity_reference"] is True  # the LLC the policy was trained with
     assert cli._bringup(["--controller", "baseline", "--policy", str(ours)], cli._StopRequest()) == 2
 
 

@@ -215,3 +215,38 @@ def test_anchored_stance_references_are_the_ik_of_the_touchdown_feet(make_env, r
     np.testing.assert_allclose(plain, ref.q_ref, atol=1e-5)
     with pytest.raises(ValueError, match="stance_reference"):
         EnvConfig(stance_reference="measured")
+
+
+def test_velocity_feedforward_adds_kd_plus_joint_damping_times_dq_ref():
+    """(Kd + D) dq_ref more tau_ff: Kd = 1 (the LLC's), D = 2 N m s/rad (the MJCF's joint
+    damping); stance legs with anchored references take their own joint velocity."""
+    from policy_node.env import Go2TrackingEnv
+    from policy_node.reference import ReferenceTable, synthetic_reference_arrays
+
+    arrays = synthetic_reference_arrays()
+    arrays["dq_ref"] = np.random.default_rng(1).uniform(-3.0, 3.0, arrays["dq_ref"].shape).astype(np.float32)
+    reference = ReferenceTable.from_arrays(arrays)
+    make = lambda **kw: Go2TrackingEnv(EnvConfig(method="ours", num_envs=4, seed=6, **kw), reference)  # noqa: E731
+    state = None
+    for rule in ("dataset", "anchored"):
+        env = make(velocity_feedforward=True, stance_reference=rule)
+        plain = make(stance_reference=rule)
+        state = env.physics_state.copy() if state is None else state
+        env._state[:] = state
+        plain._state[:] = state
+        plain._cmd_idx[:], plain._phase[:] = env.command_index, env.phase_step
+        ref = reference.lookup(env.command_index.copy(), env.phase_step.copy())
+        env.step(torch.zeros(4, 12))
+        plain.step(torch.zeros(4, 12))
+        dq_ref = ref.dq_ref.copy()
+        if rule == "anchored":
+            stance = np.repeat(ref.contact > 0.5, 3, axis=1)
+            dq_ref[stance] = state[:, env._jv][stance]
+        expected = np.clip(ref.tau_ff + 3.0 * dq_ref, -C.TORQUE_LIMITS, C.TORQUE_LIMITS)
+        np.testing.assert_allclose(env.applied_tau_ff, expected, atol=1e-9)
+        np.testing.assert_allclose(plain.applied_tau_ff, np.clip(ref.tau_ff, -C.TORQUE_LIMITS, C.TORQUE_LIMITS))
+        assert np.abs(env.applied_tau_ff - plain.applied_tau_ff).max() > 1.0
+        env.close()
+        plain.close()
+    with pytest.raises(ValueError, match="ours only"):
+        EnvConfig(method="baseline", velocity_feedforward=True)

@@ -143,3 +143,21 @@ def test_missing_inputs_raise_value_error():
 def test_unknown_variant_rejected():
     with pytest.raises(ValueError):
         LLCConfig(controller="nope")
+
+
+def test_ours_with_the_velocity_reference_sends_the_policy_target_and_the_mpc_velocities():
+    """``ours_velocity_reference``: q = the policy's action, dq = dq_ref, tau = tau_ff + D dq_ref
+    (by hand: joint 0 -5 + 2 * (-4) = -13 N m); off (the paper's LLC): dq = 0, tau = tau_ff;
+    the baselines never get it."""
+    llc = lambda variant, **kw: LowLevelController(LLCConfig(controller=variant, **kw))  # noqa: E731
+    cmd = llc("ours", ours_velocity_reference=True).compute(ACTION, TAU_FF, Q_REF, dq_ref=DQ_REF)
+    np.testing.assert_array_equal(cmd.q, ACTION)
+    np.testing.assert_array_equal(cmd.dq, DQ_REF)
+    assert cmd.tau[0] == pytest.approx(-13.0)
+    np.testing.assert_allclose(cmd.tau, TAU_FF + 2.0 * DQ_REF, atol=1e-12)
+    plain = llc("ours").compute(ACTION, TAU_FF, Q_REF, dq_ref=DQ_REF)
+    np.testing.assert_array_equal(plain.dq, np.zeros(12))
+    np.testing.assert_array_equal(plain.tau, TAU_FF)
+    base = llc("baseline", ours_velocity_reference=True).compute(ACTION, TAU_FF, Q_REF, dq_ref=DQ_REF)
+    np.testing.assert_array_equal(base.dq, np.zeros(12))
+    np.testing.assert_array_equal(base.tau, np.zeros(12))
