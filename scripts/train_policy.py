@@ -93,7 +93,11 @@ def main() -> int:
     cfg = TrainConfig(method=args.method, iterations=args.iterations, num_envs=args.envs, seed=args.seed,
                       out_dir=args.out, dataset=args.dataset, torch_threads=args.threads, ppo=ppo, env=env,
                       keep_checkpoints=args.keep_checkpoints)
-    result = train(cfg, resume=args.resume, install=not args.no_install)
+    try:
+        result = train(cfg, resume=args.resume, install=not args.no_install)
+    except ValueError as exc:
+        print(f"train_policy: {exc}", file=sys.stderr)
+        return 2
     summary = {k: (str(v) if isinstance(v, Path) else v) for k, v in dataclasses.asdict(result).items()
                if k != "rows"}
     print(json.dumps(summary))

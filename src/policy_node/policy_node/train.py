@@ -240,6 +240,40 @@ def _config_dict(cfg: TrainConfig) -> dict:
     return json.loads(json.dumps(dataclasses.asdict(cfg), default=str))
 
 
+#: Settings a resumed run must share with the run it continues (they change what is learned).
+RESUME_MUST_MATCH = ("method", "env.stance_reference", "env.velocity_feedforward",
+                     "env.randomization.sustained_force", "env.observation", "env.action", "env.rewards",
+                     "ppo.hidden_dims", "ppo.activation")
+
+
+def _check_resume_config(path: Path, cfg: TrainConfig) -> None:
+    """Refuse to resume a run whose stored ``config.json`` differs from ``cfg`` in a
+    ``RESUME_MUST_MATCH`` setting (a resume with a forgotten option would silently train
+    another policy).  Settings the stored file lacks (older runs) take their defaults."""
+    if not path.is_file():
+        return
+    stored = json.loads(path.read_text())
+    fresh = _config_dict(cfg)
+    defaults = _config_dict(TrainConfig(method=cfg.method))
+
+    def get(tree: dict, dotted: str):
+        for key in dotted.split("."):
+            if not isinstance(tree, dict) or key not in tree:
+                return None
+            tree = tree[key]
+        return tree
+
+    differ = []
+    for key in RESUME_MUST_MATCH:
+        old = get(stored, key)
+        old = get(defaults, key) if old is None else old
+        if old != get(fresh, key):
+            differ.append(f"{key}: run {old!r}, now {get(fresh, key)!r}")
+    if differ:
+        raise ValueError(f"--resume of {path.parent} with other settings than the run's ("
+                         + "; ".join(differ) + "): pass the run's options, or train into a new --out")
+
+
 def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, install: bool = True,
           quiet: bool = True) -> TrainResult:
     """Train (or resume) one policy; see the module docstring."""
@@ -250,6 +284,8 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, install
     if resume and ckpt is None:
         print(f"[train] nothing to resume in {out}: starting from scratch", file=sys.stderr)
     start = ckpt[1] + 1 if ckpt else 0
+    if ckpt is not None:
+        _check_resume_config(out / "config.json", cfg)
     # A resumed session gets its own seed offset (new episodes, not a replay of the first ones).
     torch.manual_seed(cfg.seed + start)
     env_cfg = dataclasses.replace(cfg.env, seed=cfg.seed + start)

@@ -184,3 +184,12 @@ def test_the_rsl_rl_members_training_wraps_exist(tmp_path):
     for name in ("ep_extras", "rewbuffer", "lenbuffer", "git_status_repos"):
         assert hasattr(logger, name), name
     env.close()
+
+
+def test_a_resume_with_other_settings_than_the_run_is_refused(tmp_path):
+    train(_cfg(tmp_path, 1), progress=False, install=False)
+    other = _cfg(tmp_path, 2)
+    other.env.velocity_feedforward = True
+    with pytest.raises(ValueError, match="env.velocity_feedforward: run False, now True"):
+        train(other, resume=True, progress=False, install=False)
+    assert train(_cfg(tmp_path, 2), resume=True, progress=False, install=False).iterations == 2
