@@ -214,13 +214,14 @@ def _node_specs(args, controller: str) -> list[NodeSpec]:
     # ROS clock, so they need no /clock subscription: 100 Hz x 3 nodes of DDS deliveries
     # (~0.25 ms of CPU per 2 ms tick over the stack, docs/performance.md).
     common = {"mode": args.mode, "use_sim_time": False}
-    llc = {"llc.controller": controller}
+    spec = controller_spec(controller)
+    llc = {"llc.controller": spec.variant}
     policy = None
-    if controller_spec(controller).needs_policy:
-        policy = Path(args.policy).resolve() if args.policy else trained_policy(controller)
+    if spec.needs_policy:
+        policy = Path(args.policy).resolve() if args.policy else trained_policy(spec.variant)
         if policy is None:
             raise LaunchError(f"no trained policy for {controller!r} "
-                              f"(expected src/policy_node/policies/{controller}/policy.pt); "
+                              f"(expected src/policy_node/policies/{spec.variant}/policy.pt); "
                               "train one with scripts/train_policy.py or use --controller mpc_pd")
         # The LLC law the policy was trained with (policy_node/env.py: velocity_feedforward).
         try:
@@ -234,7 +235,7 @@ def _node_specs(args, controller: str) -> list[NodeSpec]:
                  {**common, **llc}),
         NodeSpec("ccmpc", "ccmpc_node", "ccmpc_node", _config_file("ccmpc_node"),
                  extra_params_files=(Path(args.ccmpc_params).resolve(),) if args.ccmpc_params else (),
-                 params={**common, "cmd_vel": list(args.cmd_vel)}),
+                 params={**common, **dict(spec.ccmpc_overrides), "cmd_vel": list(args.cmd_vel)}),
     ]
     if policy is not None:
         specs.append(NodeSpec("policy", "policy_node", "policy_node",
@@ -365,14 +366,15 @@ def policy_metadata(path: Path) -> dict:
 def policy_file_problem(path: Path, controller: str) -> str | None:
     """Why ``--policy path`` cannot drive ``controller`` (None if it can): the file must be
     an exported policy whose method is ``controller``."""
-    if not controller_spec(controller).needs_policy:
+    spec = controller_spec(controller)
+    if not spec.needs_policy:
         return f"controller {controller} runs no policy"
     try:
         meta = policy_metadata(path)
     except PolicyFileError as exc:
         return str(exc)
-    if meta.get("method") != controller:
-        return f"'{path}' is a {meta.get('method')!r} policy, not {controller!r}"
+    if meta.get("method") != spec.variant:
+        return f"'{path}' is a {meta.get('method')!r} policy, not {spec.variant!r}"
     return None
 
 

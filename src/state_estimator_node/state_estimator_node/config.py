@@ -25,11 +25,11 @@ from pathlib import Path
 from typing import Literal
 
 from go2_common.config import load_config
-from go2_common.controllers import CONTROLLERS
+from go2_common.controllers import LLC_VARIANTS
 from go2_common.constants import CONTROL_DT, FOOT_RADIUS, JOINT_DAMPING, LLC_KD, LLC_KP
 
 ControllerVariant = Literal["ours", "baseline", "baseline_dr", "mpc_pd"]  #: go2_common.controllers
-CONTROLLER_VARIANTS: tuple[str, ...] = CONTROLLERS
+CONTROLLER_VARIANTS: tuple[str, ...] = LLC_VARIANTS
 
 
 def _positive(name: str, value: float) -> None:

@@ -135,4 +135,5 @@ def _bringup_script() -> Path:
 
 
 def _policy_exists(controller: str) -> bool:
-    return (_repo_root() / "src" / "policy_node" / "policies" / controller / "policy.pt").exists()
+    variant = controller_spec(controller).variant
+    return (_repo_root() / "src" / "policy_node" / "policies" / variant / "policy.pt").exists()
