@@ -90,3 +90,87 @@ def spin_until(node, predicate, timeout: float, executor=None) -> bool:
         else:
             rclpy.spin_once(node, timeout_sec=0.02)
     return predicate()
+
+
+class FoxgloveListener:
+    """A Foxglove WebSocket client in a thread (the protocol of foxglove-sdk's server):
+    it connects to ``ws://127.0.0.1:port`` (retrying until ``timeout``), subscribes to
+    ``topics`` as they are advertised, and keeps each one's channel (topic -> advertised
+    channel dict) and first message payload (topic -> CDR bytes)."""
+
+    MESSAGE_DATA = 0x01  # binary opcode: message data (uint32 subscription id, uint64 time, payload)
+
+    def __init__(self, port: int, topics, timeout: float = 120.0) -> None:
+        import threading
+
+        self.port, self.topics, self.timeout = port, tuple(topics), timeout
+        self.channels: dict[str, dict] = {}
+        self.received: dict[str, bytes] = {}
+        self.error: BaseException | None = None
+        self._thread = threading.Thread(target=self._run, daemon=True)
+
+    def start(self) -> "FoxgloveListener":
+        self._thread.start()
+        return self
+
+    def join(self, timeout: float | None = None) -> None:
+        self._thread.join(timeout)
+
+    @property
+    def done(self) -> bool:
+        return set(self.received) >= set(self.topics)
+
+    def _run(self) -> None:
+        import json
+        import struct
+
+        from websockets.sync.client import connect
+
+        deadline = time.monotonic() + self.timeout
+        try:
+            while True:
+                try:
+                    ws = connect(f"ws://127.0.0.1:{self.port}", subprotocols=["foxglove.sdk.v1"], open_timeout=2.0)
+                    break
+                except OSError:
+                    if time.monotonic() > deadline:
+                        raise
+                    time.sleep(0.2)
+            subscribed: dict[str, int] = {}
+            advertised_at: dict[str, float] = {}
+            with ws:
+                while not self.done and time.monotonic() < deadline:
+                    # Subscribe 0.3 s after a channel's advertisement: foxglove-sdk 0.30 can
+                    # answer "unknown channel" to a subscription that follows at once.
+                    due = [t for t in self.topics if t in advertised_at and t not in subscribed
+                           and time.monotonic() - advertised_at[t] > 0.3]
+                    for topic in due:
+                        subscribed[topic] = len(subscribed) + 1
+                    if due:
+                        ws.send(json.dumps({"op": "subscribe", "subscriptions": [
+                            {"id": subscribed[t], "channelId": self.channels[t]["id"]} for t in due]}))
+                    try:
+                        frame = ws.recv(timeout=0.1)
+                    except TimeoutError:
+                        continue
+                    if isinstance(frame, str):
+                        msg = json.loads(frame)
+                        if msg.get("op") == "advertise":
+                            for ch in msg["channels"]:
+                                self.channels[ch["topic"]] = ch
+                                advertised_at.setdefault(ch["topic"], time.monotonic())
+                    elif frame[0] == self.MESSAGE_DATA:
+                        sub_id, _stamp = struct.unpack_from("<IQ", frame, 1)
+                        topic = next(t for t, i in subscribed.items() if i == sub_id)
+                        self.received.setdefault(topic, bytes(frame[13:]))
+        except BaseException as exc:  # noqa: BLE001 - reported by the test
+            self.error = exc
+
+
+def free_port() -> int:
+    """A TCP port that is free on 127.0.0.1 now."""
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]

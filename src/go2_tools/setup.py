@@ -23,6 +23,8 @@ setup(
             "ros2cli = go2_tools.ros2cli.main:main",
             # Stand-in for ros-jazzy-robot-state-publisher (go2_tools.robot_state_publisher).
             "robot_state_publisher = go2_tools.robot_state_publisher:main",
+            # Stand-in for ros-jazzy-foxglove-bridge (go2_tools.foxglove_bridge).
+            "foxglove_bridge = go2_tools.foxglove_bridge:main",
         ],
     },
 )

@@ -34,10 +34,42 @@ def _bringup(tmp_path: Path, *args: str, timeout: float = 600.0, output: list | 
     return json.loads(summary.read_text())
 
 
+FOXGLOVE_TOPICS = ("/tf", "/joint_states", "/robot_description", "/ccmpc/markers")
+
+
 @pytest.fixture(scope="module")
-def trot_summary(tmp_path_factory) -> dict:
+def trot_run(tmp_path_factory) -> tuple[dict, object]:
+    """The 10 s trot, recorded, with a Foxglove client on its live view."""
+    from harness import FoxgloveListener, free_port
+
     out = tmp_path_factory.mktemp("trot")
-    return _bringup(out, "--controller", "mpc_pd", "--duration", "10", "--record", str(out / "bag"))
+    port = free_port()
+    listener = FoxgloveListener(port, FOXGLOVE_TOPICS, timeout=300.0).start()
+    summary = _bringup(out, "--controller", "mpc_pd", "--duration", "10", "--record", str(out / "bag"),
+                       "--foxglove", str(port))
+    listener.join(10.0)
+    return summary, listener
+
+
+@pytest.fixture(scope="module")
+def trot_summary(trot_run) -> dict:
+    return trot_run[0]
+
+
+def test_the_live_view_reaches_a_foxglove_client(trot_run):
+    """bringup --foxglove: the client gets the model, /tf, /joint_states and the MPC markers."""
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import String
+    from tf2_msgs.msg import TFMessage
+
+    listener = trot_run[1]
+    assert listener.error is None and set(listener.received) == set(FOXGLOVE_TOPICS), (
+        listener.error, sorted(listener.channels), sorted(listener.received))
+    assert len(deserialize_message(listener.received["/joint_states"], JointState).name) == 12
+    frames = {t.child_frame_id for t in deserialize_message(listener.received["/tf"], TFMessage).transforms}
+    assert frames & {"base_link", "FR_hip", "FL_hip", "RR_hip", "RL_hip"}, frames
+    assert "<robot" in deserialize_message(listener.received["/robot_description"], String).data
 
 
 def test_mpc_pd_trots_without_falling(trot_summary):

@@ -35,11 +35,12 @@ from go2_tools.dds_teardown import TEARDOWN_TIMEOUT_S, finish_within
 
 #: Node name (as in ``ros2 node list``) of each process, for the start-up wait.
 NODE_NAMES = {"bridge": "sim_bridge", "estimator": "state_estimator", "ccmpc": "ccmpc",
-              "policy": "policy", "robot_state": "robot_state_publisher"}
+              "policy": "policy", "robot_state": "robot_state_publisher", "foxglove": "foxglove_bridge"}
 #: The topic each node starts publishing once its set-up (model, MPC, policy) is done:
 #: a node counts as up when it has a publisher there, not merely a name in the graph.
 READY_TOPICS = {"bridge": "/lowstate", "estimator": "/lowcmd", "ccmpc": "/ccmpc/output",
-                "policy": "/policy/action", "robot_state": "/robot_description"}
+                "policy": "/policy/action", "robot_state": "/robot_description",
+                "foxglove": None}  # publishes nothing: up once its node is in the graph
 #: After a fall the run goes on this long (sim time) so the recording shows it, s.
 AFTER_FALL_S = 1.0
 #: ``--sched nice`` / ``fifo``: niceness per process.  The 500 Hz loop that must answer
@@ -131,6 +132,17 @@ def _seed(text: str) -> int:
     return value
 
 
+def _port(text: str) -> int:
+    """An argparse ``type`` for a TCP port: an integer in [1024, 65535]."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if not 1024 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"{text!r} must be in [1024, 65535]")
+    return value
+
+
 def cmd_vel_problem(cmd_vel) -> str | None:
     """Why ``--cmd-vel`` is out of range, or None."""
     for name, value, limit in zip(("VX", "VY", "WZ"), cmd_vel, CMD_VEL_LIMITS):
@@ -188,6 +200,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="run this exported policy instead of the committed one of --controller "
                         "(e.g. a checkpoint exported with scripts/export_policy.py); its method "
                         "must be the controller's")
+    p.add_argument("--foxglove", metavar="PORT", nargs="?", type=_port, const=8765, default=None,
+                   help="serve the live view on a Foxglove WebSocket server (default port 8765): "
+                        "model, /tf, /joint_states, MPC markers, odometry, command, status")
     p.add_argument("--start-timeout", type=_number("positive"), default=60.0,
                    help="wall seconds to wait for each node to come up")
     return p
@@ -244,6 +259,8 @@ def _node_specs(args, controller: str) -> list[NodeSpec]:
                                "cmd_vel": list(args.cmd_vel)}))
     # The robot model and the legs' frames for RViz / Foxglove (a normal-priority observer).
     specs.append(NodeSpec("robot_state", "go2_tools", "robot_state_publisher"))
+    if args.foxglove:
+        specs.append(NodeSpec("foxglove", "go2_tools", "foxglove_bridge", params={"port": args.foxglove}))
     bridge_params = {"mode": args.mode, "duration_s": float(args.duration), "scenario": scenario_spec,
                      "seed": args.seed, "sensor_noise": bool(args.sensor_noise),
                      "realtime_factor": float(args.realtime_factor)}
@@ -405,7 +422,8 @@ def _wait_for_nodes(monitor: RunMonitor, executor, names: list[str], group: Proc
         monitor.spin_ticks(0.05, executor)
         graph = set(monitor.get_node_names())
         missing = {n for n in missing
-                   if NODE_NAMES[n] not in graph or monitor.count_publishers(READY_TOPICS[n]) < 1}
+                   if NODE_NAMES[n] not in graph
+                   or (READY_TOPICS[n] is not None and monitor.count_publishers(READY_TOPICS[n]) < 1)}
         crashed = group.crashed()
         if crashed:
             raise LaunchError(f"node(s) exited during start-up: {crashed}")
