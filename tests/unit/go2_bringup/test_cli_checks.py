@@ -241,3 +241,18 @@ def test_an_ablation_reaches_every_trial_of_a_protocol():
     assert specs and all(s.ccmpc_params == "/x/original_ccmpc.yaml" for s in specs)
     args = specs[0].bringup_args()
     assert args[args.index("--ccmpc-params") + 1] == "/x/original_ccmpc.yaml"
+
+
+def test_the_foxglove_option_takes_a_port_and_adds_the_bridge_node(capsys):
+    from go2_bringup import cli
+
+    p = cli.build_parser()
+    assert p.parse_args([]).foxglove is None and p.parse_args(["--foxglove"]).foxglove == 8765
+    args = p.parse_args(["--controller", "mpc_pd", "--foxglove", "9000"])
+    fox = [s for s in cli._node_specs(args, "mpc_pd") if s.name == "foxglove"]
+    assert len(fox) == 1 and fox[0].params == {"port": 9000} and fox[0].executable == "foxglove_bridge"
+    assert not [s for s in cli._node_specs(p.parse_args(["--controller", "mpc_pd"]), "mpc_pd") if s.name == "foxglove"]
+    for bad, fragment in (("80", "must be in [1024, 65535]"), ("x", "is not an integer")):
+        with pytest.raises(SystemExit) as err:
+            p.parse_args(["--foxglove", bad])
+        assert err.value.code == 2 and fragment in capsys.readouterr().err
