@@ -101,6 +101,44 @@ def accept_live_changes(node: Node, config, live: tuple[str, ...], apply) -> Non
     node.add_on_set_parameters_callback(on_set)
 
 
+def run_spinning_node(node_factory, args=None, setup_errors: tuple = ()) -> None:
+    """``main()`` of an observer node that ``rclpy.spin``s (robot_state_publisher, the
+    Foxglove bridge): as ``run_tick_node``, SIGINT and SIGTERM raise KeyboardInterrupt
+    instead of shutting rclpy down under the node, so a stop during the set-up is a stop
+    and not a traceback.  An exception of ``setup_errors`` raised by ``node_factory`` is
+    printed and exits 2; ``close()`` of the node, if it has one, runs before it is destroyed."""
+    import signal  # noqa: PLC0415
+
+    import rclpy  # noqa: PLC0415
+    from rclpy.executors import ExternalShutdownException  # noqa: PLC0415
+    from rclpy.signals import SignalHandlerOptions  # noqa: PLC0415
+
+    def _interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, _interrupt)
+    signal.signal(signal.SIGTERM, _interrupt)
+    node = None
+    try:
+        node = node_factory()
+        rclpy.spin(node)
+    except setup_errors as exc:
+        print(f"{exc}", flush=True)
+        raise SystemExit(2) from None
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        if node is not None:
+            close = getattr(node, "close", None)
+            if close is not None:
+                close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
 def run_tick_node(node_factory, args=None) -> None:
     """``main()`` of a node with a ``run(executor)`` loop: init, run, clean shutdown.
 

@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import foxglove
-import rclpy
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy
 
+from go2_common.ros_support import run_spinning_node
 from go2_tools.foxglove_bridge import DEFAULT_PORT, DEFAULT_TOPICS, ros2msg_schema
 from go2_tools.interfaces import message_class
 from go2_tools.qos import adapted_qos
@@ -81,16 +81,4 @@ class FoxgloveBridge(Node):
 
 
 def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = FoxgloveBridge()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.close()
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+    run_spinning_node(FoxgloveBridge, args)

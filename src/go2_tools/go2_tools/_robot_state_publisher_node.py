@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import rclpy
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -10,6 +9,7 @@ from std_msgs.msg import String
 from tf2_msgs.msg import TFMessage
 
 from go2_common.conversions import transform_stamped
+from go2_common.ros_support import run_spinning_node
 from go2_common.urdf import GO2_URDF_PATH
 from go2_tools.robot_state_publisher import JointTransforms, UrdfError
 
@@ -49,17 +49,4 @@ class RobotStatePublisher(Node):
 
 
 def run(args=None) -> None:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = RobotStatePublisher()
-        rclpy.spin(node)
-    except UrdfError as exc:
-        print(f"robot_state_publisher: {exc}", flush=True)
-        raise SystemExit(2) from None
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    run_spinning_node(RobotStatePublisher, args, setup_errors=(UrdfError,))
