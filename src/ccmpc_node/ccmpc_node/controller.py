@@ -61,7 +61,7 @@ from go2_common.types import (
 )
 
 from .chance import ChanceTightener, cross3
-from .config import CcmpcConfig, ChanceConfig, RobotParams
+from .config import CcmpcConfig, ChanceConfig, ExternalForceConfig, RobotParams
 from .constraints import project_forces
 from .disturbance import ExternalForceObserver
 from .footholds import FootholdPlanner, swing_trajectory
@@ -367,6 +367,17 @@ class CcmpcController:
         its gains; the QP's structure does not depend on it."""
         self.chance = self._tightener(chance)
         self.cfg.chance = chance
+
+    def set_external_force_config(self, external_force: ExternalForceConfig) -> None:
+        """Use ``external_force`` from the next step on (a live change: the estimate on or off,
+        its filter and bound).  Turning it on starts the estimate from zero."""
+        if not external_force.enabled:
+            self.force_observer = None
+        elif self.force_observer is None:
+            self.force_observer = ExternalForceObserver(external_force, self.robot.mass, self.g)
+        else:
+            self.force_observer.cfg = external_force
+        self.cfg.external_force = external_force
 
     # ------------------------------------------------------------------- step
     def step(self, base_state: BaseState, q: Any, command: Any, t: float) -> ControllerOutput:

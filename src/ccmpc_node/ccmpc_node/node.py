@@ -52,10 +52,12 @@ from ccmpc_node.node_config import CcmpcNodeConfig
 from ccmpc_node.controller import BaseState, CcmpcController
 from ccmpc_node.markers import plan_markers
 
-#: Parameters ``ros2 param set`` may change while the node runs (the chance constraints:
-#: they only change the tightening, not the QP's structure); the others are refused.
+#: Parameters ``ros2 param set`` may change while the node runs (the chance constraints and
+#: the external-force estimate: they change the tightening and the dynamics' right-hand
+#: side, not the QP's structure); the others are refused.
 LIVE_PARAMETERS = ("chance.chance_constrained", "chance.alpha", "chance.max_tightening",
-                   "chance.sigma_multiplier")
+                   "chance.sigma_multiplier", "external_force.enabled", "external_force.time_constant_s",
+                   "external_force.max_force_n")
 #: Keep this many unsolved estimates (realtime: a backlog is skipped; lockstep: one at most).
 _MAX_BUFFER = 50
 
@@ -66,8 +68,7 @@ class CcmpcNode(TickNode):
         self.node_cfg: CcmpcNodeConfig = declare_config(self, CcmpcNodeConfig())
         self.rules = TimingPolicy(self.node_cfg.mode)
         self.controller = CcmpcController.from_model(declare_config(self, CcmpcConfig()), Go2Model())
-        accept_live_changes(self, self.controller.cfg, LIVE_PARAMETERS,
-                            lambda cfg: self.controller.set_chance_config(cfg.chance))
+        accept_live_changes(self, self.controller.cfg, LIVE_PARAMETERS, self._apply_live_config)
         self.input = CommandInput(self, self.node_cfg.cmd_vel, self.node_cfg.heading,
                                   on_change=self._check_command_clamp)
         self._check_command_clamp(self.input.command)
@@ -96,6 +97,10 @@ class CcmpcNode(TickNode):
             f"command {self.input.command.tolist()}")
 
     # ------------------------------------------------------------------ inputs
+
+    def _apply_live_config(self, cfg: CcmpcConfig) -> None:
+        self.controller.set_chance_config(cfg.chance)
+        self.controller.set_external_force_config(cfg.external_force)
 
     def _check_command_clamp(self, command: np.ndarray) -> None:
         clamped, was_clamped = self.controller.clamp_command(command)

@@ -61,3 +61,18 @@ def test_the_ablation_file_turns_the_estimate_on_and_nothing_else():
     assert nested == {"external_force": {"enabled": True}}
     assert config_from_dict(CcmpcConfig, nested).external_force.enabled
     assert not CcmpcConfig().external_force.enabled  # the paper's MPC by default
+
+
+def test_the_estimate_can_be_switched_while_the_controller_runs():
+    from ccmpc_node.config import CcmpcConfig
+    from ccmpc_node.controller import CcmpcController
+
+    ctl = CcmpcController.from_model(CcmpcConfig())
+    assert ctl.force_observer is None
+    ctl.set_external_force_config(ExternalForceConfig(enabled=True, time_constant_s=0.2))
+    assert ctl.force_observer is not None and ctl.force_observer.cfg.time_constant_s == 0.2
+    ctl.force_observer.estimate[:] = [10.0, 0.0, 0.0]
+    ctl.set_external_force_config(ExternalForceConfig(enabled=True, max_force_n=50.0))
+    assert ctl.force_observer.cfg.max_force_n == 50.0 and ctl.force_observer.estimate[0] == 10.0  # kept
+    ctl.set_external_force_config(ExternalForceConfig(enabled=False))
+    assert ctl.force_observer is None and not ctl.cfg.external_force.enabled
