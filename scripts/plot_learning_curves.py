@@ -30,7 +30,9 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "src" / "policy_node"))
 from policy_node.convergence import PLATEAU_TOLERANCE, PLATEAU_WINDOW, reward_plateau  # noqa: E402
 
-METHODS = (("ours", "Ours"), ("baseline", "Baseline"), ("baseline_dr", "Baseline-DR"))
+METHODS = (("ours", "Ours"), ("baseline", "Baseline"), ("baseline_dr", "Baseline-DR"),
+           # the ablation run of ours with the paper's LLC (docs/push_robustness.md), if present
+           ("ours_paper_llc", "Ours, paper's LLC"))
 
 
 def read_progress(path: Path, metric: str) -> tuple[list[float], list[float], list[float]]:
