@@ -366,7 +366,10 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, install
     completed_run = False
     try:
         if remaining > 0:
-            runner.learn(remaining, init_at_random_ep_len=cfg.ppo.init_at_random_ep_len and start == 0)
+            # On a resume too: a fresh env starts every episode at once, so without random
+            # lengths they all time out together ~1000 steps later and, until then, only falls
+            # end episodes; the mean reward of those first ~40 iterations read as a dip.
+            runner.learn(remaining, init_at_random_ep_len=cfg.ppo.init_at_random_ep_len)
         completed_run = True
     except KeyboardInterrupt:
         done = state["completed"]
