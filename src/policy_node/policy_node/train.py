@@ -305,6 +305,7 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, install
     env_steps = int(rows[-1]["env_steps"]) if rows else 0
     wall = float(rows[-1]["wall_time_s"]) if rows else 0.0
     steps_per_iter = cfg.ppo.num_steps_per_env * cfg.num_envs
+    settle_iterations = math.ceil(env_cfg.max_episode_length / cfg.ppo.num_steps_per_env)
     state = {"completed": ckpt[1] if ckpt else None, "env_steps": env_steps, "wall": wall,
              "t_last": time.monotonic()}
 
@@ -335,12 +336,16 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, install
         falls = [float(e["Episode/fall_rate"]) for e in extras if "Episode/fall_rate" in e]
         iter_time = kw["collect_time"] + kw["learn_time"]
         loss = kw["loss_dict"]
+        # After a resume the episode buffers start empty, and for one episode length they
+        # hold only the episodes that ended early (falls, the randomly shortened first ones):
+        # their mean reads as a dip that training never had, so it is not reported.
+        settled = start == 0 or kw["it"] - start >= settle_iterations
         row = {
             "iteration": kw["it"],
             "env_steps": state["env_steps"],
             "wall_time_s": round(state["wall"], 3),
-            "mean_reward": statistics.mean(logger.rewbuffer) if logger.rewbuffer else math.nan,
-            "mean_episode_length": statistics.mean(logger.lenbuffer) if logger.lenbuffer else math.nan,
+            "mean_reward": statistics.mean(logger.rewbuffer) if logger.rewbuffer and settled else math.nan,
+            "mean_episode_length": statistics.mean(logger.lenbuffer) if logger.lenbuffer and settled else math.nan,
             "mean_step_reward": statistics.mean(step_rew) if step_rew else math.nan,
             "fall_rate": statistics.mean(falls) if falls else math.nan,
             "steps_per_s": round(steps_per_iter / iter_time, 1) if iter_time > 0 else math.nan,
@@ -366,9 +371,7 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, install
     completed_run = False
     try:
         if remaining > 0:
-            # On a resume too: a fresh env starts every episode at once, so without random
-            # lengths they all time out together ~1000 steps later and, until then, only falls
-            # end episodes; the mean reward of those first ~40 iterations read as a dip.
+            # On a resume too (legged_gym's reason: time-outs spread over the iterations).
             runner.learn(remaining, init_at_random_ep_len=cfg.ppo.init_at_random_ep_len)
         completed_run = True
     except KeyboardInterrupt:

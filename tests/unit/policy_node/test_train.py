@@ -193,3 +193,19 @@ def test_a_resume_with_other_settings_than_the_run_is_refused(tmp_path):
     with pytest.raises(ValueError, match="env.velocity_feedforward: run False, now True"):
         train(other, resume=True, progress=False, install=False)
     assert train(_cfg(tmp_path, 2), resume=True, progress=False, install=False).iterations == 2
+
+
+def test_after_a_resume_the_episode_means_wait_for_one_episode_length(tmp_path):
+    """The first ceil(episode length / steps per env) iterations after a resume report no
+    mean reward (the buffers hold only early-ended episodes then); a fresh run reports at once."""
+    cfg = _cfg(tmp_path, 1)
+    cfg.env.episode_length_s = 0.2  # 10 steps: 3 iterations of 4 steps to settle
+    train(cfg, progress=False, install=False)
+    more = _cfg(tmp_path, 5)
+    more.env.episode_length_s = 0.2
+    train(more, resume=True, progress=False, install=False)
+    with open(tmp_path / "run" / "progress.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert [int(r["iteration"]) for r in rows] == [0, 1, 2, 3, 4]
+    reported = [r["mean_reward"] not in ("", "nan") and math.isfinite(float(r["mean_reward"])) for r in rows]
+    assert reported[1:] == [False, False, False, True]  # resumed at 1: ceil(10 / 4) = 3 iterations wait
