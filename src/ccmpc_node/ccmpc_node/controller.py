@@ -298,7 +298,7 @@ class CcmpcController:
         self._last_U: np.ndarray | None = None
         self._last_t = -math.inf
         self._nan_states = np.full((self.N, NX), np.nan)
-        self.force_observer = (ExternalForceObserver(config.external_force, robot.mass, self.g)
+        self.force_observer = (ExternalForceObserver(config.external_force, robot.mass)
                                if config.external_force.enabled else None)
         #: Sum of the ground reaction forces of the last output, world, N (the observer's input).
         self._applied_grf_sum: np.ndarray | None = None
@@ -374,7 +374,7 @@ class CcmpcController:
         if not external_force.enabled:
             self.force_observer = None
         elif self.force_observer is None:
-            self.force_observer = ExternalForceObserver(external_force, self.robot.mass, self.g)
+            self.force_observer = ExternalForceObserver(external_force, self.robot.mass)
         else:
             self.force_observer.cfg = external_force
         self.cfg.external_force = external_force

@@ -5,7 +5,7 @@ the state error it causes: under a constant force its plan leaves a steady veloc
 error (the force cost and the velocity weight balance).  ``ExternalForceObserver``
 estimates the force from the momentum balance of the base, ::
 
-    F_ext = m dv/dt - sum_i f_i - m g          (world frame; x and y only)
+    F_ext = m dv/dt - sum_i f_i                (world frame; x and y only, where g has no part)
 
 with ``dv/dt`` the finite difference of the CoM velocity between ticks and
 ``sum_i f_i`` the forces the MPC commanded at the previous tick (what it assumes it
@@ -29,10 +29,9 @@ from .config import ExternalForceConfig
 class ExternalForceObserver:
     """Low-pass momentum-balance estimate of the horizontal force on the base (module docstring)."""
 
-    def __init__(self, config: ExternalForceConfig, mass: float, gravity: float) -> None:
+    def __init__(self, config: ExternalForceConfig, mass: float) -> None:
         self.cfg = config
         self.mass = float(mass)
-        self.gravity = float(gravity)
         self.estimate = np.zeros(3)
         self._prev_t: float | None = None
         self._prev_v = np.zeros(3)

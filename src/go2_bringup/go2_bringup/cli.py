@@ -32,6 +32,7 @@ from go2_bringup.launcher import LaunchError, NodeSpec, ProcessGroup
 from go2_bringup.monitor import RunMonitor
 from go2_bringup.summary import describe, fall_time, summarize
 from go2_tools.dds_teardown import TEARDOWN_TIMEOUT_S, finish_within
+from go2_tools.foxglove_bridge import DEFAULT_PORT as FOXGLOVE_DEFAULT_PORT
 
 #: Node name (as in ``ros2 node list``) of each process, for the start-up wait.
 NODE_NAMES = {"bridge": "sim_bridge", "estimator": "state_estimator", "ccmpc": "ccmpc",
@@ -200,8 +201,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="run this exported policy instead of the committed one of --controller "
                         "(e.g. a checkpoint exported with scripts/export_policy.py); its method "
                         "must be the controller's")
-    p.add_argument("--foxglove", metavar="PORT", nargs="?", type=_port, const=8765, default=None,
-                   help="serve the live view on a Foxglove WebSocket server (default port 8765): "
+    p.add_argument("--foxglove", metavar="PORT", nargs="?", type=_port, const=FOXGLOVE_DEFAULT_PORT,
+                   default=None,
+                   help=f"serve the live view on a Foxglove WebSocket server (default port {FOXGLOVE_DEFAULT_PORT}): "
                         "model, /tf, /joint_states, MPC markers, odometry, command, status")
     p.add_argument("--start-timeout", type=_number("positive"), default=60.0,
                    help="wall seconds to wait for each node to come up")
@@ -370,14 +372,14 @@ def policy_metadata(path: Path) -> dict:
     try:
         with zipfile.ZipFile(path) as archive:
             names = [n for n in archive.namelist() if n.endswith("/extra/policy_meta.json")]
-            if not names:
-                raise PolicyFileError(f"'{path}' has no policy_meta.json: not exported by "
-                                      "train_policy.py / export_policy.py")
-            return json.loads(archive.read(names[0]))
+            text = archive.read(names[0]) if names else None
+        meta = None if text is None else json.loads(text)
     except (zipfile.BadZipFile, OSError, ValueError) as exc:
-        if isinstance(exc, PolicyFileError):
-            raise
         raise PolicyFileError(f"'{path}' is not an exported policy ({exc})") from None
+    if meta is None:
+        raise PolicyFileError(f"'{path}' has no policy_meta.json: not exported by "
+                              "train_policy.py / export_policy.py")
+    return meta
 
 
 def policy_file_problem(path: Path, controller: str) -> str | None:

@@ -101,16 +101,13 @@ def accept_live_changes(node: Node, config, live: tuple[str, ...], apply) -> Non
     node.add_on_set_parameters_callback(on_set)
 
 
-def run_spinning_node(node_factory, args=None, setup_errors: tuple = ()) -> None:
-    """``main()`` of an observer node that ``rclpy.spin``s (robot_state_publisher, the
-    Foxglove bridge): as ``run_tick_node``, SIGINT and SIGTERM raise KeyboardInterrupt
-    instead of shutting rclpy down under the node, so a stop during the set-up is a stop
-    and not a traceback.  An exception of ``setup_errors`` raised by ``node_factory`` is
-    printed and exits 2; ``close()`` of the node, if it has one, runs before it is destroyed."""
+def _init_with_interrupt_signals(args) -> None:
+    """``rclpy.init`` without rclpy's signal handler: SIGINT and SIGTERM raise
+    KeyboardInterrupt in the main thread instead, so the node is stopped (and can report)
+    while its context is still valid."""
     import signal  # noqa: PLC0415
 
     import rclpy  # noqa: PLC0415
-    from rclpy.executors import ExternalShutdownException  # noqa: PLC0415
     from rclpy.signals import SignalHandlerOptions  # noqa: PLC0415
 
     def _interrupt(signum, frame):
@@ -119,6 +116,26 @@ def run_spinning_node(node_factory, args=None, setup_errors: tuple = ()) -> None
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     signal.signal(signal.SIGINT, _interrupt)
     signal.signal(signal.SIGTERM, _interrupt)
+
+
+def _ignore_stop_signals() -> None:
+    """No second KeyboardInterrupt while the node shuts down."""
+    import signal  # noqa: PLC0415
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+
+
+def run_spinning_node(node_factory, args=None, setup_errors: tuple = ()) -> None:
+    """``main()`` of an observer node that ``rclpy.spin``s (robot_state_publisher, the
+    Foxglove bridge): as ``run_tick_node``, SIGINT and SIGTERM raise KeyboardInterrupt
+    instead of shutting rclpy down under the node, so a stop during the set-up is a stop
+    and not a traceback.  An exception of ``setup_errors`` raised by ``node_factory`` is
+    printed and exits 2; ``close()`` of the node, if it has one, runs before it is destroyed."""
+    import rclpy  # noqa: PLC0415
+    from rclpy.executors import ExternalShutdownException  # noqa: PLC0415
+
+    _init_with_interrupt_signals(args)
     node = None
     try:
         node = node_factory()
@@ -129,8 +146,7 @@ def run_spinning_node(node_factory, args=None, setup_errors: tuple = ()) -> None
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        _ignore_stop_signals()
         if node is not None:
             close = getattr(node, "close", None)
             if close is not None:
@@ -152,18 +168,11 @@ def run_tick_node(node_factory, args=None) -> None:
     built (``go2_common.realtime``).
     """
     from go2_common import realtime  # noqa: PLC0415
-    import signal  # noqa: PLC0415
 
     import rclpy  # noqa: PLC0415
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor  # noqa: PLC0415
-    from rclpy.signals import SignalHandlerOptions  # noqa: PLC0415
 
-    def _interrupt(signum, frame):
-        raise KeyboardInterrupt
-
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGINT, _interrupt)
-    signal.signal(signal.SIGTERM, _interrupt)
+    _init_with_interrupt_signals(args)
     node, profiler = None, None
     try:
         node = node_factory()
@@ -190,8 +199,7 @@ def run_tick_node(node_factory, args=None) -> None:
                 profiler.dump_stats(str(out / f"{node.get_name()}.prof"))
             except OSError as exc:  # the profile is optional; the shutdown goes on
                 print(f"GO2_PROFILE_DIR: cannot write the profile: {exc}", flush=True)
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        _ignore_stop_signals()
         if node is not None:
             stats = getattr(node, "stats", None)
             if stats is not None:

@@ -12,9 +12,9 @@ forces that cancels the force and its moment about the CoM,
 
     min sum_i |df_i|^2  s.t.  sum_i df_i = -F,  sum_i r_i x df_i = 0   (i: stance feet)
 
-(where a diagonal stance pair cannot cancel the moment about its own axis, the force
-is cancelled and the moment least-squares)
-(``r_i``: foot relative to the base origin, world axes), turned into joint torques
+(``r_i``: foot relative to the base origin, world axes; where a diagonal stance pair
+cannot cancel the moment about its own axis, the force is cancelled and the moment
+least-squares), turned into joint torques
 ``dtau_i = -J_i^T R^T df_i`` like ``tau_ff``.  With it, training sees the decoupled
 split the paper describes (forces from the MPC, gait from the policy) under a
 sustained force.  It is a training surrogate of the online MPC, which has no

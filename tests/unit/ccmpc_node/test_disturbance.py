@@ -14,7 +14,7 @@ from ccmpc_node.errors import CcmpcConfigError
 
 def test_a_constant_residual_is_reached_with_the_filter_time_constant():
     # m a - sum f = 15 kg * 2 m/s^2 - 10 N = 20 N along x; along y, 15 * -1 - (-5) = -10 N.
-    obs = ExternalForceObserver(ExternalForceConfig(time_constant_s=0.5), mass=15.0, gravity=9.81)
+    obs = ExternalForceObserver(ExternalForceConfig(time_constant_s=0.5), mass=15.0)
     dt = 0.002
     v = np.zeros(3)
     applied = np.array([10.0, -5.0, 147.0])
@@ -30,7 +30,7 @@ def test_a_constant_residual_is_reached_with_the_filter_time_constant():
 
 
 def test_clip_gaps_and_reset():
-    obs = ExternalForceObserver(ExternalForceConfig(max_force_n=30.0, time_constant_s=0.01), 15.0, 9.81)
+    obs = ExternalForceObserver(ExternalForceConfig(max_force_n=30.0, time_constant_s=0.01), 15.0)
     obs.update(0.0, np.zeros(3), None)
     for k in range(1, 200):
         est = obs.update(k * 0.002, np.array([k * 0.002 * 10.0, 0.0, 0.0]), np.zeros(3))  # 150 N

@@ -135,5 +135,6 @@ def _bringup_script() -> Path:
 
 
 def _policy_exists(controller: str) -> bool:
-    variant = controller_spec(controller).variant
-    return (_repo_root() / "src" / "policy_node" / "policies" / variant / "policy.pt").exists()
+    from go2_bringup.cli import trained_policy  # noqa: PLC0415 (rclpy: only when run)
+
+    return trained_policy(controller_spec(controller).variant) is not None
