@@ -33,7 +33,7 @@ class NodeProcess:
     """A node executable run as a child process with ``-p name:=value`` parameters."""
 
     def __init__(self, package: str, name: str, params: dict | None = None,
-                 log_path: Path | None = None) -> None:
+                 log_path: Path | None = None, env: dict | None = None) -> None:
         args = [executable(package, name), "--ros-args"]
         for key, value in (params or {}).items():
             if isinstance(value, bool):
@@ -42,7 +42,8 @@ class NodeProcess:
         self.log_path = log_path
         self._log = open(log_path, "w") if log_path else subprocess.DEVNULL
         self.proc = subprocess.Popen(args, stdout=self._log, stderr=subprocess.STDOUT,
-                                     start_new_session=True)
+                                     start_new_session=True,
+                                     env=None if env is None else {**os.environ, **env})
 
     def stop(self, timeout: float = 10.0) -> int:
         if self.proc.poll() is None:

@@ -8,6 +8,7 @@
   <license>BSD-3-Clause</license>
 
   <exec_depend>go2_msgs</exec_depend>
+  <exec_depend>unitree_go</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>

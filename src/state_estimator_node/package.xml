@@ -18,6 +18,8 @@
   <exec_depend>tf2_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
+  <exec_depend>unitree_go</exec_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -45,6 +45,12 @@ STATUS_LOG_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
 #: transient-local subscription would refuse volatile publishers).
 COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
                          history=HistoryPolicy.KEEP_LAST, durability=DurabilityPolicy.VOLATILE)
+#: The robot's side of the unitree_sdk2 interface (go2_common.unitree_interface): a reader
+#: of rt/lowstate and rt/lowcmd that is best effort matches a writer of either kind (the
+#: robot's and Unitree's simulator's writers are reliable, its rt/lowcmd reader best
+#: effort); only the newest samples matter in realtime.
+ROBOT_READER_QOS = QoSProfile(depth=20, reliability=ReliabilityPolicy.BEST_EFFORT,
+                              history=HistoryPolicy.KEEP_LAST, durability=DurabilityPolicy.VOLATILE)
 #: Evaluation streams (ground truth, odometry): as control, deeper so a recorder keeps up.
 STREAM_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
                         history=HistoryPolicy.KEEP_LAST)

@@ -21,6 +21,12 @@ class BridgeConfig:
     #: ``lockstep``: advance a tick only when the /lowcmd for it has arrived (deterministic);
     #: ``realtime``: pace physics to the wall clock and use the latest command.
     mode: Literal["lockstep", "realtime"] = "lockstep"
+    #: The motor interface it emulates: ``go2`` (go2_msgs LowState / LowCmd with header
+    #: stamp and tick, and /clock: the stack's simulation interface) or ``unitree`` (the
+    #: Go2's own unitree_go messages on rt/lowstate and rt/lowcmd, as the robot and
+    #: Unitree's simulator speak them: CRC-checked commands, realtime only, no /clock;
+    #: go2_common.unitree_interface).
+    interface: Literal["go2", "unitree"] = "go2"
     #: Physics step, s (0.002 or 0.001); the motor PD law is recomputed every step.
     physics_dt: float = 0.002
     #: Initial pose: ``lying`` (the robot stands up from the ground), ``standing`` or ``dropped``.
@@ -98,6 +104,9 @@ class BridgeConfig:
             raise ValueError("ground_truth_every must be >= 1")
         if self.clock_every < 1:
             raise ValueError("clock_every must be >= 1")
+        if self.interface == "unitree" and self.mode != "realtime":
+            raise ValueError("interface 'unitree' needs mode 'realtime' (its messages carry no "
+                             "tick to step in lockstep with)")
         try:
             parse_scenario(self.scenario)
         except ScenarioError as exc:

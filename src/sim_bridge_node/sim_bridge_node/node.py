@@ -8,6 +8,11 @@ Topics:
 Services:    /sim/apply_push (go2_msgs/ApplyPush), /sim/set_payload (go2_msgs/SetPayload),
              /sim/set_friction (go2_msgs/SetFriction)
 
+With ``interface: unitree`` it speaks the Go2's own messages instead (unitree_go/LowState on
+/lowstate = DDS rt/lowstate, reliable; unitree_go/LowCmd on /lowcmd, read best effort and
+CRC-checked, ``crc_rejects``), realtime only and without /clock, as the robot and Unitree's
+simulator do: the stack's robot mode (``bringup.py --robot go2``) runs against it.
+
 Timing (docs/architecture.md, Timing): in ``lockstep`` mode the node owns time: it publishes the
 LowState of tick k and steps to k + 1 only when the LowCmd with ``tick == k`` has
 arrived (or after ``lockstep_timeout_s`` of wall time, reported as a timeout);
@@ -31,9 +36,10 @@ from rosgraph_msgs.msg import Clock
 
 from go2_common import constants as C
 from go2_common import conversions as cv
+from go2_common import unitree_interface
 from go2_common.diagnostics import CounterWatch, diagnostic_array
 from go2_common.fast_cdr import decode_lowcmd, encode_ground_truth, encode_lowstate
-from go2_common.ros_support import CONTROL_QOS, STREAM_QOS, declare_config, run_tick_node
+from go2_common.ros_support import CONTROL_QOS, ROBOT_READER_QOS, STREAM_QOS, declare_config, run_tick_node
 from go2_common.scenario import parse_scenario
 from go2_common.tick_node import TickNode
 from go2_common.timing import TimingPolicy
@@ -78,16 +84,27 @@ class SimBridgeNode(TickNode):
         self.sim.reset(self.cfg.seed, initial=self.cfg.initial_pose)
         self._events = scenario_events(self.sim, self.scenario)
 
-        self._pub_state = self.create_publisher(LowState, "/lowstate", CONTROL_QOS)
-        self._pub_clock = self.create_publisher(Clock, "/clock", CONTROL_QOS)
+        self._unitree = self.cfg.interface == "unitree"
+        if self._unitree:
+            from unitree_go.msg import LowCmd as RobotLowCmd, LowState as RobotLowState  # noqa: PLC0415
+            self._pub_state = self.create_publisher(RobotLowState, "/lowstate", CONTROL_QOS)
+            self._pub_clock = None  # a robot has no /clock: the stack runs on wall time
+        else:
+            self._pub_state = self.create_publisher(LowState, "/lowstate", CONTROL_QOS)
+            self._pub_clock = self.create_publisher(Clock, "/clock", CONTROL_QOS)
         self._pub_truth = self.create_publisher(Odometry, "/sim/ground_truth", STREAM_QOS)
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         # /lowcmd is read raw and decoded with the numpy CDR codec (go2_common.fast_cdr).
         # Realtime: passive, drained at each step's deadline (the bridge sleeps until then
         # instead of being woken by every command: one wake-up per tick instead of two).
         self._sleep_to_deadline = self.rules.paced_by_wall_clock and self.lean_wait
-        self.create_decoded_subscription(LowCmd, "/lowcmd", decode_lowcmd, self._on_lowcmd, CONTROL_QOS,
-                                         wakes=not self._sleep_to_deadline)
+        if self._unitree:
+            self.create_decoded_subscription(RobotLowCmd, "/lowcmd", self._decode_robot_lowcmd,
+                                             self._on_lowcmd, ROBOT_READER_QOS,
+                                             wakes=not self._sleep_to_deadline)
+        else:
+            self.create_decoded_subscription(LowCmd, "/lowcmd", decode_lowcmd, self._on_lowcmd, CONTROL_QOS,
+                                             wakes=not self._sleep_to_deadline)
         self.create_subscription(WrenchStamped, "/sim/push", self._on_push_topic, 10)
         self.create_service(ApplyPush, "/sim/apply_push", self._on_apply_push)
         self.create_service(SetPayload, "/sim/set_payload", self._on_set_payload)
@@ -96,13 +113,14 @@ class SimBridgeNode(TickNode):
         self._commands: dict[int, object] = {}  # tick -> MotorCommand
         self._latest_command_tick = -1
         self.stats = {"lockstep_timeouts": 0, "late_commands": 0, "overruns": 0, "resyncs": 0,
-                      "lost_ticks": 0, "stale_commands_dropped": 0, "duplicate_commands": 0}
+                      "lost_ticks": 0, "stale_commands_dropped": 0, "duplicate_commands": 0,
+                      "crc_rejects": 0}
         #: Ticks whose command was applied, newest last (to tell a repeated answer from a
         #: late one: the LLC answers tick 0 again when a republished tick 0 reaches it).
         self._applied_ticks: collections.deque[int] = collections.deque(maxlen=64)
         self._timeouts_in_a_row = 0
         self._faults = CounterWatch(("rejected_commands", "command_timeouts", "lockstep_timeouts",
-                                     "undecodable_commands", "divergences"))
+                                     "undecodable_commands", "divergences", "crc_rejects"))
         self._late = CounterWatch(("late_commands",), "tick", 0.01)
         self._video = None
         if self.cfg.render_path:
@@ -114,6 +132,18 @@ class SimBridgeNode(TickNode):
             f"start pose {self.cfg.initial_pose}, total mass {self.sim.total_mass:.3f} kg")
 
     # ------------------------------------------------------------------ inputs
+
+    def _decode_robot_lowcmd(self, raw: bytes):
+        """A unitree_go LowCmd (CRC checked).  It carries no tick: it answers the newest
+        LowState, i.e. the tick the simulation is at when it arrives."""
+        try:
+            cmd = unitree_interface.decode_lowcmd(raw)
+        except unitree_interface.UnitreeCrcError:
+            self.stats["crc_rejects"] += 1
+            raise
+        cmd.tick = self.sim.tick
+        cmd.stamp = self.sim.tick * C.CONTROL_DT
+        return cmd
 
     def _on_lowcmd(self, cmd) -> None:
         if cmd.tick < self.sim.tick:
@@ -181,8 +211,11 @@ class SimBridgeNode(TickNode):
         state = self.sim.read_state()
         # /lowstate first: the controllers wait for it; /clock and ground truth feed no
         # control loop (the nodes use the stamps in the messages, not their ROS clock).
-        self._pub_state.publish(encode_lowstate(state))
-        if state.tick % self.cfg.clock_every == 0:
+        if self._unitree:
+            self._pub_state.publish(unitree_interface.encode_lowstate(state, round(state.stamp * 1e3)))
+        else:
+            self._pub_state.publish(encode_lowstate(state))
+        if self._pub_clock is not None and state.tick % self.cfg.clock_every == 0:
             self._pub_clock.publish(Clock(clock=cv.seconds_to_time(state.stamp)))
         if state.tick % self.cfg.ground_truth_every == 0:
             pos, quat, lin, ang = self.sim.ground_truth()

@@ -273,6 +273,26 @@ def load_state_estimator_config(path: str | Path, node_name: str | None = None) 
 
 
 @dataclasses.dataclass
+class RobotInterfaceConfig:
+    """Which low-level interface /lowstate and /lowcmd speak (see node.py)."""
+
+    #: ``"go2"``: go2_msgs/LowState and LowCmd (header stamp and tick: the simulation's
+    #: interface, lockstep or realtime).  ``"unitree"``: the Go2's own unitree_go messages
+    #: (rt/lowstate, rt/lowcmd; go2_common.unitree_interface): realtime only, stamps from
+    #: this machine's clock, ticks from the arrival times, CRC on every LowCmd.
+    interface: Literal["go2", "unitree"] = "go2"
+    #: unitree: with no LowState for this long (wall clock), s, the node sends damping
+    #: commands on its own, every this long, until LowStates come again.
+    lowstate_watchdog_s: float = 0.02
+    #: unitree: check the CRC of each LowState whose crc field is filled in (a mismatch is
+    #: rejected and counted in ``lowstate_crc_rejects``).
+    check_lowstate_crc: bool = True
+
+    def __post_init__(self) -> None:
+        _positive("lowstate_watchdog_s", self.lowstate_watchdog_s)
+
+
+@dataclasses.dataclass
 class TimingConfig:
     """How the node lines up its inputs in time (see state_estimator_node/node.py)."""
 

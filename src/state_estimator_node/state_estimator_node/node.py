@@ -40,18 +40,23 @@ from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 from tf2_msgs.msg import TFMessage
 from std_msgs.msg import String
+from std_srvs.srv import Trigger
 
+from go2_common import unitree_interface
+from go2_common.constants import CONTROL_DT
 from go2_common.fast_cdr import (decode_lowstate, decode_mpc_output, decode_policy_action,
-                                 encode_estimate_odometry, encode_estimated_state, encode_lowcmd)
+                                 encode_estimate_odometry, encode_estimated_state, encode_lowcmd,
+                                 encode_lowstate)
 from go2_common.conversions import estimate_to_tf, lowstate_to_joint_states
 from go2_common.diagnostics import ERROR, CounterWatch, StampWindow
 from go2_common.names import POLICY_INPUT_LOWSTATE, POLICY_INPUT_MPC_OUTPUT
 from go2_common.timing import TimingPolicy, is_restart
-from go2_common.ros_support import CONTROL_QOS, LATCHED_QOS, STREAM_QOS, declare_config, run_tick_node
+from go2_common.ros_support import (CONTROL_QOS, LATCHED_QOS, ROBOT_READER_QOS, STREAM_QOS,
+                                    declare_config, run_tick_node)
 from go2_common.tick_node import TickNode
 from go2_common.types import MpcOutputData, PolicyActionData
 from go2_msgs.msg import EstimatedState, LowCmd, LowState, MpcOutput, PolicyAction
-from state_estimator_node.config import StateEstimatorConfig, TimingConfig
+from state_estimator_node.config import RobotInterfaceConfig, StateEstimatorConfig, TimingConfig
 from state_estimator_node.core import ControlCore
 from state_estimator_node.safety import SafetyState
 
@@ -65,9 +70,28 @@ class StateEstimatorNode(TickNode):
         super().__init__("state_estimator", **node_kwargs)
         self.timing: TimingConfig = declare_config(self, TimingConfig())
         self.rules = TimingPolicy(self.timing.mode)
-        self.core = ControlCore(declare_config(self, StateEstimatorConfig()))
+        self.robot = declare_config(self, RobotInterfaceConfig())
+        self._unitree = self.robot.interface == "unitree"
+        config = declare_config(self, StateEstimatorConfig())
+        if self._unitree:
+            if not self.rules.paced_by_wall_clock:
+                raise ValueError("interface 'unitree' runs in realtime mode only (the robot's "
+                                 "LowStates carry no tick to step in lockstep with)")
+            # Foot forces there are sensor counts (0 in Unitree's simulator): contact comes
+            # from the gait schedule.
+            config.contact.use_foot_force = False
+        self.core = ControlCore(config)
         self._uses_policy = self.core.safety.needs_policy
-        self._pub_cmd = self.create_publisher(LowCmd, "/lowcmd", CONTROL_QOS)
+        if self._unitree and self._uses_policy and not self.timing.relay_policy_inputs:
+            raise ValueError("interface 'unitree' needs relay_policy_inputs: the policy reads "
+                             "go2_msgs LowStates, which only the relay makes")
+        if self._unitree:
+            from unitree_go.msg import LowCmd as RobotLowCmd, LowState as RobotLowState  # noqa: PLC0415
+            self._encode_cmd = unitree_interface.encode_lowcmd
+            self._pub_cmd = self.create_publisher(RobotLowCmd, "/lowcmd", CONTROL_QOS)
+        else:
+            self._encode_cmd = encode_lowcmd
+            self._pub_cmd = self.create_publisher(LowCmd, "/lowcmd", CONTROL_QOS)
         self._pub_est = self.create_publisher(EstimatedState, "/state_estimate", CONTROL_QOS)
         self._pub_odom = self.create_publisher(Odometry, "/odom", STREAM_QOS)
         # For RViz / Foxglove, at the /odom rate: odom -> base_link, and the measured joints
@@ -80,8 +104,17 @@ class StateEstimatorNode(TickNode):
         if self._relay:
             self._pub_policy_state = self.create_publisher(LowState, POLICY_INPUT_LOWSTATE, CONTROL_QOS)
             self._pub_policy_mpc = self.create_publisher(MpcOutput, POLICY_INPUT_MPC_OUTPUT, CONTROL_QOS)
-        self.create_decoded_subscription(LowState, "/lowstate", self._decode_lowstate, self._on_lowstate_sample,
-                                         CONTROL_QOS)
+        # unitree: the time origin of the ticks made from arrival times, and the last arrival.
+        self._robot_t0: float | None = None
+        self._robot_tick = -1
+        self._last_arrival = time.monotonic()
+        self._watchdog_sent = 0.0
+        if self._unitree:
+            self.create_decoded_subscription(RobotLowState, "/lowstate", self._decode_robot_lowstate,
+                                             self._on_lowstate_sample, ROBOT_READER_QOS)
+        else:
+            self.create_decoded_subscription(LowState, "/lowstate", self._decode_lowstate,
+                                             self._on_lowstate_sample, CONTROL_QOS)
         # Lockstep waits for the MPC output and the action due at a tick, so they wake the
         # node.  Realtime uses whatever has arrived when a LowState comes: there they are
         # passive (tick_node), taken on the LowState's wake-up -- one wake-up per tick
@@ -104,6 +137,7 @@ class StateEstimatorNode(TickNode):
         self._estimated_tick: int | None = None  # tick whose estimate was computed before its command
         self.stats = {"ticks": 0, "input_timeouts": 0, "late_mpc": 0, "late_policy": 0,
                       "skipped_lowstates": 0, "repeated_inputs": 0,
+                      "lowstate_crc_rejects": 0, "watchdog_damping_commands": 0,
                       "undecodable": self.undecodable}
         self._commands = StampWindow()  # sim-time window of the /lowcmd sent
         self._late = CounterWatch(("late_mpc", "late_policy", "skipped_lowstates"), "ticks", 0.01)
@@ -112,9 +146,55 @@ class StateEstimatorNode(TickNode):
             **{k: v for k, v in self.stats.items() if k != "undecodable"},
             "undecodable": sum(self.undecodable.values()), "state": str(self.core.state),
             **self._commands.items()}, self._diagnostic_level)
+        for name in ("stand_up", "start_locomotion", "damp", "reset", "e_stop", "rearm"):
+            self.create_service(Trigger, f"~/{name}", self._service(getattr(self, f"_request_{name}")))
         self._publish_status(f"{self.core.state}: node started ({self.core.safety.variant}, "
                              f"{self.timing.mode})")
         self.get_logger().info(f"controller {self.core.safety.variant}, {self.timing.mode} mode")
+
+    # ------------------------------------------------------------------ operator services
+
+    def _service(self, request):
+        """A std_srvs/Trigger callback around ``request() -> (success, message)``."""
+        def callback(_request, response):
+            response.success, response.message = request()
+            self.get_logger().info(f"service: {response.message}")
+            return response
+        return callback
+
+    def _request_stand_up(self) -> tuple[bool, str]:
+        state = self.core.state
+        if state is SafetyState.DAMPING:
+            return False, "stand-up refused: the robot is damped; call reset first"
+        refused = self.core.safety.request_stand_up()
+        return (False, f"stand-up refused: {refused}") if refused else (True, f"stand-up requested (from {state})")
+
+    def _request_start_locomotion(self) -> tuple[bool, str]:
+        state = self.core.state
+        if state is not SafetyState.HOLD:
+            return False, f"locomotion starts from HOLD (standing); the robot is in {state}"
+        self.core.safety.request_locomotion()
+        return True, "locomotion requested (starts once the MPC and policy inputs are fresh)"
+
+    def _request_damp(self) -> tuple[bool, str]:
+        self.core.safety.request_damping("damp requested (service)")
+        return True, f"damping requested (from {self.core.state})"
+
+    def _request_reset(self) -> tuple[bool, str]:
+        state = self.core.state
+        if state is not SafetyState.DAMPING:
+            return False, f"reset applies to DAMPING; the robot is in {state}"
+        refused = self.core.safety.request_reset()
+        return (False, f"reset refused: {refused}") if refused else (True, "reset requested: DAMPING -> PASSIVE")
+
+    def _request_e_stop(self) -> tuple[bool, str]:
+        self.core.safety.request_e_stop("e-stop (service)")
+        return True, f"e-stop: damping, latched until rearm (from {self.core.state})"
+
+    def _request_rearm(self) -> tuple[bool, str]:
+        if not self.core.safety.rearm():
+            return False, "no e-stop latched"
+        return True, "e-stop released; the robot stays damped until reset"
 
     # ------------------------------------------------------------------ inputs
 
@@ -122,12 +202,29 @@ class StateEstimatorNode(TickNode):
     def _decode_lowstate(raw: bytes):
         return decode_lowstate(raw), raw
 
+    def _decode_robot_lowstate(self, raw: bytes):
+        """A unitree_go LowState, stamped with this machine's clock; its tick counts 2 ms
+        control ticks since the first one arrived (a lost sample skips a tick, as it would
+        in the simulation).  The relay gets it as a go2_msgs LowState."""
+        now = time.time()
+        if self._robot_t0 is None:
+            self._robot_t0 = now
+        tick = max(self._robot_tick + 1, round((now - self._robot_t0) / CONTROL_DT))
+        try:
+            state = unitree_interface.decode_lowstate(raw, tick, now, self.robot.check_lowstate_crc)
+        except unitree_interface.UnitreeCrcError:
+            self.stats["lowstate_crc_rejects"] += 1
+            raise
+        self._robot_tick = tick
+        self._last_arrival = time.monotonic()
+        return state, encode_lowstate(state) if self._relay else None
+
     @staticmethod
     def _decode_mpc_output(raw: bytes):
         return decode_mpc_output(raw), raw
 
     def _on_lowstate_sample(self, sample) -> None:
-        state, raw = sample
+        state, raw = sample  # raw: the go2_msgs LowState bytes (the unitree interface's re-encoded)
         if self._relay and state.tick % self.timing.policy_period_ticks == 0:
             # As it arrives (republished ticks too): the policy works in parallel with this tick.
             self._pub_policy_state.publish(raw)
@@ -275,7 +372,7 @@ class StateEstimatorNode(TickNode):
             out = self.core.control_tick(state)
             out_cmd, estimate = out.command, out.estimate
         self._early_estimate, self._estimated_tick = None, None
-        self._answered = encode_lowcmd(out_cmd)
+        self._answered = self._encode_cmd(out_cmd)
         self._pub_cmd.publish(self._answered)  # first: the bridge waits for it
         if estimate is not None:
             self._pub_est.publish(encode_estimated_state(estimate))
@@ -291,7 +388,7 @@ class StateEstimatorNode(TickNode):
         if estimate is not None:
             self._pub_est.publish(encode_estimated_state(estimate))
         out = self.core.command_tick(state, accepted, estimate)
-        self._answered = encode_lowcmd(out.command)
+        self._answered = self._encode_cmd(out.command)
         self._pub_cmd.publish(self._answered)
         self._finish_tick(state, estimate)
 
@@ -304,6 +401,10 @@ class StateEstimatorNode(TickNode):
             self._pub_odom.publish(encode_estimate_odometry(estimate))
             self._pub_tf.publish(TFMessage(transforms=[estimate_to_tf(estimate)]))
             self._pub_joints.publish(lowstate_to_joint_states(state))
+        self._finish_transitions()
+
+    def _finish_transitions(self) -> None:
+        """Log and publish the state machine's new transitions and rejections."""
         for tr in self.core.safety.pop_transitions():
             text = f"{tr.to_state}: {tr.reason}"
             self.get_logger().info(f"t={tr.time:.3f} s {tr.from_state} -> {text}")
@@ -322,9 +423,29 @@ class StateEstimatorNode(TickNode):
     def _publish_status(self, text: str) -> None:
         self._pub_status.publish(String(data=text))
 
+    def _watchdog(self) -> None:
+        """unitree: no LowState for ``lowstate_watchdog_s``: send the state machine's command
+        for now (the stale LowState puts it in DAMPING), again every ``lowstate_watchdog_s``."""
+        now = time.monotonic()
+        silence = now - self._last_arrival
+        if self._robot_t0 is None or silence < self.robot.lowstate_watchdog_s:
+            return
+        if now - self._watchdog_sent < self.robot.lowstate_watchdog_s:
+            return
+        if self.stats["watchdog_damping_commands"] == 0 or silence < 2 * self.robot.lowstate_watchdog_s:
+            self.get_logger().warn(f"no LowState for {silence * 1e3:.0f} ms: damping")
+        self._watchdog_sent = now
+        self.stats["watchdog_damping_commands"] += 1
+        self._pub_cmd.publish(self._encode_cmd(self.core.step(time.time())))
+        self._finish_transitions()
+
     def run(self, executor) -> None:
+        # unitree: wake at least twice per watchdog period.
+        wait_s = min(0.05, 0.5 * self.robot.lowstate_watchdog_s) if self._unitree else 0.05
         while rclpy.ok():
-            self.spin_ticks(0.05, executor)
+            self.spin_ticks(wait_s, executor)
+            if self._unitree:
+                self._watchdog()
             if self.rules.newest_only:
                 self._try_process()
             self.spin_others(executor)

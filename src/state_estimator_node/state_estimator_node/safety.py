@@ -24,7 +24,11 @@ tick)``; ``transitions`` keeps the last ``transition_log_size``,
                               or policy action in LOCOMOTION (age in ticks > max), stale
                               LowState (> max_lowstate_age_s at tick(t)), invalid input
                               (if damp_on_invalid_input), request_damping()
-    DAMPING    -> PASSIVE     request_reset()
+    DAMPING    -> PASSIVE     request_reset(), unless the e-stop is latched
+
+``request_e_stop()`` damps like ``request_damping()`` and latches: until ``rearm()``,
+reset and stand-up requests are refused (they return the reason).  Re-arming leaves the
+robot in DAMPING; a reset then starts over from PASSIVE.
 
 ("active" = STAND_UP, HOLD, LOCOMOTION; request_damping() works from PASSIVE too.)
 
@@ -233,6 +237,8 @@ class SafetyStateMachine:
         self._requests: list[tuple[str, str]] = []
         self._fault: str | None = None
         self._now: float = 0.0
+        #: The e-stop's reason while it is latched (``request_e_stop`` .. ``rearm``), else None.
+        self.e_stop: str | None = None
 
     def reset_inputs(self) -> None:
         """Forget every input (e.g. after a simulation reset that restarts ticks at 0)."""
@@ -367,9 +373,13 @@ class SafetyStateMachine:
             self._fault = reason
 
     # ------------------------------------------------------------------ requests
-    def request_stand_up(self) -> None:
-        """PASSIVE (or HOLD/LOCOMOTION) -> STAND_UP at the next tick."""
+    def request_stand_up(self) -> str | None:
+        """PASSIVE (or HOLD/LOCOMOTION) -> STAND_UP at the next tick; the reason it is
+        refused (e-stop latched), else None."""
+        if self.e_stop is not None:
+            return f"e-stop latched ({self.e_stop}): rearm first"
         self._requests.append(("stand_up", "stand-up requested"))
+        return None
 
     def request_locomotion(self) -> None:
         """HOLD -> LOCOMOTION at the next tick at which the inputs are fresh."""
@@ -379,9 +389,23 @@ class SafetyStateMachine:
         """Any state -> DAMPING at the next tick."""
         self._requests.append(("damping", reason))
 
-    def request_reset(self) -> None:
-        """DAMPING -> PASSIVE at the next tick."""
+    def request_reset(self) -> str | None:
+        """DAMPING -> PASSIVE at the next tick; the reason it is refused (e-stop latched),
+        else None."""
+        if self.e_stop is not None:
+            return f"e-stop latched ({self.e_stop}): rearm first"
         self._requests.append(("reset", "reset requested"))
+        return None
+
+    def request_e_stop(self, reason: str = "e-stop") -> None:
+        """DAMPING at the next tick, latched until ``rearm()``."""
+        self.e_stop = reason
+        self._requests.append(("damping", reason))
+
+    def rearm(self) -> bool:
+        """Release a latched e-stop (the robot stays in DAMPING); False if none was latched."""
+        latched, self.e_stop = self.e_stop is not None, None
+        return latched
 
     # ------------------------------------------------------------------ events
     def pop_transitions(self) -> list[Transition]:

@@ -17,10 +17,10 @@ import os
 import sys
 from pathlib import Path
 
-from . import bag, interface, node, param, pkg, run, topic
+from . import bag, interface, node, param, pkg, run, service, topic
 from ._common import CliError, teardown_hung
 
-COMMANDS = (bag, interface, node, param, pkg, run, topic)
+COMMANDS = (bag, interface, node, param, pkg, run, service, topic)
 FORCE_BUILTIN = "GO2_ROS2CLI"
 _MARKER = b"go2_tools.ros2cli"
 
