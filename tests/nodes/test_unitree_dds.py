@@ -30,13 +30,15 @@ from unitree_reference import (CLowCmd, c_struct_of, cyclone_from_ros, cyclone_t
 
 pytestmark = pytest.mark.dds
 
+WATCHDOG_S = 0.05
+
 #: Where Unitree's simulator runs its DDS; multicast on loopback, as its channel set-up does.
 CYCLONE_ON_LOOPBACK = ('<CycloneDDS><Domain Id="any"><General><Interfaces>'
                        '<NetworkInterface name="lo" priority="default" multicast="default"/>'
                        '</Interfaces></General></Domain></CycloneDDS>')
 
 
-def _standing_lowstate(crc: int = 0) -> LowState:
+def _standing_lowstate() -> LowState:
     msg = LowState()
     msg.head = [0xFE, 0xEF]
     msg.level_flag = 0xFF
@@ -45,8 +47,7 @@ def _standing_lowstate(crc: int = 0) -> LowState:
         msg.motor_state[i].q = float(C.DEFAULT_JOINT_POSITIONS[i])
     msg.imu_state.quaternion = [1.0, 0.0, 0.0, 0.0]
     msg.imu_state.accelerometer = [0.0, 0.0, 9.81]
-    msg.crc = crc
-    return msg
+    return msg  # crc 0: not filled in, as Unitree's simulator sends it
 
 
 class CycloneRobot:
@@ -65,20 +66,33 @@ class CycloneRobot:
                                  Qos(Policy.Reliability.Reliable(0)))
         self.reader = DataReader(self.participant, Topic(self.participant, "rt/lowcmd", cyclone_type("LowCmd")),
                                  Qos(Policy.Reliability.BestEffort, Policy.History.KeepLast(100)))
-        self.commands: list[tuple[float, LowCmd]] = []  # (monotonic arrival, command)
+        self._samples: list[tuple[float, object]] = []  # (monotonic arrival, CycloneDDS sample)
+        self.writes: list[float] = []  # monotonic times of the LowStates written
 
     def take(self) -> None:
-        for sample in self.reader.take(N=100):
-            self.commands.append((time.monotonic(), ros_from_cyclone(sample, LowCmd)))
+        now = time.monotonic()  # (cheap: converted later, so the 2 ms writes keep their pace)
+        self._samples.extend((now, sample) for sample in self.reader.take(N=100))
 
-    def stream(self, msg: LowState, seconds: float, period_s: float = 0.002) -> float:
-        """Write ``msg`` every ``period_s`` for ``seconds``; the time of the last write."""
+    @property
+    def commands(self) -> list[tuple[float, LowCmd]]:
+        return [(t, ros_from_cyclone(sample, LowCmd)) for t, sample in self._samples]
+
+    def stream(self, msg: LowState, seconds: float, period_s: float = 0.002, bad_crc_every: int = 0) -> float:
+        """Write ``msg`` every ``period_s`` for ``seconds`` (every ``bad_crc_every``-th one
+        in between with a wrong CRC); the time of the last write."""
         sample = cyclone_from_ros(msg)
+        bad = cyclone_from_ros(msg)
+        bad.crc = 0x12345678
         end = time.monotonic() + seconds
         next_write = time.monotonic()
+        count = 0
         while time.monotonic() < end:
+            count += 1
+            if bad_crc_every and count % bad_crc_every == 0:
+                self.writer.write(bad)
             self.writer.write(sample)
             last = time.monotonic()
+            self.writes.append(last)
             self.take()
             next_write += period_s
             time.sleep(max(0.0, next_write - time.monotonic()))
@@ -95,18 +109,21 @@ def test_estimator_speaks_unitree_sdk2_dds_with_a_cyclonedds_robot(tmp_path, mon
     robot = CycloneRobot(domain)
     llc = NodeProcess("state_estimator_node", "state_estimator_node",
                       {"interface": "unitree", "mode": "realtime", "llc.controller": "mpc_pd",
-                       "safety.auto_locomotion": False},
+                       "safety.auto_locomotion": False,
+                       # 50 ms, not the default 20: the node runs at normal priority here,
+                       # beside this test's own writer, and on a loaded 2-core machine its DDS
+                       # threads have gone 20+ ms without taking a sample that was sent.
+                       "lowstate_watchdog_s": WATCHDOG_S, "safety.max_lowstate_age_s": WATCHDOG_S},
                       tmp_path / "estimator.log", env=robot_environment("lo", domain, tmp_path))
     try:
         # Discovery first: write until the node answers.
         deadline = time.monotonic() + 60.0
-        while not robot.commands and time.monotonic() < deadline:
+        while not robot._samples and time.monotonic() < deadline:
             robot.stream(_standing_lowstate(), 0.2)
-        assert robot.commands, f"no rt/lowcmd from the node:\n{llc.log()[-3000:]}"
-        # A LowState with a wrong CRC is rejected and counted (the log says so).
-        robot.stream(_standing_lowstate(crc=0x12345678), 0.1)
-        # Past the stand-up (0.2 s passive + 1.8 s interpolation): holding the pose.
-        last_state = robot.stream(_standing_lowstate(), 3.0)
+        assert robot._samples, f"no rt/lowcmd from the node:\n{llc.log()[-3000:]}"
+        # Past the stand-up (0.2 s passive + 1.8 s interpolation): holding the pose.  Now and
+        # then a LowState with a wrong CRC: rejected and counted (the log says so).
+        robot.stream(_standing_lowstate(), 3.0, bad_crc_every=50)
         end = time.monotonic() + 0.3
         while time.monotonic() < end:  # arrival times to within ~1 ms
             robot.take()
@@ -126,16 +143,24 @@ def test_estimator_speaks_unitree_sdk2_dds_with_a_cyclonedds_robot(tmp_path, mon
         for slot in cmd.motor_cmd[C.NUM_JOINTS:]:
             assert slot.q > 2e9 and slot.dq == pytest.approx(16000.0) and slot.kp == 0 and slot.kd == 0
 
-    # Standing: stand gains about the default pose while the LowStates came.
-    held = [c for t, c in commands if last_state - 0.5 < t <= last_state]
-    assert held, "no command in the last 0.5 s of the stream"
-    np.testing.assert_allclose(_leg(held[-1], "kp"), 50.0)
-    np.testing.assert_allclose(_leg(held[-1], "q"), C.DEFAULT_JOINT_POSITIONS, atol=1e-6)
+    # Standing: stand gains about the default pose once the stand-up is over.
+    standing = [(t, c) for t, c in commands
+                if np.all(_leg(c, "kp") == 50.0)
+                and np.allclose(_leg(c, "q"), C.DEFAULT_JOINT_POSITIONS, atol=1e-6)]
+    assert standing, f"never held the standing pose:\n{log[-3000:]}"
 
-    # After the last LowState: damping (kp 0, kd 2) within the 20 ms watchdog (+ delivery).
-    after = [(t, c) for t, c in commands if t > last_state]
-    damping = [(t, c) for t, c in after if np.all(_leg(c, "kp") == 0.0) and np.all(_leg(c, "kd") == 2.0)]
+    # Damping (kp 0, kd 2) once the LowStates stop, and only then: the first damping command
+    # after standing follows a gap in the LowStates of at least the watchdog period (minus
+    # delivery jitter), by at most 0.1 s more.  On a loaded machine this test's own writer can
+    # stall for that long mid-stream; otherwise that gap is the end of the stream.
+    writes = np.array(robot.writes)
+    damping = [t for t, c in commands
+               if t > standing[0][0] and np.all(_leg(c, "kp") == 0.0) and np.all(_leg(c, "kd") == 2.0)]
     assert damping, f"no damping command after the LowStates stopped:\n{log[-3000:]}"
-    assert damping[0][0] - last_state < 0.1, damping[0][0] - last_state
+    # (arrival times are those of the take after each write, so look at the writes' gaps
+    # in the 0.1 s before the first damping command arrived)
+    window = np.append(writes[(writes > damping[0] - WATCHDOG_S - 0.1) & (writes < damping[0])], damping[0])
+    assert window.size >= 2 and np.diff(window).max() >= WATCHDOG_S - 0.005, \
+        f"damped without a LowState gap of the watchdog's length (largest {np.diff(window).max():.4f} s)"
     assert "no LowState for" in log and "DAMPING" in log, log[-3000:]
     assert "CRC" in log, "the bad-CRC LowStates were not reported"

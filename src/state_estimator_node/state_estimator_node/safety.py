@@ -517,8 +517,8 @@ class SafetyStateMachine:
         wants = {kind: reason for kind, reason in requests}
         elapsed = t - self._state_since
         if state is SafetyState.PASSIVE:
-            if self.lowstate is None:
-                # Nothing to stand up from yet: keep a stand-up request for later.
+            if self.lowstate is None or t - self.lowstate.stamp > cfg.max_lowstate_age_s:
+                # Nothing (current) to stand up from: keep a stand-up request for later.
                 self._requests.extend(r for r in requests if r[0] == "stand_up")
                 return
             if "stand_up" in wants:
