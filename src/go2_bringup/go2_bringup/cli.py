@@ -161,7 +161,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--cmd-vel", nargs=3, type=_number("any"), default=(0.5, 0.0, 0.0),
                    metavar=("VX", "VY", "WZ"), help="velocity command, body frame (m/s, m/s, rad/s)")
     p.add_argument("--duration", type=_number("positive"), default=20.0, metavar="SECONDS", help="sim time")
-    p.add_argument("--mode", choices=MODES, default="lockstep")
+    p.add_argument("--mode", choices=MODES, default=None,
+                   help="lockstep (the default in simulation: deterministic, as fast as the stack "
+                        "answers) or realtime (paced by the wall clock; always on a robot)")
     p.add_argument("--realtime-factor", type=_number("positive"), default=1.0, metavar="F",
                    help="realtime mode: sim time runs at F x wall-clock speed (the bridge's "
                         "realtime_factor; every deadline is in 2 ms ticks, so it stretches "
@@ -207,7 +209,103 @@ def build_parser() -> argparse.ArgumentParser:
                         "model, /tf, /joint_states, MPC markers, odometry, command, status")
     p.add_argument("--start-timeout", type=_number("positive"), default=60.0,
                    help="wall seconds to wait for each node to come up")
+    robot = p.add_argument_group("robot mode (docs/robot.md)")
+    robot.add_argument("--robot", choices=("sim", "go2"), default="sim",
+                       help="sim: the MuJoCo bridge (default); go2: a Go2 (or Unitree's simulator) "
+                            "over its own DDS interface, unitree_sdk2's rt/lowstate and rt/lowcmd: no "
+                            "bridge, no /clock, realtime on this machine's clock, figures from the "
+                            "estimator")
+    robot.add_argument("--network-interface", metavar="IFACE", default=None,
+                       help="the interface the robot is on (e.g. enp3s0; lo for a simulator on this "
+                            "machine): DDS runs on it only. Needed with --robot go2")
+    robot.add_argument("--domain-id", type=_domain_id, default=None, metavar="N",
+                       help="DDS domain of the run (ROS_DOMAIN_ID). The Go2 uses 0 (the default with "
+                            "--robot go2), Unitree's simulator 1")
+    robot.add_argument("--autostart", action=argparse.BooleanOptionalAction, default=None,
+                       help="stand up and start walking by itself. Default: on in simulation, off with "
+                            "--robot go2, where the LLC starts damped and waits for the operator "
+                            "(ros2 service call /state_estimator/stand_up std_srvs/srv/Trigger, then "
+                            "start_locomotion; or scripts/teleop.py)")
+    robot.add_argument("--bridge-interface", choices=("go2", "unitree"), default="go2",
+                       help="simulation: the interface the bridge speaks. unitree: the Go2's own "
+                            "(as Unitree's simulator), and the stack runs as in robot mode against "
+                            "it (realtime, on lo unless --network-interface, figures from the "
+                            "estimator)")
     return p
+
+
+class OptionError(ValueError):
+    """A combination of bringup options that cannot run (exit 2, with the reason)."""
+
+
+def parse_args(argv: list[str]):
+    """``argv`` parsed, with the defaults that depend on other options filled in (mode,
+    autostart, robot interface and domain); raises OptionError."""
+    args = build_parser().parse_args(argv)
+    problem = resolve_robot_options(args)
+    if problem:
+        raise OptionError(problem)
+    return args
+
+
+def _domain_id(text: str) -> int:
+    """An argparse ``type`` for a DDS domain id: an integer in [0, 232]."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if not 0 <= value <= 232:
+        raise argparse.ArgumentTypeError(f"{text!r} must be in [0, 232]")
+    return value
+
+
+def robot_interface(args) -> bool:
+    """Whether the stack talks unitree_sdk2's interface (a Go2, or the bridge in unitree mode)."""
+    return args.robot == "go2" or args.bridge_interface == "unitree"
+
+
+#: Options that only mean something in simulation (with their default values).
+SIMULATION_ONLY = {"scenario": [], "render": None, "sensor_noise": False, "realtime_factor": 1.0, "seed": 0}
+
+
+def resolve_robot_options(args) -> str | None:
+    """Fill in the defaults that depend on ``--robot`` / ``--bridge-interface`` (mode,
+    autostart, interface, domain); return why the combination cannot run, or None."""
+    on_robot = args.robot == "go2"
+    if on_robot:
+        used = [f"--{name.replace('_', '-')}" for name, default in SIMULATION_ONLY.items()
+                if getattr(args, name) != default]
+        if used:
+            return f"{', '.join(used)}: simulation only (not with --robot go2)"
+        if args.bridge_interface != "go2":
+            return "--bridge-interface: simulation only (a robot speaks its own interface)"
+        if args.network_interface is None:
+            return "--robot go2 needs --network-interface (the interface the robot is on, e.g. enp3s0)"
+        if args.domain_id is None:
+            args.domain_id = 0
+    if robot_interface(args):
+        if args.realtime_factor != 1.0:
+            return ("--realtime-factor: the Go2's interface runs on this machine's clock (its "
+                    "stamps), at 1x")
+        if args.mode == "lockstep":
+            return ("lockstep needs the simulation's ticks; the Go2's interface runs in realtime "
+                    "(leave --mode out)")
+        args.mode = "realtime"
+        if args.network_interface is None:
+            args.network_interface = "lo"
+    elif args.network_interface is not None:
+        return "--network-interface: only with --robot go2 or --bridge-interface unitree"
+    args.mode = args.mode or "lockstep"
+    if args.autostart is None:
+        args.autostart = not on_robot
+    if args.network_interface is not None:
+        from go2_common.robot_network import NetworkInterfaceError, interface_ipv4  # noqa: PLC0415
+
+        try:
+            interface_ipv4(args.network_interface)
+        except NetworkInterfaceError as exc:
+            return str(exc)
+    return None
 
 
 #: --realtime-factor range: slower than 0.1x is no realtime test; faster than 4x, no machine.
@@ -232,7 +330,14 @@ def _node_specs(args, controller: str) -> list[NodeSpec]:
     # (~0.25 ms of CPU per 2 ms tick over the stack, docs/performance.md).
     common = {"mode": args.mode, "use_sim_time": False}
     spec = controller_spec(controller)
-    llc = {"llc.controller": spec.variant}
+    # In simulation the LLC sequences itself (stand-up, then locomotion).  Against the Go2's
+    # interface it waits for the operator's services: with --autostart bringup calls them,
+    # once every node is up (a stand-up during the others' start-up load was cut short by
+    # the LowState watchdog on the 2-core machine).
+    auto = bool(args.autostart) and not robot_interface(args)
+    llc = {"llc.controller": spec.variant, "safety.auto_stand_up": auto, "safety.auto_locomotion": auto}
+    if robot_interface(args):
+        llc["interface"] = "unitree"
     policy = None
     if spec.needs_policy:
         policy = Path(args.policy).resolve() if args.policy else trained_policy(spec.variant)
@@ -263,13 +368,14 @@ def _node_specs(args, controller: str) -> list[NodeSpec]:
     specs.append(NodeSpec("robot_state", "go2_tools", "robot_state_publisher"))
     if args.foxglove:
         specs.append(NodeSpec("foxglove", "go2_tools", "foxglove_bridge", params={"port": args.foxglove}))
-    bridge_params = {"mode": args.mode, "duration_s": float(args.duration), "scenario": scenario_spec,
-                     "seed": args.seed, "sensor_noise": bool(args.sensor_noise),
-                     "realtime_factor": float(args.realtime_factor)}
-    if args.render:
-        bridge_params["render_path"] = str(Path(args.render).resolve())
-    specs.append(NodeSpec("bridge", "sim_bridge_node", "sim_bridge_node",
-                          _config_file("sim_bridge_node"), bridge_params))
+    if args.robot == "sim":
+        bridge_params = {"mode": args.mode, "duration_s": float(args.duration), "scenario": scenario_spec,
+                         "seed": args.seed, "sensor_noise": bool(args.sensor_noise),
+                         "realtime_factor": float(args.realtime_factor), "interface": args.bridge_interface}
+        if args.render:
+            bridge_params["render_path"] = str(Path(args.render).resolve())
+        specs.append(NodeSpec("bridge", "sim_bridge_node", "sim_bridge_node",
+                              _config_file("sim_bridge_node"), bridge_params))
     placement = (cpu_plan(sorted(os.sched_getaffinity(0)))
                  if TimingPolicy(args.mode).paced_by_wall_clock and args.cpu_affinity == "auto"
                  and hasattr(os, "sched_getaffinity")
@@ -450,7 +556,11 @@ def main(argv: list[str]) -> int:
 
 
 def _bringup(argv: list[str], stop: "_StopRequest") -> int:
-    args = build_parser().parse_args(argv)
+    try:
+        args = parse_args(argv)
+    except OptionError as exc:
+        print(f"bringup: {exc}", file=sys.stderr)
+        return 2
     args.sched = args.sched or default_scheduling()
     try:
         scenario = parse_scenario(args.scenario or ["flat"])
@@ -482,6 +592,21 @@ def _bringup(argv: list[str], stop: "_StopRequest") -> int:
             print(f"bringup: --policy: {problem}", file=sys.stderr)
             return 2
     run_dir = _repo_root() / "runs" / datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
+    if robot_interface(args):
+        from go2_common.robot_network import robot_environment  # noqa: PLC0415
+
+        domain = args.domain_id if args.domain_id is not None else int(os.environ.get("ROS_DOMAIN_ID", "0"))
+        # This process (the monitor) joins the robot's domain too.
+        robot_env = robot_environment(args.network_interface, domain, run_dir)
+        os.environ.update(robot_env)
+        print("bringup: other ROS 2 tools join this graph with: export "
+              + " ".join(f"{k}={robot_env[k]}" for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE",
+                                                            "FASTRTPS_DEFAULT_PROFILES_FILE")))
+        print(f"bringup: unitree_sdk2 interface on {args.network_interface}, DDS domain {domain}"
+              + ("" if args.autostart else "; the LLC starts damped and waits for the operator "
+                 "(stand_up, then start_locomotion: docs/robot.md)"))
+    elif args.domain_id is not None:
+        os.environ["ROS_DOMAIN_ID"] = str(args.domain_id)
     env = dict(os.environ)
     if args.render:
         env.setdefault("MUJOCO_GL", "osmesa")
@@ -513,13 +638,20 @@ def _bringup(argv: list[str], stop: "_StopRequest") -> int:
     usage = CpuUsage()
     try:
         stop.check()
-        monitor = RunMonitor(tuple(args.cmd_vel), scenario)
+        monitor = RunMonitor(tuple(args.cmd_vel), scenario,
+                             pose_source="estimate" if robot_interface(args) else "ground_truth")
         executor.add_node(monitor)
         if args.record:
             bag = _start_recorder(args, group, env)
         _start_nodes(args, specs, env, monitor, executor, group, stop)
+        operator = None
+        if robot_interface(args):
+            _await_lowstate(monitor, executor, group, args, stop)
+            if args.autostart:
+                operator = AutoStart(monitor, executor)
         wall_start = time.monotonic()
-        code = _run(monitor, executor, group, stop, usage)
+        code = _run(monitor, executor, group, stop, usage,
+                    wall_duration_s=args.duration if args.robot == "go2" else None, operator=operator)
     except LaunchError as exc:
         print(f"bringup: {exc}", file=sys.stderr)
         code = 1
@@ -534,6 +666,8 @@ def _bringup(argv: list[str], stop: "_StopRequest") -> int:
         cpu = group.cpu_seconds()  # before stopping: the bridge may have exited already
         if monitor is not None and usage.samples:
             usage.add(time.monotonic(), monitor.last_sim_time, cpu)
+        if monitor is not None and _may_be_standing(monitor, group, args):
+            print(f"bringup: {_lie_down(monitor, executor, group)}")
         group.stop_all()
         if monitor is not None:  # the last few messages in flight
             for _ in range(20):
@@ -554,6 +688,10 @@ def _bringup(argv: list[str], stop: "_StopRequest") -> int:
                             wall_s=wall, bridge_stats=monitor.bridge_stats, bag=bag,
                             estimator_stats=monitor.estimator_stats)
         summary["scheduling"] = args.sched
+        summary["robot"] = args.robot
+        summary["interface"] = "unitree" if robot_interface(args) else "go2"
+        #: Where the pose, velocity, progress and fall figures come from.
+        summary["pose_source"] = "estimator" if monitor.pose_source == "estimate" else "ground_truth"
         summary["ccmpc_params"] = str(Path(args.ccmpc_params).resolve()) if args.ccmpc_params else None
         summary["policy"] = str(Path(args.policy).resolve()) if args.policy else None
         if TimingPolicy(args.mode).paced_by_wall_clock:
@@ -633,6 +771,119 @@ def _start_nodes(args, specs: list[NodeSpec], env: dict, monitor: RunMonitor, ex
         os.nice(MONITOR_NICE)  # after the children: they do not inherit it
 
 
+#: The robot counts as down (lying) below this base height, m (standing ~0.30, lying ~0.12).
+DOWN_HEIGHT_M = 0.16
+#: How long bringup waits for a damped robot to lie down before it stops the nodes, s (wall).
+LIE_DOWN_TIMEOUT_S = 5.0
+
+
+def _may_be_standing(monitor: RunMonitor, group: ProcessGroup, args) -> bool:
+    """Whether stopping now could drop a standing robot: the LLC still runs, the robot (or
+    a simulation that is still running) is there, and its base is above DOWN_HEIGHT_M."""
+    if "estimator" not in group.procs or group.exited("estimator"):
+        return False
+    if args.robot == "sim" and ("bridge" not in group.procs or group.exited("bridge")):
+        return False  # the simulation is over
+    heights = monitor.record.truth_height
+    return not heights or heights[-1] > DOWN_HEIGHT_M
+
+
+def _lie_down(monitor: RunMonitor, executor, group: ProcessGroup,
+              timeout_s: float = LIE_DOWN_TIMEOUT_S) -> str:
+    """Damp the motors through the LLC's ``damp`` service and wait (up to ``timeout_s``)
+    until the base is below DOWN_HEIGHT_M; what happened, as a sentence."""
+    from std_srvs.srv import Trigger  # noqa: PLC0415
+
+    client = monitor.create_client(Trigger, "/state_estimator/damp")
+    try:
+        answer = None
+        if client.wait_for_service(timeout_sec=2.0):
+            future = client.call_async(Trigger.Request())
+            deadline = time.monotonic() + 2.0
+            while not future.done() and time.monotonic() < deadline:
+                executor.spin_once(timeout_sec=0.02)
+            answer = future.result() if future.done() else None
+        if answer is None:
+            return "the LLC's damp service did not answer; stopping the nodes (the robot may drop)"
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline and not group.exited("estimator"):
+            monitor.spin_ticks(0.05, executor)
+            heights = monitor.record.truth_height
+            if heights and heights[-1] < DOWN_HEIGHT_M:
+                return f"damped the motors; the robot is down (base at {heights[-1]:.2f} m)"
+        heights = monitor.record.truth_height
+        return (f"damped the motors; after {timeout_s:g} s the base is still at "
+                f"{heights[-1] if heights else float('nan'):.2f} m; stopping the nodes")
+    finally:
+        monitor.destroy_client(client)
+
+
+class AutoStart:
+    """``--autostart`` against the Go2's interface: the operator's part, through the LLC's
+    services -- ``stand_up`` at once, ``start_locomotion`` once the LLC holds the pose."""
+
+    def __init__(self, monitor: RunMonitor, executor) -> None:
+        from std_srvs.srv import Trigger  # noqa: PLC0415
+
+        self._monitor, self._executor = monitor, executor
+        self._clients = {name: monitor.create_client(Trigger, f"/state_estimator/{name}")
+                         for name in ("stand_up", "start_locomotion")}
+        self._request = Trigger.Request()
+        self._pending = None  # (service name, future)
+        self._done: list[str] = []
+        for name, client in self._clients.items():
+            if not client.wait_for_service(timeout_sec=10.0):
+                raise LaunchError(f"the LLC's {name} service did not come up within 10 s")
+        self._call("stand_up")
+
+    def _call(self, name: str) -> None:
+        self._pending = (name, self._clients[name].call_async(self._request))
+
+    def step(self) -> None:
+        """Called from the run loop: take an answer, send the next request when due."""
+        if self._pending is not None:
+            name, future = self._pending
+            if not future.done():
+                return
+            answer = future.result()
+            print(f"bringup: {name}: {answer.message}")
+            self._pending = None
+            if answer.success:
+                self._done.append(name)
+            else:
+                return
+        states = [state for _, state, _ in self._monitor.record.controller_states]
+        if "start_locomotion" not in self._done and self._done and states and states[-1] == "HOLD":
+            self._call("start_locomotion")
+
+
+def _await_lowstate(monitor: RunMonitor, executor, group: ProcessGroup, args,
+                    stop: "_StopRequest") -> None:
+    """Robot mode: wait (``--start-timeout``) until a LowState arrives on rt/lowstate."""
+    from unitree_go.msg import LowState as RobotLowState  # noqa: PLC0415
+
+    from go2_common.ros_support import ROBOT_READER_QOS  # noqa: PLC0415
+
+    seen = []
+    sub = monitor.create_subscription(RobotLowState, "/lowstate", lambda raw: seen.append(raw),
+                                      ROBOT_READER_QOS, raw=True)
+    try:
+        deadline = time.monotonic() + args.start_timeout
+        while not seen:
+            stop.check()
+            executor.spin_once(timeout_sec=0.05)
+            if group.crashed():
+                raise LaunchError(f"node(s) exited during start-up: {group.crashed()}")
+            if time.monotonic() > deadline:
+                raise LaunchError(
+                    f"no LowState on rt/lowstate (DDS domain {os.environ.get('ROS_DOMAIN_ID')}, "
+                    f"interface {args.network_interface}) within {args.start_timeout:g} s: is the "
+                    "robot on and in low-level mode, the cable in, the interface and domain right?")
+    finally:
+        monitor.destroy_subscription(sub)
+    print(f"bringup: rt/lowstate arrives ({len(seen)} LowState(s) in the first wait)")
+
+
 class _Interrupted(Exception):
     """SIGINT (Ctrl-C) or SIGTERM arrived: stop the nodes and write the summary."""
 
@@ -664,16 +915,24 @@ class _StopRequest:
             raise _Interrupted(self.signum)
 
 
+#: The processes without which nothing can damp the robot: the simulation and the LLC.
+CRITICAL_NODES = ("bridge", "estimator")
+
+
 def _run(monitor: RunMonitor, executor, group: ProcessGroup, stop: _StopRequest,
-         usage: CpuUsage) -> int:
-    """Spin until the bridge finished (``--duration``), a fall, or a crashed node;
-    sample the nodes' CPU time into ``usage`` meanwhile."""
+         usage: CpuUsage, wall_duration_s: float | None = None, operator: "AutoStart | None" = None) -> int:
+    """Spin until the bridge finished (``--duration``; on a robot: ``wall_duration_s`` of
+    wall time), a fall, or a crashed node; sample the nodes' CPU time into ``usage``
+    meanwhile."""
     fall_seen = None
     last_cpu_sample = 0.0
+    started = time.monotonic()
     while True:
         stop.check()
         monitor.spin_ticks(0.05, executor)
         monitor.spin_others(executor)
+        if operator is not None:
+            operator.step()
         if time.monotonic() - last_cpu_sample > 0.5:
             # remembered per node, also after a node exits
             usage.add(time.monotonic(), monitor.last_sim_time, group.cpu_seconds())
@@ -681,9 +940,15 @@ def _run(monitor: RunMonitor, executor, group: ProcessGroup, stop: _StopRequest,
         crashed = group.crashed()
         if crashed:
             names = ", ".join(f"{n} (exit {c})" for n, c in crashed)
-            print(f"bringup: node crashed: {names}; stopping", file=sys.stderr)
+            if any(n in CRITICAL_NODES for n, _ in crashed):
+                print(f"bringup: node crashed: {names}; stopping", file=sys.stderr)
+            else:
+                print(f"bringup: node crashed: {names}; the LLC damps the motors (its inputs are "
+                      "stale) and bringup stops the rest once the robot is down", file=sys.stderr)
             return 1
-        if group.exited("bridge"):
+        if wall_duration_s is not None and time.monotonic() - started >= wall_duration_s:
+            return 0
+        if "bridge" in group.procs and group.exited("bridge"):
             return 0 if group.procs["bridge"].returncode == 0 else 1
         rec = monitor.record
         if rec.truth_t and fall_seen is None:

@@ -54,10 +54,19 @@ def ground_height(scenario: Scenario, x: float) -> float:
 
 
 class RunMonitor(TickNode):
-    def __init__(self, command: tuple[float, float, float], scenario: Scenario, **kwargs) -> None:
+    """``pose_source`` ``"ground_truth"``: the simulation's /sim/ground_truth (sim time);
+    ``"estimate"``: the estimator's /odom (robot mode: a robot has no ground truth), every
+    message, its wall-clock stamps made relative to the first one seen."""
+
+    def __init__(self, command: tuple[float, float, float], scenario: Scenario,
+                 pose_source: str = "ground_truth", **kwargs) -> None:
         super().__init__("bringup_monitor", **kwargs)
+        if pose_source not in ("ground_truth", "estimate"):
+            raise ValueError(f"pose_source must be 'ground_truth' or 'estimate', not {pose_source!r}")
         self.record = RunRecord()
         self.scenario = scenario
+        self.pose_source = pose_source
+        self._time_origin: float | None = None if pose_source == "estimate" else 0.0
         self.bridge_stats: dict = {}
         self.estimator_stats: dict = {}
         self.last_sim_time = 0.0
@@ -67,12 +76,15 @@ class RunMonitor(TickNode):
         # Commands from elsewhere (``ros2 topic pub /cmd_vel``): the RMSEs are taken against
         # the command in force, not the one the run started with.
         self.create_subscription(Twist, "/cmd_vel", self._on_cmd_vel, COMMAND_QOS)
-        self.create_tick_subscription(Odometry, "/sim/ground_truth", self._on_truth, STREAM_QOS,
-                                      raw=True)
-        # Passive (tick_node): drained whenever ground truth wakes the monitor; the
-        # estimator publishes /odom on the same ticks.
-        self.create_tick_subscription(Odometry, "/odom", self._on_estimate, STREAM_QOS, raw=True,
-                                      wakes=False)
+        if pose_source == "ground_truth":
+            self.create_tick_subscription(Odometry, "/sim/ground_truth", self._on_truth, STREAM_QOS,
+                                          raw=True)
+            # Passive (tick_node): drained whenever ground truth wakes the monitor; the
+            # estimator publishes /odom on the same ticks.
+            self.create_tick_subscription(Odometry, "/odom", self._on_estimate, STREAM_QOS, raw=True,
+                                          wakes=False)
+        else:
+            self.create_tick_subscription(Odometry, "/odom", self._on_truth, STREAM_QOS, raw=True)
         self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 10)
         # Every transition, not just the newest: the estimator publishes them latched (depth
         # 1), and a reader of depth 1 keeps only the last of those it has not taken yet.  In
@@ -98,9 +110,15 @@ class RunMonitor(TickNode):
             self.record.command_changes.append((self.last_sim_time, command))
             self.get_logger().info(f"t={self.last_sim_time:.2f} s: /cmd_vel changed to {list(command)}")
 
+    def relative_time(self, stamp: float) -> float:
+        """``stamp`` on the record's time axis (robot mode: from the first stamp seen)."""
+        if self._time_origin is None:
+            self._time_origin = stamp
+        return stamp - self._time_origin
+
     def _on_truth(self, raw: bytes) -> None:
         try:
-            if _sampled(raw) is None:
+            if self.pose_source == "ground_truth" and _sampled(raw) is None:
                 return
             truth = decode_ground_truth(raw)
         except ValueError as exc:  # fast_cdr.CdrLayoutError: not the bridge's Odometry
@@ -108,18 +126,20 @@ class RunMonitor(TickNode):
                                    throttle_duration_sec=1.0)
             return
         rec = self.record
-        if rec.truth_t and truth.stamp <= rec.truth_t[-1]:
+        stamp = self.relative_time(truth.stamp)
+        if rec.truth_t and stamp <= rec.truth_t[-1]:
             return  # the bridge republishes tick 0 until the controller answers
         rot = quaternion_to_rotation_matrix(truth.quaternion)
-        rec.truth_t.append(truth.stamp)
+        rec.truth_t.append(stamp)
         rec.truth_height.append(truth.position[2] - ground_height(self.scenario, truth.position[0]))
         rec.truth_tilt.append(math.acos(max(-1.0, min(1.0, rot[2, 2]))))
         rec.truth_v_body.append(rot.T @ truth.linear_velocity_world)
         rec.truth_w_body.append(truth.angular_velocity_body)
         rec.truth_xy.append((truth.position[0], truth.position[1]))
         rec.truth_yaw.append(math.atan2(rot[1, 0], rot[0, 0]))
-        rec.truth_v_world[round(truth.stamp, 6)] = truth.linear_velocity_world
-        self.last_sim_time = truth.stamp
+        if self.pose_source == "ground_truth":
+            rec.truth_v_world[round(stamp, 6)] = truth.linear_velocity_world
+        self.last_sim_time = stamp
 
     def _on_estimate(self, raw: bytes) -> None:
         try:
@@ -158,17 +178,18 @@ class RunMonitor(TickNode):
                                 and isinstance(p99, (int, float)) else None)
 
     def _on_status(self, msg: String) -> None:
-        state, t = parse_status(msg.data, self.last_sim_time)
+        state, t = parse_status(msg.data, self.last_sim_time, self.relative_time)
         reason = status_reason(msg.data)  # the time is in t
         self.record.controller_states.append((round(t, 4), state, reason))
         if state == LOCOMOTION_STATE and self.record.locomotion_start_s is None:
             self.record.locomotion_start_s = t
 
 
-def parse_status(text: str, fallback_t: float) -> tuple[str, float]:
+def parse_status(text: str, fallback_t: float, to_record_time=lambda t: t) -> tuple[str, float]:
     """(state, sim time) of a /controller/status text ``"STATE: reason (t=12.345 s)"``
     (``go2_common.heading.parse_controller_status``); a status without that stamp gets
     ``fallback_t`` (the monitor's newest ground-truth time, which trails the transition
-    by up to the monitor's lag)."""
+    by up to the monitor's lag); ``to_record_time`` maps the stamp onto the record's time
+    axis (robot mode: relative to the first stamp)."""
     state, t = parse_controller_status(text)
-    return state, (fallback_t if t is None else t)
+    return state, (fallback_t if t is None else to_record_time(t))

@@ -245,6 +245,10 @@ def describe(summary: dict) -> str:
     """A few sentences saying what happened, for the terminal."""
     lines = []
     cmd = summary["command"]
+    if summary.get("pose_source") == "estimator":
+        lines.append("Figures from the state estimator (the robot has no ground truth): velocities, "
+                     "progress, drift and falls are as the robot estimated them; times from the first "
+                     "estimate, s.")
     if summary["locomotion_start_s"] is None:
         lines.append("The controller never reached locomotion (see the controller state log above).")
     else:
@@ -257,7 +261,8 @@ def describe(summary: dict) -> str:
         lines.append(f"It FELL at t = {summary['fall_time_s']:.2f} s"
                      + (f", after {stopped}." if stop and stop["t_s"] <= summary["fall_time_s"] else "."))
     else:
-        lines.append(f"It did not fall in {summary['duration_s']:.1f} s of sim time"
+        clock = "of run time" if summary.get("pose_source") == "estimator" else "of sim time"
+        lines.append(f"It did not fall in {summary['duration_s']:.1f} s {clock}"
                      + (f", but {stopped}." if stop else "."))
     changes = summary.get("command_changes") or []
     if changes:

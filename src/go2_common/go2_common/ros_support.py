@@ -207,7 +207,9 @@ def run_tick_node(node_factory, args=None) -> None:
                 print(f"GO2_PROFILE_DIR: cannot write the profile: {exc}", flush=True)
         _ignore_stop_signals()
         if node is not None:
-            stats = getattr(node, "stats", None)
+            # A node's final words: ``final_report()`` where it has one, else its counters.
+            report = getattr(node, "final_report", None)
+            stats = report() if report is not None else getattr(node, "stats", None)
             if stats is not None:
                 node.get_logger().info(f"stopped: {stats}")
             final_report = getattr(node, "publish_diagnostics", None)

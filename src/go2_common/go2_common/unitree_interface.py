@@ -72,8 +72,14 @@ class UnitreeCrcError(UnitreeFrameError):
 _BIT_REVERSED = np.array([int(f"{b:08b}"[::-1], 2) for b in range(256)], dtype=np.uint8)
 
 
+_BIT_REVERSED_LIST = _BIT_REVERSED.tolist()
+_BIT_REVERSED_TABLE = _BIT_REVERSED.tobytes()  # for bytes.translate
+
+
 def _reverse32(value: int) -> int:
-    return int(f"{value:032b}"[::-1], 2)
+    """``value``'s 32 bits in reverse order: its big-endian bytes, each bit-reversed, read
+    little-endian."""
+    return int.from_bytes(bytes([_BIT_REVERSED_LIST[b] for b in value.to_bytes(4, "big")]), "little")
 
 
 def crc32_mpeg2(data: bytes) -> int:
@@ -82,17 +88,7 @@ def crc32_mpeg2(data: bytes) -> int:
     zlib computes the reflected CRC-32 (same polynomial, init 0xFFFFFFFF, final XOR
     0xFFFFFFFF); run over bit-reversed bytes its register is the bit-reversed register of
     the plain CRC."""
-    mirrored = _BIT_REVERSED[np.frombuffer(data, np.uint8)].tobytes()
-    return _reverse32(zlib.crc32(mirrored) ^ 0xFFFFFFFF)
-
-
-def crc32_core(c_struct: bytes) -> int:
-    """unitree_sdk2's CRC of a message: over the C struct's 32-bit little-endian words but
-    the last (the crc field itself), each word most significant bit first."""
-    if len(c_struct) % 4:
-        raise ValueError(f"a C struct of {len(c_struct)} bytes is not whole 32-bit words")
-    words = np.frombuffer(c_struct, np.uint8)[:-4].reshape(-1, 4)[:, ::-1]
-    return crc32_mpeg2(words.tobytes())
+    return _reverse32(zlib.crc32(bytes(data).translate(_BIT_REVERSED_TABLE)) ^ 0xFFFFFFFF)
 
 
 # ----------------------------------------------------------------------------- layouts
@@ -202,114 +198,151 @@ def layout(message: str, packing: str) -> Layout:
     return Layout(_ros_class(f"unitree_go/{message}"), packing)
 
 
-def _payload(buf: bytes, wire: Layout) -> memoryview:
-    if len(buf) < 4 or bytes(buf[:2]) != _ENCAPSULATION_LE[:2]:
-        raise UnitreeFrameError(f"{wire.name}: not little-endian XCDR1")
-    # The middleware may pad a sample to a multiple of 4 bytes.
-    if not wire.size <= len(buf) - 4 < wire.size + 4:
-        raise UnitreeFrameError(f"{wire.name} of {len(buf) - 4} payload bytes (expected {wire.size})")
-    return memoryview(buf)[4:4 + wire.size]
+class _Codec:
+    """Precomputed indices of one message's wire payload, so that encoding, decoding and
+    the CRC are a few numpy gathers each (~10 us, against ~80 us field by field)."""
 
+    def __init__(self, message: str) -> None:
+        self.message = message
+        self.wire, c = layout(message, "xcdr1"), layout(message, "c")
+        self.size = self.wire.size
+        # CRC: the wire byte behind each byte of the C struct's words but the last, each
+        # word's bytes most significant first; padding reads the zero byte appended at the
+        # payload's end (index ``size``).
+        source = np.full(c.size, self.size, dtype=np.int64)
+        source[c.byte_index] = self.wire.byte_index
+        self.crc_gather = source[:-4].reshape(-1, 4)[:, ::-1].ravel()
+        self.crc_word = self._index("crc", 4)[0]
+        self.head = self._index("head", 1)
 
-def _check_head(payload, wire: Layout) -> None:
-    head = wire.read(payload, "head")
-    if tuple(head) != HEAD:
-        raise UnitreeFrameError(f"{wire.name}: head {bytes(head).hex()} is not fe ef")
+    def _index(self, path: str, itemsize: int) -> np.ndarray:
+        """Indices of field ``path`` in a view of the payload as ``itemsize``-byte items."""
+        offsets = self.wire.fields[path].offsets
+        if np.any(offsets % itemsize):
+            raise ValueError(f"{self.message}.{path} is not {itemsize}-byte aligned")
+        return offsets // itemsize
+
+    def motor_floats(self, prefix: str, names: tuple[str, ...]) -> np.ndarray:
+        """float32 indices of the leg motors' ``names`` fields, field after field."""
+        return np.concatenate([self._index(f"{prefix}.{name}", 4)[:C.NUM_JOINTS] for name in names])
+
+    def payload(self, buf: bytes) -> np.ndarray:
+        """The payload bytes of a serialized message (uint8, a view), checked."""
+        if len(buf) < 4 or buf[0] != 0x00 or buf[1] != 0x01:
+            raise UnitreeFrameError(f"{self.message}: not little-endian XCDR1")
+        # The middleware may pad a sample to a multiple of 4 bytes.
+        if not self.size <= len(buf) - 4 < self.size + 4:
+            raise UnitreeFrameError(f"{self.message} of {len(buf) - 4} payload bytes (expected {self.size})")
+        raw = np.frombuffer(buf, np.uint8, self.size, 4)
+        if raw[self.head[0]] != HEAD[0] or raw[self.head[1]] != HEAD[1]:
+            raise UnitreeFrameError(f"{self.message}: head {raw[self.head].tobytes().hex()} is not fe ef")
+        return raw
+
+    def crc(self, raw: np.ndarray) -> int:
+        """The CRC of payload bytes ``raw`` (uint8, ``size``)."""
+        padded = np.empty(self.size + 1, np.uint8)
+        padded[:-1], padded[-1] = raw, 0
+        return crc32_mpeg2(padded[self.crc_gather].tobytes())
+
+    def check_crc(self, raw: np.ndarray, only_if_filled: bool) -> None:
+        crc = int(raw[4 * self.crc_word:4 * self.crc_word + 4].view("<u4")[0])
+        if only_if_filled and crc == 0:
+            return
+        expected = self.crc(raw)
+        if crc != expected:
+            raise UnitreeCrcError(f"{self.message} CRC {crc:#010x} != {expected:#010x}")
+
+    def seal(self, payload: bytearray) -> bytes:
+        """Fill in the CRC of ``payload`` and return the serialized message."""
+        raw = np.frombuffer(payload, np.uint8)
+        raw.view("<u4")[self.crc_word] = self.crc(raw)
+        return _ENCAPSULATION_LE + bytes(payload)
 
 
 def message_crc(payload: bytes, message: str) -> int:
     """The CRC a wire payload of ``message`` ("LowCmd" / "LowState") should carry."""
-    wire, c = layout(message, "xcdr1"), layout(message, "c")
-    return crc32_core(wire.convert(payload, c))
+    return _codec(message).crc(np.frombuffer(payload, np.uint8, layout(message, "xcdr1").size))
 
 
-# ----------------------------------------------------------------------------- LowCmd
+_CMD_FLOATS = ("q", "dq", "tau", "kp", "kd")
+_STATE_MOTOR_FLOATS = ("q", "dq", "ddq", "tau_est")
+_IMU_FLOATS = (("quaternion", 4), ("gyroscope", 3), ("accelerometer", 3), ("rpy", 3))
 
 
 @functools.lru_cache(maxsize=None)
-def _lowcmd_template() -> bytes:
-    """A LowCmd payload with the head set and every motor slot at its stop values."""
-    wire = layout("LowCmd", "xcdr1")
-    out = bytearray(wire.size)
-    wire.write(out, "head", HEAD)
-    wire.write(out, "level_flag", LEVEL_FLAG_LOW)
-    wire.write(out, "motor_cmd.mode", MOTOR_MODE_SERVO)
-    wire.write(out, "motor_cmd.q", POS_STOP_F)
-    wire.write(out, "motor_cmd.dq", VEL_STOP_F)
-    return bytes(out)
+def _codec(message: str) -> _Codec:
+    codec = _Codec(message)
+    wire = codec.wire
+    template = bytearray(wire.size)
+    wire.write(template, "head", HEAD)
+    wire.write(template, "level_flag", LEVEL_FLAG_LOW)
+    if message == "LowCmd":
+        # Every motor slot at its stop values, servo mode, zero gains (the 8 unused stay so).
+        wire.write(template, "motor_cmd.mode", MOTOR_MODE_SERVO)
+        wire.write(template, "motor_cmd.q", POS_STOP_F)
+        wire.write(template, "motor_cmd.dq", VEL_STOP_F)
+        codec.floats = codec.motor_floats("motor_cmd", _CMD_FLOATS)
+        codec.mode = wire.fields["motor_cmd.mode"].offsets[:C.NUM_JOINTS]
+    else:
+        imu = [codec._index(f"imu_state.{name}", 4) for name, _ in _IMU_FLOATS]
+        codec.floats = np.concatenate([codec.motor_floats("motor_state", _STATE_MOTOR_FLOATS), *imu])
+        codec.mode = wire.fields["motor_state.mode"].offsets[:C.NUM_JOINTS]
+        codec.tick_word = codec._index("tick", 4)[0]
+    codec.template = bytes(template)
+    return codec
+
+
+# ----------------------------------------------------------------------------- LowCmd
 
 
 def encode_lowcmd(cmd: MotorCommand) -> bytes:
     """MotorCommand -> serialized ``unitree_go/LowCmd`` (XCDR1, CRC filled in).
 
     The command is sent as it is: limits are the LLC's business (``safety``)."""
-    wire = layout("LowCmd", "xcdr1")
-    payload = bytearray(_lowcmd_template())
-    n = C.NUM_JOINTS
-    for name in ("q", "dq", "tau", "kp", "kd"):
-        f = wire.fields[f"motor_cmd.{name}"]
-        view = np.frombuffer(payload, f.dtype, wire.size // 4)
-        view[f.offsets[:n] // 4] = getattr(cmd, name)
-    f = wire.fields["motor_cmd.mode"]
-    np.frombuffer(payload, np.uint8)[f.offsets[:n]] = cmd.mode
-    wire.write(payload, "crc", message_crc(bytes(payload), "LowCmd"))
-    return _ENCAPSULATION_LE + bytes(payload)
+    codec = _codec("LowCmd")
+    payload = bytearray(codec.template)
+    np.frombuffer(payload, "<f4")[codec.floats] = np.concatenate(
+        [np.asarray(getattr(cmd, name), dtype=float).reshape(C.NUM_JOINTS) for name in _CMD_FLOATS])
+    np.frombuffer(payload, np.uint8)[codec.mode] = cmd.mode
+    return codec.seal(payload)
 
 
 def decode_lowcmd(buf: bytes, check_crc: bool = True) -> MotorCommand:
     """Serialized ``unitree_go/LowCmd`` -> MotorCommand of the 12 leg motors (tick 0, stamp 0:
     the interface has neither).  A stop value disables its term of the PD law (kp or kd
     0).  Raises UnitreeFrameError / UnitreeCrcError."""
-    wire = layout("LowCmd", "xcdr1")
-    payload = _payload(buf, wire)
-    _check_head(payload, wire)
+    codec = _codec("LowCmd")
+    raw = codec.payload(buf)
     if check_crc:
-        crc, expected = int(wire.read(payload, "crc")[0]), message_crc(bytes(payload), "LowCmd")
-        if crc != expected:
-            raise UnitreeCrcError(f"LowCmd CRC {crc:#010x} != {expected:#010x}")
-    n = C.NUM_JOINTS
-    values = {name: wire.read(payload, f"motor_cmd.{name}")[:n].astype(float)
-              for name in ("q", "dq", "tau", "kp", "kd")}
-    no_position = values["q"] >= _POS_STOP_THRESHOLD
-    no_velocity = values["dq"] >= _VEL_STOP_THRESHOLD
-    values["kp"][no_position], values["q"][no_position] = 0.0, 0.0
-    values["kd"][no_velocity], values["dq"][no_velocity] = 0.0, 0.0
-    return MotorCommand(mode=wire.read(payload, "motor_cmd.mode")[:n].astype(int), **values)
+        codec.check_crc(raw, only_if_filled=False)
+    q, dq, tau, kp, kd = raw.view("<f4")[codec.floats].astype(float).reshape(5, C.NUM_JOINTS)
+    no_position = q >= _POS_STOP_THRESHOLD
+    no_velocity = dq >= _VEL_STOP_THRESHOLD
+    kp[no_position], q[no_position] = 0.0, 0.0
+    kd[no_velocity], dq[no_velocity] = 0.0, 0.0
+    return MotorCommand(q=q, dq=dq, tau=tau, kp=kp, kd=kd, mode=raw[codec.mode].astype(int))
 
 
 # ----------------------------------------------------------------------------- LowState
-
-
-@functools.lru_cache(maxsize=None)
-def _lowstate_template() -> bytes:
-    wire = layout("LowState", "xcdr1")
-    out = bytearray(wire.size)
-    wire.write(out, "head", HEAD)
-    wire.write(out, "level_flag", LEVEL_FLAG_LOW)
-    return bytes(out)
 
 
 def encode_lowstate(data: LowStateData, tick_ms: int = 0) -> bytes:
     """LowStateData -> serialized ``unitree_go/LowState`` with its CRC (the robot's side;
     the project's bridge in unitree mode).  Foot forces stay 0, as Unitree's simulator
     leaves them; ``tick_ms`` goes into ``tick``."""
-    wire = layout("LowState", "xcdr1")
-    payload = bytearray(_lowstate_template())
-    n = C.NUM_JOINTS
-    for name, value in (("q", data.q), ("dq", data.dq), ("ddq", data.ddq), ("tau_est", data.tau_est)):
-        if value is not None:
-            f = wire.fields[f"motor_state.{name}"]
-            np.frombuffer(payload, f.dtype, wire.size // 4)[f.offsets[:n] // 4] = value
-    mode = MOTOR_MODE_SERVO if data.motor_mode is None else data.motor_mode
-    np.frombuffer(payload, np.uint8)[wire.fields["motor_state.mode"].offsets[:n]] = mode
-    wire.write(payload, "imu_state.quaternion", data.quaternion)
-    wire.write(payload, "imu_state.gyroscope", data.gyroscope)
-    wire.write(payload, "imu_state.accelerometer", data.accelerometer)
-    if data.rpy is not None:
-        wire.write(payload, "imu_state.rpy", data.rpy)
-    wire.write(payload, "tick", int(tick_ms) & 0xFFFFFFFF)
-    wire.write(payload, "crc", message_crc(bytes(payload), "LowState"))
-    return _ENCAPSULATION_LE + bytes(payload)
+    codec = _codec("LowState")
+    payload = bytearray(codec.template)
+    zeros = np.zeros(C.NUM_JOINTS)
+    parts = [np.asarray(v if v is not None else zeros, dtype=float).ravel()
+             for v in (data.q, data.dq, data.ddq, data.tau_est)]
+    parts += [np.asarray(data.quaternion, dtype=float), np.asarray(data.gyroscope, dtype=float),
+              np.asarray(data.accelerometer, dtype=float),
+              np.zeros(3) if data.rpy is None else np.asarray(data.rpy, dtype=float)]
+    words = np.frombuffer(payload, "<f4")
+    words[codec.floats] = np.concatenate(parts)
+    words.view("<u4")[codec.tick_word] = int(tick_ms) & 0xFFFFFFFF
+    np.frombuffer(payload, np.uint8)[codec.mode] = MOTOR_MODE_SERVO if data.motor_mode is None else data.motor_mode
+    return codec.seal(payload)
 
 
 def decode_lowstate(buf: bytes, tick: int, stamp: float, check_crc: bool = True) -> LowStateData:
@@ -319,22 +352,15 @@ def decode_lowstate(buf: bytes, tick: int, stamp: float, check_crc: bool = True)
     The CRC is checked where the sender filled it in (non-zero).  No foot force is
     returned (sensor units, 0 in Unitree's simulator).  Raises UnitreeFrameError /
     UnitreeCrcError."""
-    wire = layout("LowState", "xcdr1")
-    payload = _payload(buf, wire)
-    _check_head(payload, wire)
+    codec = _codec("LowState")
+    raw = codec.payload(buf)
     if check_crc:
-        crc = int(wire.read(payload, "crc")[0])
-        if crc:
-            expected = message_crc(bytes(payload), "LowState")
-            if crc != expected:
-                raise UnitreeCrcError(f"LowState CRC {crc:#010x} != {expected:#010x}")
+        codec.check_crc(raw, only_if_filled=True)
+    values = raw.view("<f4")[codec.floats].astype(float)
     n = C.NUM_JOINTS
-    motor = {name: wire.read(payload, f"motor_state.{name}")[:n].astype(float)
-             for name in ("q", "dq", "ddq", "tau_est")}
+    q, dq, ddq, tau_est = values[:4 * n].reshape(4, n)
+    imu = values[4 * n:]
     return LowStateData(
-        tick=tick, stamp=stamp, q=motor["q"], dq=motor["dq"], ddq=motor["ddq"],
-        tau_est=motor["tau_est"], motor_mode=wire.read(payload, "motor_state.mode")[:n].astype(int),
-        quaternion=wire.read(payload, "imu_state.quaternion").astype(float),
-        gyroscope=wire.read(payload, "imu_state.gyroscope").astype(float),
-        accelerometer=wire.read(payload, "imu_state.accelerometer").astype(float),
-        rpy=wire.read(payload, "imu_state.rpy").astype(float), foot_force=None)
+        tick=tick, stamp=stamp, q=q, dq=dq, ddq=ddq, tau_est=tau_est,
+        motor_mode=raw[codec.mode].astype(int), quaternion=imu[0:4], gyroscope=imu[4:7],
+        accelerometer=imu[7:10], rpy=imu[10:13], foot_force=None)

@@ -122,6 +122,7 @@ class SimBridgeNode(TickNode):
         self._faults = CounterWatch(("rejected_commands", "command_timeouts", "lockstep_timeouts",
                                      "undecodable_commands", "divergences", "crc_rejects"))
         self._late = CounterWatch(("late_commands",), "tick", 0.01)
+        self._run_start = time.monotonic()
         self._video = None
         if self.cfg.render_path:
             from sim_bridge_node.video import FollowCameraVideo  # noqa: PLC0415 (needs GL)
@@ -227,8 +228,12 @@ class SimBridgeNode(TickNode):
 
     def diagnostics(self, wall_elapsed: float) -> dict[str, float | int | str]:
         sim_time = self.sim.tick * C.CONTROL_DT
+        position = self.sim.ground_truth()[0]
         return {
             "tick": self.sim.tick, "sim_time_s": round(sim_time, 6),
+            # Where the robot is (world, m): evaluation of a run whose stack has no ground truth.
+            "base_x_m": round(float(position[0]), 4), "base_y_m": round(float(position[1]), 4),
+            "base_z_m": round(float(position[2]), 4),
             "rtf": round(sim_time / wall_elapsed, 4) if wall_elapsed > 0 else 0.0,
             "rejected_commands": self.sim.rejected_commands,
             "last_rejection": self.sim.last_rejection,
@@ -236,6 +241,11 @@ class SimBridgeNode(TickNode):
             "damping": int(self.sim.damping_active),
             "undecodable_commands": self.undecodable["/lowcmd"], **self.stats,
         }
+
+    def final_report(self) -> dict:
+        """What the bridge logs when it is stopped: its diagnostics (the robot's final position
+        included)."""
+        return self.diagnostics(time.monotonic() - self._run_start)
 
     def _publish_diagnostics(self, wall_elapsed: float) -> None:
         values = self.diagnostics(wall_elapsed)
@@ -259,7 +269,7 @@ class SimBridgeNode(TickNode):
 
     def run(self, executor: SingleThreadedExecutor) -> None:
         """Run until shutdown or ``duration_s``; lockstep or realtime per ``mode``."""
-        start = time.monotonic()
+        start = self._run_start = time.monotonic()
         last_diag = start
         self.publish_state()
         if self.rules.waits_for_inputs:

@@ -66,7 +66,7 @@ def test_only_realtime_with_auto_pins(monkeypatch):
     for argv, expected in ((["--mode", "realtime"], {"bridge": (0,), "estimator": (0,), "ccmpc": (1,)}),
                            (["--mode", "realtime", "--cpu-affinity", "none"], {}),
                            (["--mode", "lockstep"], {})):
-        args = cli.build_parser().parse_args(["--controller", "mpc_pd", *argv])
+        args = cli.parse_args(["--controller", "mpc_pd", *argv])
         args.sched = "none"
         specs = cli._node_specs(args, "mpc_pd")
         assert {s.name: s.cpus for s in specs if s.cpus} == expected, argv
@@ -99,7 +99,7 @@ def test_realtime_factor_reaches_the_bridge_and_is_checked():
     from go2_bringup import cli
 
     def parse(*argv):
-        args = cli.build_parser().parse_args(["--controller", "mpc_pd", *argv])
+        args = cli.parse_args(["--controller", "mpc_pd", *argv])
         args.sched = "none"
         return args
 
@@ -186,7 +186,7 @@ def test_ccmpc_params_files_are_checked_and_reach_the_ccmpc_node(tmp_path):
     typo = tmp_path / "typo.yaml"
     typo.write_text("ccmpc:\n  ros__parameters:\n    mpc:\n      frction: 0.5\n")
     assert "frction" in cli.ccmpc_params_problem(typo)
-    args = cli.build_parser().parse_args(["--controller", "mpc_pd", "--ccmpc-params", str(ablation)])
+    args = cli.parse_args(["--controller", "mpc_pd", "--ccmpc-params", str(ablation)])
     args.sched = "none"
     ccmpc = next(s for s in cli._node_specs(args, "mpc_pd") if s.name == "ccmpc")
     assert ccmpc.extra_params_files == (ablation.resolve(),)
@@ -217,14 +217,14 @@ def test_a_policy_file_is_checked_without_torch_and_reaches_the_policy_node(tmp_
     with zipfile.ZipFile(bare, "w") as z:
         z.writestr("policy/data.pkl", b"")
     assert "has no policy_meta.json" in cli.policy_file_problem(bare, "ours")
-    args = cli.build_parser().parse_args(["--controller", "ours", "--policy", str(ours)])
+    args = cli.parse_args(["--controller", "ours", "--policy", str(ours)])
     args.sched = "none"
     policy = next(s for s in cli._node_specs(args, "ours") if s.name == "policy")
     assert policy.params["policy_path"] == str(ours.resolve())
     estimator = next(s for s in cli._node_specs(args, "ours") if s.name == "estimator")
     assert estimator.params["llc.ours_velocity_reference"] is False  # the paper's LLC
     vff = fake_export(tmp_path / "vff.pt", {"method": "ours", "velocity_feedforward": True})
-    args = cli.build_parser().parse_args(["--controller", "ours", "--policy", str(vff)])
+    args = cli.parse_args(["--controller", "ours", "--policy", str(vff)])
     estimator = next(s for s in cli._node_specs(args, "ours") if s.name == "estimator")
     assert estimator.params["llc.ours_velocity_reference"] is True  # the LLC the policy was trained with
     assert cli._bringup(["--controller", "baseline", "--policy", str(ours)], cli._StopRequest()) == 2
@@ -248,11 +248,42 @@ def test_the_foxglove_option_takes_a_port_and_adds_the_bridge_node(capsys):
 
     p = cli.build_parser()
     assert p.parse_args([]).foxglove is None and p.parse_args(["--foxglove"]).foxglove == 8765
-    args = p.parse_args(["--controller", "mpc_pd", "--foxglove", "9000"])
+    args = cli.parse_args(["--controller", "mpc_pd", "--foxglove", "9000"])
     fox = [s for s in cli._node_specs(args, "mpc_pd") if s.name == "foxglove"]
     assert len(fox) == 1 and fox[0].params == {"port": 9000} and fox[0].executable == "foxglove_bridge"
-    assert not [s for s in cli._node_specs(p.parse_args(["--controller", "mpc_pd"]), "mpc_pd") if s.name == "foxglove"]
+    assert not [s for s in cli._node_specs(cli.parse_args(["--controller", "mpc_pd"]), "mpc_pd") if s.name == "foxglove"]
     for bad, fragment in (("80", "must be in [1024, 65535]"), ("x", "is not an integer")):
         with pytest.raises(SystemExit) as err:
             p.parse_args(["--foxglove", bad])
         assert err.value.code == 2 and fragment in capsys.readouterr().err
+
+
+def test_robot_mode_options_are_checked_and_shape_the_nodes(monkeypatch):
+    from go2_bringup import cli
+
+    for argv, fragment in ((["--robot", "go2"], "needs --network-interface"),
+                           (["--robot", "go2", "--network-interface", "lo", "--scenario", "push:fx=10,t=1"],
+                            "--scenario: simulation only"),
+                           (["--robot", "go2", "--network-interface", "lo", "--mode", "lockstep"], "realtime"),
+                           (["--robot", "go2", "--network-interface", "no_such_if0"], "no network interface"),
+                           (["--bridge-interface", "unitree", "--realtime-factor", "0.7"], "1x"),
+                           (["--network-interface", "lo"], "only with --robot go2")):
+        with pytest.raises(cli.OptionError, match=fragment):
+            cli.parse_args(argv)
+    robot = cli.parse_args(["--controller", "mpc_pd", "--robot", "go2", "--network-interface", "lo"])
+    assert robot.mode == "realtime" and robot.domain_id == 0 and robot.autostart is False
+    specs = {s.name: s for s in cli._node_specs(robot, "mpc_pd")}
+    assert "bridge" not in specs  # the robot is the bridge
+    estimator = specs["estimator"].params
+    assert estimator["interface"] == "unitree" and estimator["safety.auto_stand_up"] is False
+    sim = cli.parse_args(["--controller", "mpc_pd"])
+    assert sim.mode == "lockstep" and sim.autostart is True
+    sim_specs = {s.name: s for s in cli._node_specs(sim, "mpc_pd")}
+    assert sim_specs["bridge"].params["interface"] == "go2"
+    assert sim_specs["estimator"].params["safety.auto_stand_up"] is True
+    unitree = cli.parse_args(["--controller", "mpc_pd", "--bridge-interface", "unitree"])
+    assert unitree.mode == "realtime" and unitree.network_interface == "lo"
+    unitree_specs = {s.name: s for s in cli._node_specs(unitree, "mpc_pd")}
+    assert unitree_specs["bridge"].params["interface"] == "unitree"
+    # bringup sequences the LLC itself against the Go2's interface (AutoStart)
+    assert unitree_specs["estimator"].params["safety.auto_stand_up"] is False

@@ -42,11 +42,11 @@ def test_a_variant_controller_runs_its_base_policy_and_llc_with_its_ccmpc_overri
     with zipfile.ZipFile(policy, "w") as z:
         z.writestr("p/extra/policy_meta.json", json.dumps({"method": "ours"}))
     assert cli.policy_file_problem(policy, "ours_fe") is None
-    args = cli.build_parser().parse_args(["--controller", "ours_fe", "--policy", str(policy)])
+    args = cli.parse_args(["--controller", "ours_fe", "--policy", str(policy)])
     specs = {s.name: s for s in cli._node_specs(args, "ours_fe")}
     assert specs["estimator"].params["llc.controller"] == "ours"
     assert specs["ccmpc"].params["external_force.enabled"] is True
     assert specs["policy"].params["policy_path"] == str(policy.resolve())
-    plain = {s.name: s for s in cli._node_specs(cli.build_parser().parse_args(
+    plain = {s.name: s for s in cli._node_specs(cli.parse_args(
         ["--controller", "ours", "--policy", str(policy)]), "ours")}
     assert "external_force.enabled" not in plain["ccmpc"].params

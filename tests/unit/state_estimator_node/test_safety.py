@@ -499,3 +499,39 @@ def test_fuzz_never_raises():
         sm.on_estimate(None if rng.random() < 0.1 else estimate(k))
         cmd = sm.tick(k * CONTROL_DT)
         assert np.isfinite(cmd.q).all() and np.isfinite(cmd.tau).all()
+
+
+def test_e_stop_latches_until_rearmed_then_reset_starts_over():
+    d = Driver(controller="mpc_pd")
+    d.to_locomotion()
+    d.sm.request_e_stop("e-stop (test)")
+    cmd, _ = d.step(with_mpc=True)
+    assert d.sm.state is SafetyState.DAMPING
+    _damping_ok(cmd)
+    assert d.sm.transitions[-1].reason == "e-stop (test)"
+    # Latched: reset and stand-up are refused with the reason, and nothing moves.
+    assert "e-stop latched" in d.sm.request_reset()
+    assert "e-stop latched" in d.sm.request_stand_up()
+    for _ in range(50):
+        cmd, _ = d.step(with_mpc=True)
+    assert d.sm.state is SafetyState.DAMPING
+    _damping_ok(cmd)
+    # Re-armed, the robot stays damped until a reset; the reset goes to PASSIVE.
+    assert d.sm.rearm() is True and d.sm.rearm() is False
+    d.step(with_mpc=True)
+    assert d.sm.state is SafetyState.DAMPING
+    assert d.sm.request_reset() is None
+    d.step(with_mpc=True)
+    assert d.sm.state is SafetyState.PASSIVE
+
+
+def test_no_stand_up_from_a_stale_lowstate():
+    """A LowState older than max_lowstate_age_s (the robot went silent) is nothing to stand up
+    from: PASSIVE stays, and a stand-up request waits for a current one."""
+    d = Driver(controller="mpc_pd", auto_stand_up=False)
+    d.step()
+    assert d.sm.request_stand_up() is None
+    d.sm.tick(d.k * CONTROL_DT + 0.5)  # 0.5 s after the last LowState
+    assert d.sm.state is SafetyState.PASSIVE
+    d.step()  # a current LowState: the kept request goes through
+    assert d.sm.state is SafetyState.STAND_UP
