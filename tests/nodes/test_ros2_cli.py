@@ -411,3 +411,39 @@ def test_param_get_set_dump_against_a_running_ccmpc(tmp_path):
 def test_param_on_a_missing_node_is_a_clear_error():
     missing = ros2("param", "get", "/no_such_node", "x", "--timeout", "2")
     assert missing.returncode != 0 and "Node not found: /no_such_node" in missing.stderr + missing.stdout
+
+
+# ----------------------------------------------------------------------------- service
+
+
+def test_service_list_type_call_against_the_llc(tmp_path):
+    """`ros2 service` on the LLC's operator services: listed (parameter services hidden
+    unless -a), typed, and a call that the node answers and acts on."""
+    from harness import NodeProcess
+
+    node = NodeProcess("state_estimator_node", "state_estimator_node", {"llc.controller": "mpc_pd"},
+                       tmp_path / "estimator.log")
+    try:
+        call = ros2("service", "call", "/state_estimator/e_stop", "std_srvs/srv/Trigger", "--timeout", "60",
+                    timeout=120)
+        assert call.returncode == 0, call.stdout + call.stderr
+        assert "requester: making request: std_srvs.srv.Trigger_Request()" in call.stdout
+        assert "success=True" in call.stdout and "latched until rearm" in call.stdout
+        # (No LowState reaches this node, so nothing moves; the latch is the state machine's.)
+        rearm = ros2("service", "call", "/state_estimator/rearm", "std_srvs/Trigger", timeout=120)
+        assert rearm.returncode == 0 and "success=True" in rearm.stdout and "released" in rearm.stdout
+        again = ros2("service", "call", "/state_estimator/rearm", "std_srvs/srv/Trigger", timeout=120)
+        assert again.returncode == 0 and "success=False" in again.stdout  # answered: refused
+        listed = ros2("service", "list", "-t", timeout=120).stdout.splitlines()
+        assert "/state_estimator/damp [std_srvs/srv/Trigger]" in listed, listed
+        assert not any("/get_parameters" in line for line in listed)
+        assert any("/get_parameters" in line for line in ros2("service", "list", "-a", timeout=120).stdout.splitlines())
+        typed = ros2("service", "type", "/state_estimator/stand_up", timeout=120)
+        assert typed.stdout.strip() == "std_srvs/srv/Trigger"
+        missing = ros2("service", "call", "/state_estimator/nope", "std_srvs/srv/Trigger", "--timeout", "2")
+        assert missing.returncode == 1 and "not available" in missing.stderr
+        bad = ros2("service", "call", "/state_estimator/damp", "std_srvs/srv/NoSuch")
+        assert bad.returncode == 1 and "does not exist" in bad.stderr
+    finally:
+        node.stop()
+    assert "service: e-stop: damping, latched until rearm" in node.log(), node.log()[-2000:]
