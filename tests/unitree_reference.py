@@ -136,34 +136,40 @@ def _ros_class(type_name: str):
 
 
 @functools.lru_cache(maxsize=None)
-def cyclone_type(ros_name: str):
-    """The CycloneDDS IdlStruct of ``unitree_go/<ros_name>`` (type name
-    ``unitree_go::msg::dds_::<ros_name>_``, @final, as unitree_sdk2_python declares it)."""
+def cyclone_type(ros_name: str, package: str = "unitree_go"):
+    """The CycloneDDS IdlStruct of ``<package>/<ros_name>`` (type name
+    ``<package>::msg::dds_::<ros_name>_``, @final, as unitree_sdk2_python declares it)."""
     import cyclonedds.idl as idl  # noqa: PLC0415
     import cyclonedds.idl.annotations as annotate  # noqa: PLC0415
     import cyclonedds.idl.types as T  # noqa: PLC0415
 
     primitives = {"uint8": T.uint8, "int8": T.int8, "uint16": T.uint16, "int16": T.int16,
-                  "uint32": T.uint32, "int32": T.int32, "float": T.float32}
+                  "uint32": T.uint32, "int32": T.int32, "int64": T.int64, "float": T.float32,
+                  "boolean": bool, "string": str}
     annotations = {}
-    for name, text in _ros_class(f"unitree_go/{ros_name}").get_fields_and_field_types().items():
+    for name, text in _ros_class(f"{package}/{ros_name}").get_fields_and_field_types().items():
+        if text.startswith("sequence<"):
+            annotations[name] = T.sequence[primitives[text[len("sequence<"):-1]]]
+            continue
         base, _, count = text.partition("[")
-        inner = cyclone_type(base.split("/")[1]) if "/" in base else primitives[base]
+        inner = cyclone_type(base.split("/")[1], base.split("/")[0]) if "/" in base else primitives[base]
         annotations[name] = T.array[inner, int(count[:-1])] if count else inner
     cls = types.new_class(f"{ros_name}_", (idl.IdlStruct,),
-                          {"typename": f"unitree_go.msg.dds_.{ros_name}_"},
+                          {"typename": f"{package}.msg.dds_.{ros_name}_"},
                           lambda ns: ns.update({"__annotations__": annotations}))
     return annotate.final(dataclasses.dataclass(cls))
 
 
 def cyclone_from_ros(ros_msg):
     """The CycloneDDS sample with the values of a ``unitree_go`` ROS message."""
-    cls = cyclone_type(type(ros_msg).__name__)
+    cls = cyclone_type(type(ros_msg).__name__, type(ros_msg).__module__.split(".")[0])
     values = {}
     for name, text in type(ros_msg).get_fields_and_field_types().items():
         value = getattr(ros_msg, name)
         base, _, count = text.partition("[")
-        if "/" in base:
+        if text.startswith("sequence<"):
+            values[name] = [int(v) for v in value]
+        elif "/" in base:
             values[name] = [cyclone_from_ros(v) for v in value] if count else cyclone_from_ros(value)
         elif count:
             values[name] = [v.item() if hasattr(v, "item") else v for v in value]
@@ -178,7 +184,9 @@ def ros_from_cyclone(sample, ros_cls):
     for name, text in ros_cls.get_fields_and_field_types().items():
         value = getattr(sample, name)
         base, _, count = text.partition("[")
-        if "/" in base:
+        if text.startswith("sequence<"):
+            setattr(out, name, list(value))
+        elif "/" in base:
             sub = _ros_class(base)
             setattr(out, name, [ros_from_cyclone(v, sub) for v in value] if count else ros_from_cyclone(value, sub))
         else:

@@ -10,6 +10,9 @@
   <exec_depend>go2_common</exec_depend>
   <exec_depend>go2_msgs</exec_depend>
   <exec_depend>go2_tools</exec_depend>
+  <exec_depend>unitree_api</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
+  <exec_depend>unitree_go</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>ament_index_python</exec_depend>

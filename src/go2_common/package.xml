@@ -9,6 +9,7 @@
 
   <exec_depend>go2_msgs</exec_depend>
   <exec_depend>unitree_go</exec_depend>
+  <exec_depend>unitree_api</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>

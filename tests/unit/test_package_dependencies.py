@@ -16,7 +16,7 @@ PYTHON_KEYS = {"numpy": "python3-numpy", "yaml": "python3-yaml", "matplotlib": "
 #: Imported modules that are ROS packages of their own name.
 ROS_PACKAGES = {"rclpy", "std_msgs", "geometry_msgs", "nav_msgs", "sensor_msgs", "tf2_msgs",
                 "diagnostic_msgs", "rcl_interfaces", "rosgraph_msgs", "builtin_interfaces", "ament_index_python",
-                "visualization_msgs", "std_srvs", "unitree_go"}
+                "visualization_msgs", "std_srvs", "unitree_go", "unitree_api"}
 #: The pip-only dependencies (requirements/*.lock; no rosdep key is needed for them).
 PIP_ONLY = {"mujoco", "pinocchio", "osqp", "scipy", "filterpy", "torch", "rsl_rl", "tensordict",
             "numba", "rosbags", "ruamel", "mcap", "tqdm", "imageio", "imageio_ffmpeg", "tensorboard", "pytest",

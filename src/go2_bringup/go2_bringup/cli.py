@@ -647,6 +647,7 @@ def _bringup(argv: list[str], stop: "_StopRequest") -> int:
         operator = None
         if robot_interface(args):
             _await_lowstate(monitor, executor, group, args, stop)
+            _release_sport_mode(monitor, executor)
             if args.autostart:
                 operator = AutoStart(monitor, executor)
         wall_start = time.monotonic()
@@ -855,6 +856,20 @@ class AutoStart:
         states = [state for _, state, _ in self._monitor.record.controller_states]
         if "start_locomotion" not in self._done and self._done and states and states[-1] == "HOLD":
             self._call("start_locomotion")
+
+
+def _release_sport_mode(monitor: RunMonitor, executor) -> None:
+    """Robot mode: release the Go2's sport mode (go2_common.motion_switcher) before the LLC
+    may command the motors; a robot that keeps it stops the run."""
+    from go2_common.motion_switcher import MotionSwitcherError, SportModeRelease  # noqa: PLC0415
+
+    client = SportModeRelease(monitor, lambda t: executor.spin_once(timeout_sec=t))
+    try:
+        print(f"bringup: {client.release()}")
+    except MotionSwitcherError as exc:
+        raise LaunchError(str(exc)) from None
+    finally:
+        client.close()
 
 
 def _await_lowstate(monitor: RunMonitor, executor, group: ProcessGroup, args,
