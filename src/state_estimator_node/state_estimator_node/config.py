@@ -26,7 +26,7 @@ from typing import Literal
 
 from go2_common.config import load_config
 from go2_common.controllers import LLC_VARIANTS
-from go2_common.constants import CONTROL_DT, FOOT_RADIUS, JOINT_DAMPING, LLC_KD, LLC_KP
+from go2_common.constants import CONTROL_DT, FOOT_RADIUS, JOINT_DAMPING, JOINT_VELOCITY_LIMIT, LLC_KD, LLC_KP
 
 ControllerVariant = Literal["ours", "baseline", "baseline_dr", "mpc_pd"]  #: go2_common.controllers
 CONTROLLER_VARIANTS: tuple[str, ...] = LLC_VARIANTS
@@ -227,6 +227,9 @@ class SafetyConfig:
     #: Largest time since the last accepted LowState when ``tick(t)`` runs, s; older ->
     #: DAMPING (outside PASSIVE).
     max_lowstate_age_s: float = 0.02
+    #: A measured joint velocity above this (rad/s) is a fault: damping (the Go2's motors
+    #: are rated to ~30 rad/s, go2_common.constants.JOINT_VELOCITY_LIMIT).
+    max_joint_velocity: float = JOINT_VELOCITY_LIMIT
     #: Fall when the projected gravity's body z exceeds this (upright: -1; tilt angle
     #: theta gives -cos theta; -0.5 = 60 deg), dimensionless.  Checked outside PASSIVE.
     fall_projected_gravity_z: float = -0.5
@@ -248,7 +251,7 @@ class SafetyConfig:
     def __post_init__(self) -> None:
         for name in ("damping_kd", "stand_kp", "stand_kd", "passive_duration_s", "hold_duration_s"):
             _non_negative(f"safety.{name}", getattr(self, name))
-        for name in ("stand_up_duration_s", "max_lowstate_age_s", "quaternion_norm_tolerance"):
+        for name in ("stand_up_duration_s", "max_lowstate_age_s", "quaternion_norm_tolerance", "max_joint_velocity"):
             _positive(f"safety.{name}", getattr(self, name))
         for name in ("max_mpc_age_ticks", "max_policy_age_ticks"):
             if getattr(self, name) < 0:

@@ -20,7 +20,8 @@ tick)``; ``transitions`` keeps the last ``transition_log_size``,
                               inputs the variant needs are fresh
     LOCOMOTION -> STAND_UP    request_stand_up() (interpolate back to the default pose)
     any active -> DAMPING     fall (projected gravity z > fall_projected_gravity_z; base height
-                              < fall_min_base_height_m in HOLD/LOCOMOTION), stale MPC output
+                              < fall_min_base_height_m in HOLD/LOCOMOTION), a joint faster
+                              than max_joint_velocity, stale MPC output
                               or policy action in LOCOMOTION (age in ticks > max), stale
                               LowState (> max_lowstate_age_s at tick(t)), invalid input
                               (if damp_on_invalid_input), request_damping()
@@ -196,6 +197,7 @@ class _LowState:
     stamp: float
     q: np.ndarray
     gravity_z: float
+    max_abs_dq: float = 0.0  #: largest |joint velocity|, rad/s
 
 
 @dataclasses.dataclass
@@ -306,7 +308,7 @@ class SafetyStateMachine:
             tick = _tick_of(msg)
             stamp = _stamp_of(msg)
             _check_order(tick, None if self.lowstate is None else self.lowstate.tick)
-            q, _, quat, _, _, _ = _vectors(msg, _LOWSTATE_FIELDS)
+            q, dq, quat, _, _, _ = _vectors(msg, _LOWSTATE_FIELDS)
             n2 = float(quat @ quat)
             tol = self.config.quaternion_norm_tolerance
             if not (1.0 - tol) ** 2 <= n2 <= (1.0 + tol) ** 2:
@@ -315,7 +317,7 @@ class SafetyStateMachine:
             return self._reject_invalid("lowstate", msg, exc)
         w, x, y, z = quat
         gravity_z = -1.0 + 2.0 * (x * x + y * y) / n2
-        self.lowstate = _LowState(tick, stamp, q.copy(), float(gravity_z))
+        self.lowstate = _LowState(tick, stamp, q.copy(), float(gravity_z), float(np.abs(dq).max()))
         return True
 
     def on_mpc_output(self, msg: MpcOutputData) -> bool:
@@ -503,6 +505,10 @@ class SafetyStateMachine:
             age_s = t - self.lowstate.stamp
             if age_s > cfg.max_lowstate_age_s:
                 self._go(SafetyState.DAMPING, f"LowState stale: age {age_s:.4f} s > {cfg.max_lowstate_age_s} s", t)
+                return
+            if self.lowstate.max_abs_dq > cfg.max_joint_velocity:
+                self._go(SafetyState.DAMPING, f"joint velocity {self.lowstate.max_abs_dq:.1f} rad/s > "
+                         f"{cfg.max_joint_velocity:g} rad/s", t)
                 return
             fall = self._fall_problem()
             if fall is not None:

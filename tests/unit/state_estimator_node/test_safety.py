@@ -535,3 +535,14 @@ def test_no_stand_up_from_a_stale_lowstate():
     assert d.sm.state is SafetyState.PASSIVE
     d.step()  # a current LowState: the kept request goes through
     assert d.sm.state is SafetyState.STAND_UP
+
+
+def test_a_joint_faster_than_its_limit_damps():
+    d = Driver(controller="mpc_pd", max_joint_velocity=30.1)
+    d.to_locomotion()
+    dq = np.zeros(12)
+    dq[4] = -31.0  # FL thigh, beyond the Go2's 30.1 rad/s
+    cmd, _ = d.step(with_mpc=True, lowstate=low(d.k + 1, DEFAULT_JOINT_POSITIONS, dq=dq))
+    assert d.sm.state is SafetyState.DAMPING
+    assert "joint velocity 31.0 rad/s > 30.1 rad/s" in d.sm.transitions[-1].reason
+    _damping_ok(cmd)
