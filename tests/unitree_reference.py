@@ -135,10 +135,15 @@ def _ros_class(type_name: str):
     return getattr(importlib.import_module(f"{package}.msg"), name)
 
 
-@functools.lru_cache(maxsize=None)
 def cyclone_type(ros_name: str, package: str = "unitree_go"):
     """The CycloneDDS IdlStruct of ``<package>/<ros_name>`` (type name
-    ``<package>::msg::dds_::<ros_name>_``, @final, as unitree_sdk2_python declares it)."""
+    ``<package>::msg::dds_::<ros_name>_``, @final, as unitree_sdk2_python declares it);
+    one class per type."""
+    return _cyclone_type(package, ros_name)
+
+
+@functools.lru_cache(maxsize=None)
+def _cyclone_type(package: str, ros_name: str):
     import cyclonedds.idl as idl  # noqa: PLC0415
     import cyclonedds.idl.annotations as annotate  # noqa: PLC0415
     import cyclonedds.idl.types as T  # noqa: PLC0415

@@ -15,6 +15,7 @@ import re
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -26,6 +27,22 @@ pytestmark = [pytest.mark.dds, pytest.mark.closed_loop]
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 PYTHON = sys.executable
+
+
+class _Lines:
+    """A child's stdout, read line by line in a thread (the test acts on time, not on lines)."""
+
+    def __init__(self, proc: subprocess.Popen) -> None:
+        self.lines: list[str] = []
+        self._thread = threading.Thread(target=lambda: self.lines.extend(proc.stdout), daemon=True)
+        self._thread.start()
+
+    def seen(self, text: str) -> bool:
+        return any(text in line for line in list(self.lines))
+
+    def text(self) -> str:
+        self._thread.join(timeout=30)
+        return "".join(self.lines)
 
 
 def _domain() -> int:
@@ -64,12 +81,12 @@ def _robot_attempt(out: Path, domain: int) -> tuple:
              "--domain-id", str(domain), "--autostart", "--duration", "24", "--controller", "mpc_pd",
              "--summary", str(summary_path)],
             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-        lines: list[str] = []
+        out_lines = _Lines(bringup)
         service_out, called_at = None, None
         started = None
-        for line in bringup.stdout:
-            lines.append(line)
-            if started is None and "HOLD -> LOCOMOTION" in line:
+        while bringup.poll() is None:
+            time.sleep(0.1)
+            if started is None and out_lines.seen("HOLD -> LOCOMOTION"):
                 started = time.monotonic()
             if started is not None and service_out is None and time.monotonic() - started > 13.0:
                 called_at = time.monotonic() - started
@@ -84,7 +101,7 @@ def _robot_attempt(out: Path, domain: int) -> tuple:
     finally:
         sim.send_signal(signal.SIGINT)
         sim_log = sim.communicate(timeout=30)[0]
-    stdout = "".join(lines)
+    stdout = out_lines.text()
     assert code == 0, stdout[-4000:]
     return json.loads(summary_path.read_text()), stdout, _bridge_report(sim_log), service_out, called_at
 
@@ -138,32 +155,40 @@ def test_damp_service_damps_the_walking_robot(robot_run):
 
 
 def test_a_crashed_mpc_ends_in_damping_and_bringup_exits_by_itself(tmp_path):
-    """Realtime simulation, mpc_pd: SIGKILL the CCMPC 5 s into the walk."""
+    """Lockstep simulation, mpc_pd: SIGKILL the CCMPC 4 s (wall) into the walk.  bringup sees
+    the crash and asks the LLC to damp, which it does once its wait for the dead MPC's input
+    times out (2 s; the LLC also finds the MPC gone by itself once DDS drops the dead
+    process's endpoints, ~10 s later); bringup keeps the bridge and the LLC up until the
+    robot lies down, then exits by itself.  (Lockstep: the outcome does not depend on the
+    CI machine's speed.)"""
     summary_path = tmp_path / "summary.json"
     bringup = subprocess.Popen(
-        [PYTHON, str(REPO_ROOT / "scripts" / "bringup.py"), "--controller", "mpc_pd", "--mode", "realtime",
-         "--duration", "60", "--summary", str(summary_path)],
+        [PYTHON, str(REPO_ROOT / "scripts" / "bringup.py"), "--controller", "mpc_pd", "--duration", "60",
+         "--summary", str(summary_path)],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
-    lines, started, killed = [], None, False
-    for line in bringup.stdout:
-        lines.append(line)
-        if started is None and "HOLD -> LOCOMOTION" in line:
+    out_lines, started, killed = _Lines(bringup), None, False
+    while bringup.poll() is None and not killed:
+        time.sleep(0.1)
+        if started is None and out_lines.seen("HOLD -> LOCOMOTION"):
             started = time.monotonic()
-        if started is not None and not killed and time.monotonic() - started > 5.0:
+        if started is not None and time.monotonic() - started > 4.0:
             pids = subprocess.run(["pgrep", "-f", "ccmpc_node/ccmpc_node"], capture_output=True,
                                   text=True).stdout.split()
             assert pids, "no CCMPC process"
             for pid in pids:
                 os.kill(int(pid), signal.SIGKILL)
             killed = True
-    code = bringup.wait(timeout=120)
-    stdout = "".join(lines)
+    code = bringup.wait(timeout=300)
+    stdout = out_lines.text()
     assert killed, stdout[-3000:]
     assert code == 1, stdout[-3000:]
     assert "node crashed: ccmpc" in stdout and "the LLC damps the motors" in stdout, stdout[-3000:]
     assert "the robot is down" in stdout, stdout[-3000:]
     summary = json.loads(summary_path.read_text())
     stop = summary["safety_stop"]
-    assert stop is not None and "MPC output stale" in stop["reason"], summary["controller_states"]
+    assert stop is not None and stop["reason"] in ("damp requested (service)", "MPC node gone "
+                                                   "(no publisher on /ccmpc/output)"), summary["controller_states"]
+    assert stop["t_s"] > summary["locomotion_start_s"] + 0.5, stop  # after the kill, not before
+    assert summary["fell"] is False or summary["fall_time_s"] >= stop["t_s"], summary
     # It ended long before the 60 s: bringup did not wait for the simulation to finish.
-    assert summary["duration_s"] < 30.0, summary["duration_s"]
+    assert summary["duration_s"] < 40.0, summary["duration_s"]

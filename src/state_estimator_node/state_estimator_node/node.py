@@ -61,6 +61,7 @@ from state_estimator_node.core import ControlCore
 from state_estimator_node.safety import SafetyState
 
 
+POLICY_ACTION_TOPIC = "/policy/action"
 #: Lockstep inputs held for later ticks at most (a few ticks' worth are in flight).
 _MAX_INBOX = 50
 
@@ -122,7 +123,7 @@ class StateEstimatorNode(TickNode):
         inputs_wake = self.rules.inputs_wake
         self.create_decoded_subscription(MpcOutput, "/ccmpc/output", self._decode_mpc_output,
                                          self._on_mpc_sample, CONTROL_QOS, wakes=inputs_wake)
-        self.create_decoded_subscription(PolicyAction, "/policy/action", decode_policy_action,
+        self.create_decoded_subscription(PolicyAction, POLICY_ACTION_TOPIC, decode_policy_action,
                                          self._on_policy, CONTROL_QOS, wakes=inputs_wake)
         self._pending = None  # LowStateData waiting for its inputs (lockstep)
         self._pending_since = 0.0
@@ -272,7 +273,11 @@ class StateEstimatorNode(TickNode):
                 self.stats["skipped_lowstates"] += 1
             self._pending, self._pending_since = state, time.monotonic()
             return
-        self._pending, self._pending_since = state, time.monotonic()
+        # A newer LowState while one waits (the bridge stepped on after its own timeout)
+        # takes its place but not its clock: the wait for the inputs began with the first,
+        # and restarting it would never let the input timeout fire.
+        since = self._pending_since if self._pending is not None else time.monotonic()
+        self._pending, self._pending_since = state, since
         if self._last_tick < 0:
             self._estimate_first_tick(state)
         self._try_process()
@@ -344,6 +349,16 @@ class StateEstimatorNode(TickNode):
         policy_due = (pol // t.policy_period_ticks) * t.policy_period_ticks if self._uses_policy else -1
         return mpc_due, policy_due
 
+    def _report_gone_producers(self) -> None:
+        """After an input timeout: an input whose node has left the graph (no publisher) is a
+        fault at once -- the MPC or the policy process died -- rather than after its age
+        limit, which in lockstep would take one input timeout per tick."""
+        needed = (("/ccmpc/output", "MPC", self.core.safety.needs_mpc),
+                  (POLICY_ACTION_TOPIC, "policy", self._uses_policy))
+        for topic, name, needed_now in needed:
+            if needed_now and self.count_publishers(topic) == 0:
+                self.core.safety.report_fault(f"{name} node gone (no publisher on {topic})")
+
     def _try_process(self, force: bool = False) -> None:
         state = self._pending
         if state is None:
@@ -351,7 +366,10 @@ class StateEstimatorNode(TickNode):
         mpc_due, policy_due = self._due(state.tick)
         missing_mpc = self._mpc_tick < mpc_due
         missing_policy = self._policy_tick < policy_due
-        if self.rules.waits_for_inputs and (missing_mpc or missing_policy) and not force:
+        # Damped (after the start), the command needs no input: a lockstep LLC does not wait
+        # for inputs then (a dead MPC would otherwise hold every tick for input_timeout_s).
+        damped = self.core.state is SafetyState.DAMPING and self._last_tick >= 0
+        if self.rules.waits_for_inputs and (missing_mpc or missing_policy) and not force and not damped:
             return  # wait for them (the main loop enforces the timeout)
         if self.rules.counts_late:
             self.stats["late_mpc"] += int(missing_mpc and mpc_due > 0)
@@ -453,6 +471,7 @@ class StateEstimatorNode(TickNode):
                        else self.timing.input_timeout_s)
             if self._pending is not None and time.monotonic() - self._pending_since > timeout:
                 self.stats["input_timeouts"] += 1
+                self._report_gone_producers()
                 mpc_due, policy_due = self._due(self._pending.tick)
                 self.get_logger().warn(
                     f"tick {self._pending.tick}: inputs not there after {timeout} s "

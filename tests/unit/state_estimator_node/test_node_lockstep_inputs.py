@@ -152,3 +152,21 @@ def test_repeated_answers_to_tick_0_are_counted_not_fed(node_factory):
     assert used == {0: (0, 0), 1: (0, 0), 2: (0, 0), 3: (1, 0), 4: (2, 0)}
     assert node.stats["repeated_inputs"] == 3
     assert node.core.safety.pop_rejections() == []
+
+
+def test_a_newer_lowstate_does_not_restart_the_wait_for_a_missing_input(node_factory):
+    """The bridge steps on after its own lockstep timeout while the LLC still waits for a
+    dead MPC: the newer LowState replaces the pending one, but the input timeout keeps
+    counting from the first (restarting it, the LLC waited forever, 2 s per bridge step)."""
+    import time  # noqa: PLC0415
+
+    node = node_factory("mpc_pd")
+    for k in range(3):
+        node._on_mpc(_mpc(k))
+        node._on_lowstate(_lowstate(k))
+    node._on_lowstate(_lowstate(5))  # needs the MPC output of tick 3, which never comes
+    assert node._pending is not None and node._pending.tick == 5
+    first_since = node._pending_since
+    time.sleep(0.01)
+    node._on_lowstate(_lowstate(6))  # the bridge stepped on
+    assert node._pending.tick == 6 and node._pending_since == first_since
