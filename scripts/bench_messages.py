@@ -10,6 +10,11 @@ timed one call at a time with ``time.perf_counter_ns`` (after a warm-up):
   subscriber got from rclpy (whose own deserialisation happens on take);
 * ``fast_encode`` / ``fast_decode``: the numpy codec, record <-> bytes.
 
+The Go2's own messages (``go2_common.unitree_interface``, robot mode) are timed as
+``UnitreeLowState`` / ``UnitreeLowCmd``: ``fast_encode`` / ``fast_decode`` (the CRC
+included: each encode computes it, each decode checks it) against ``rclpy_deserialize``
+(bytes -> unitree_go message, no record).
+
 Plus ``fast_peek`` for MpcOutput: the tick read with the header and length checks
 (``read_mpc_output_tick``: what the policy node does for the 9 in 10 outputs it
 does not use).  Prints one JSON line: median and p99 per operation in
@@ -40,6 +45,7 @@ from rclpy.serialization import deserialize_message, serialize_message  # noqa: 
 
 from go2_common import conversions as cv  # noqa: E402
 from go2_common import fast_cdr as fc  # noqa: E402
+from go2_common import unitree_interface as ui  # noqa: E402
 from go2_common.rotations import rpy_to_quaternion  # noqa: E402
 from go2_common.types import (EstimatedStateData, LowStateData, MotorCommand,  # noqa: E402
                               MpcOutputData, PolicyActionData)
@@ -131,6 +137,18 @@ def main() -> None:
                                           / timings["fast_encode"]["median_us"], 1)
         timings["speedup_decode"] = round(timings["rclpy_decode"]["median_us"]
                                           / timings["fast_decode"]["median_us"], 1)
+        result[name] = timings
+    from unitree_go.msg import LowCmd as RobotLowCmd, LowState as RobotLowState  # noqa: PLC0415
+
+    for name, msg_type, encode, decode, record in (
+            ("UnitreeLowState", RobotLowState, lambda r: ui.encode_lowstate(r, 123456),
+             lambda raw: ui.decode_lowstate(raw, 7, 1.5), records["LowState"]),
+            ("UnitreeLowCmd", RobotLowCmd, ui.encode_lowcmd, ui.decode_lowcmd, records["LowCmd"])):
+        raw = encode(record)
+        timings = {"fast_encode": _time_us(lambda: encode(record), args.calls),
+                   "fast_decode": _time_us(lambda: decode(raw), args.calls),
+                   "rclpy_deserialize": _time_us(lambda: deserialize_message(raw, msg_type), args.calls),
+                   "bytes": len(raw)}
         result[name] = timings
     result["loadavg_1min"] = round(os.getloadavg()[0], 2)
     print(json.dumps(result))
