@@ -226,6 +226,11 @@ def build_parser() -> argparse.ArgumentParser:
                             "--robot go2, where the LLC starts damped and waits for the operator "
                             "(ros2 service call /state_estimator/stand_up std_srvs/srv/Trigger, then "
                             "start_locomotion; or scripts/teleop.py)")
+    robot.add_argument("--lowstate-timeout-ms", type=_number("positive"), default=None, metavar="MS",
+                       help="robot interface: the LLC damps after this long without a LowState (its "
+                            "watchdog; default 20 ms, the robot's 500 Hz with margin). Unitree's Python "
+                            "simulator sends 200 Hz from a Python thread, with gaps of 40+ ms on a "
+                            "loaded machine: 100 there")
     robot.add_argument("--bridge-interface", choices=("go2", "unitree"), default="go2",
                        help="simulation: the interface the bridge speaks. unitree: the Go2's own "
                             "(as Unitree's simulator), and the stack runs as in robot mode against "
@@ -293,8 +298,9 @@ def resolve_robot_options(args) -> str | None:
         args.mode = "realtime"
         if args.network_interface is None:
             args.network_interface = "lo"
-    elif args.network_interface is not None:
-        return "--network-interface: only with --robot go2 or --bridge-interface unitree"
+    elif args.network_interface is not None or args.lowstate_timeout_ms is not None:
+        return ("--network-interface, --lowstate-timeout-ms: only with --robot go2 or "
+                "--bridge-interface unitree")
     args.mode = args.mode or "lockstep"
     if args.autostart is None:
         args.autostart = not on_robot
@@ -338,6 +344,8 @@ def _node_specs(args, controller: str) -> list[NodeSpec]:
     llc = {"llc.controller": spec.variant, "safety.auto_stand_up": auto, "safety.auto_locomotion": auto}
     if robot_interface(args):
         llc["interface"] = "unitree"
+        if args.lowstate_timeout_ms is not None:
+            llc["lowstate_watchdog_s"] = llc["safety.max_lowstate_age_s"] = args.lowstate_timeout_ms / 1e3
     policy = None
     if spec.needs_policy:
         policy = Path(args.policy).resolve() if args.policy else trained_policy(spec.variant)

@@ -19,7 +19,9 @@ What the robot (and Unitree's simulator) expects, and how this module meets it:
   hip, thigh, calf); the 8 unused ones carry servo mode with the stop values
   ``POS_STOP_F`` / ``VEL_STOP_F`` and zero gains, as unitree_sdk2's examples initialise them.
   A received stop value means "no target": that term of the PD law is off.
-- **Head.** ``head = FE EF``, ``level_flag = 0xFF`` (low-level control).
+- **Head.** ``head = FE EF``, ``level_flag = 0xFF`` (low-level control) on every LowCmd
+  (and a LowCmd without that head is refused); a LowState's head is not checked: Unitree's
+  simulator leaves it 00 00.
 - **Foot forces** are int16 sensor readings, not newtons, and Unitree's simulator leaves
   them 0 (and ``tick`` 0): ``decode_lowstate`` returns no foot force, so the estimator
   uses its gait schedule for contact, and the caller supplies tick and stamp.
@@ -226,15 +228,16 @@ class _Codec:
         """float32 indices of the leg motors' ``names`` fields, field after field."""
         return np.concatenate([self._index(f"{prefix}.{name}", 4)[:C.NUM_JOINTS] for name in names])
 
-    def payload(self, buf: bytes) -> np.ndarray:
-        """The payload bytes of a serialized message (uint8, a view), checked."""
+    def payload(self, buf: bytes, check_head: bool) -> np.ndarray:
+        """The payload bytes of a serialized message (uint8, a view), checked (the head too
+        where ``check_head``)."""
         if len(buf) < 4 or buf[0] != 0x00 or buf[1] != 0x01:
             raise UnitreeFrameError(f"{self.message}: not little-endian XCDR1")
         # The middleware may pad a sample to a multiple of 4 bytes.
         if not self.size <= len(buf) - 4 < self.size + 4:
             raise UnitreeFrameError(f"{self.message} of {len(buf) - 4} payload bytes (expected {self.size})")
         raw = np.frombuffer(buf, np.uint8, self.size, 4)
-        if raw[self.head[0]] != HEAD[0] or raw[self.head[1]] != HEAD[1]:
+        if check_head and (raw[self.head[0]] != HEAD[0] or raw[self.head[1]] != HEAD[1]):
             raise UnitreeFrameError(f"{self.message}: head {raw[self.head].tobytes().hex()} is not fe ef")
         return raw
 
@@ -312,7 +315,7 @@ def decode_lowcmd(buf: bytes, check_crc: bool = True) -> MotorCommand:
     the interface has neither).  A stop value disables its term of the PD law (kp or kd
     0).  Raises UnitreeFrameError / UnitreeCrcError."""
     codec = _codec("LowCmd")
-    raw = codec.payload(buf)
+    raw = codec.payload(buf, check_head=True)
     if check_crc:
         codec.check_crc(raw, only_if_filled=False)
     q, dq, tau, kp, kd = raw.view("<f4")[codec.floats].astype(float).reshape(5, C.NUM_JOINTS)
@@ -349,11 +352,12 @@ def decode_lowstate(buf: bytes, tick: int, stamp: float, check_crc: bool = True)
     """Serialized ``unitree_go/LowState`` -> LowStateData of the 12 leg motors, with the
     caller's ``tick`` and ``stamp`` (s) (the message's own tick is not relied on).
 
-    The CRC is checked where the sender filled it in (non-zero).  No foot force is
+    The CRC is checked where the sender filled it in (non-zero); the head is not (Unitree's
+    simulator leaves it 0).  No foot force is
     returned (sensor units, 0 in Unitree's simulator).  Raises UnitreeFrameError /
     UnitreeCrcError."""
     codec = _codec("LowState")
-    raw = codec.payload(buf)
+    raw = codec.payload(buf, check_head=False)
     if check_crc:
         codec.check_crc(raw, only_if_filled=True)
     values = raw.view("<f4")[codec.floats].astype(float)

@@ -132,5 +132,7 @@ def test_lowstate_crc_checked_only_where_filled_in():
     msg.crc ^= 0x10
     with pytest.raises(U.UnitreeCrcError):
         U.decode_lowstate(serialize_message(msg), tick=0, stamp=0.0)
-    msg.crc = 0  # Unitree's simulator leaves it 0
+    msg.crc = 0  # Unitree's simulator leaves it 0 ...
+    U.decode_lowstate(serialize_message(msg), tick=0, stamp=0.0)
+    msg.head = [0, 0]  # ... and the head (seen from unitree_mujoco's simulate_python)
     U.decode_lowstate(serialize_message(msg), tick=0, stamp=0.0)
