@@ -122,26 +122,25 @@ def _number(kind: str):
     return parse
 
 
-def _seed(text: str) -> int:
-    """An argparse ``type`` for a seed: an integer in [0, 2**32) (numpy's range)."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if not 0 <= value < 2**32:
-        raise argparse.ArgumentTypeError(f"{text!r} must be in [0, 2**32)")
-    return value
+def _integer(low: int, high: int, shown: str | None = None):
+    """An argparse ``type`` for an integer in [low, high] (``shown``: the range as the
+    error message writes it).  argparse turns the error into exit 2 naming the option."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"{text!r} must be in {shown or f'[{low}, {high}]'}")
+        return value
+    parse.__name__ = "integer"
+    return parse
 
 
-def _port(text: str) -> int:
-    """An argparse ``type`` for a TCP port: an integer in [1024, 65535]."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if not 1024 <= value <= 65535:
-        raise argparse.ArgumentTypeError(f"{text!r} must be in [1024, 65535]")
-    return value
+#: A seed (numpy's range), a TCP port above the privileged ones, a DDS domain id.
+_seed = _integer(0, 2**32 - 1, "[0, 2**32)")
+_port = _integer(1024, 65535)
+_domain_id = _integer(0, 232)
 
 
 def cmd_vel_problem(cmd_vel) -> str | None:
@@ -251,17 +250,6 @@ def parse_args(argv: list[str]):
     if problem:
         raise OptionError(problem)
     return args
-
-
-def _domain_id(text: str) -> int:
-    """An argparse ``type`` for a DDS domain id: an integer in [0, 232]."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if not 0 <= value <= 232:
-        raise argparse.ArgumentTypeError(f"{text!r} must be in [0, 232]")
-    return value
 
 
 def robot_interface(args) -> bool:

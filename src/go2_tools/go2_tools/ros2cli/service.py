@@ -6,7 +6,8 @@ import time
 
 from .. import interfaces
 from ..msg_format import FieldError, parse_yaml_values, set_message_fields
-from ._common import CliError, add_graph_arguments, print_flush, ros_node, spin_until, wait_for_graph
+from ._common import (CliError, absolute_topic, add_graph_arguments, print_flush, ros_node, spin_until,
+                      wait_for_graph)
 
 
 def add_parser(subparsers) -> None:
@@ -67,13 +68,8 @@ def cmd_list(args) -> int:
     return 0
 
 
-def _absolute(name: str) -> str:
-    name = name.strip()
-    return name if name.startswith("/") else "/" + name
-
-
 def cmd_type(args) -> int:
-    service = _absolute(args.service_name)
+    service = absolute_topic(args.service_name)
     with ros_node() as node:
         types = dict(_services(node, args.spin_time)).get(service)
     if not types:
@@ -84,7 +80,7 @@ def cmd_type(args) -> int:
 
 
 def cmd_call(args) -> int:
-    service = _absolute(args.service_name)
+    service = absolute_topic(args.service_name)
     try:
         type_name = interfaces.normalize_type(args.service_type, "srv")
         srv = interfaces.message_class(type_name)
