@@ -66,25 +66,6 @@ def _steal_pct(before: tuple[int, int] | None, after: tuple[int, int] | None) ->
     return round(100.0 * (after[0] - before[0]) / (after[1] - before[1]), 2)
 
 
-def _speed_probe_ms(repeats: int = 25) -> float:
-    """Median wall time of a fixed workload (2000 small numpy dot products and float adds,
-    ~1.3 ms on the development VM at its normal speed), ms; the machine is idle meanwhile."""
-    import time  # noqa: PLC0415
-
-    import numpy as np  # noqa: PLC0415
-
-    vector = np.arange(12.0)
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        total = 0.0
-        for i in range(2000):
-            total += float(np.dot(vector, vector)) * 1e-9 + i
-        times.append(1e3 * (time.perf_counter() - start))
-        time.sleep(0.02)
-    return round(statistics.median(times), 3)
-
-
 def _run(root: Path, out: Path, mode: str, sched: str, index: int, args) -> dict:
     summary = out / f"{mode}_{sched}_{index}.json"
     summary.unlink(missing_ok=True)
@@ -92,7 +73,9 @@ def _run(root: Path, out: Path, mode: str, sched: str, index: int, args) -> dict
            "--mode", mode, "--sched", sched, "--duration", f"{args.duration:g}",
            "--summary", str(summary)]
     log = out / f"{mode}_{sched}_{index}.log"
-    probe_ms = _speed_probe_ms()
+    from go2_common.realtime import speed_probe_ms  # noqa: PLC0415  (after the set-up)
+
+    probe_ms = speed_probe_ms()
     cpu_before = _cpu_times()
     with open(log, "w") as handle:
         code = subprocess.run(cmd, stdout=handle, stderr=subprocess.STDOUT).returncode

@@ -175,3 +175,19 @@ def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
+
+
+def require_realtime_speed() -> float:
+    """Skip a realtime closed-loop test while the machine is too slow for the realtime
+    stack (go2_common.realtime: the speed probe above SPEED_PROBE_REALTIME_LIMIT_MS, more
+    than ~2x the development VM's usual speed; a shared VM has such phases, docs/realtime.md).
+    The probe's reading, ms, otherwise."""
+    import pytest  # noqa: PLC0415
+
+    from go2_common.realtime import SPEED_PROBE_REALTIME_LIMIT_MS, speed_probe_ms  # noqa: PLC0415
+
+    probe = speed_probe_ms()
+    if probe > SPEED_PROBE_REALTIME_LIMIT_MS:
+        pytest.skip(f"machine too slow for the realtime stack now: speed probe {probe:.2f} ms > "
+                    f"{SPEED_PROBE_REALTIME_LIMIT_MS} ms (usual 1.35 ms; docs/realtime.md)")
+    return probe

@@ -157,6 +157,9 @@ def test_realtime_mode_runs_to_the_wall_clock_and_reports_deadline_misses(tmp_pa
     deadline misses of the LLC and the MPC.  How many there are depends on the machine and
     its load (scripts/bench_stack.py measures them), so only the bookkeeping is checked."""
     output: list[str] = []
+    from harness import require_realtime_speed
+
+    require_realtime_speed()
     s = _bringup(tmp_path, "--controller", "mpc_pd", "--mode", "realtime", "--duration", "4",
                  output=output)
     assert s["mode"] == "realtime"

@@ -113,9 +113,12 @@ def robot_run(tmp_path_factory):
     action goes stale in realtime now and then, docs/realtime.md; a robot's computer has
     the cores for it.)  Returns (summary, bringup stdout, simulator report, damp service
     output, (start, end) of that call in wall seconds after locomotion began)."""
+    from harness import require_realtime_speed  # noqa: PLC0415
+
     domain = _domain()
     stops = []
     for attempt in range(ATTEMPTS):
+        require_realtime_speed()
         result = _robot_attempt(tmp_path_factory.mktemp(f"robot{attempt}"), domain)
         summary = result[0]
         stop = summary.get("safety_stop")

@@ -159,7 +159,10 @@ def test_estimator_speaks_unitree_sdk2_dds_with_a_cyclonedds_robot(tmp_path, mon
     assert damping, f"no damping command after the LowStates stopped:\n{log[-3000:]}"
     # (arrival times are those of the take after each write, so look at the writes' gaps
     # in the 0.1 s before the first damping command arrived)
-    window = np.append(writes[(writes > damping[0] - WATCHDOG_S - 0.1) & (writes < damping[0])], damping[0])
+    # (the write before the window too: a stall of this writer may have begun before it)
+    before = writes[writes < damping[0]]
+    first = max(int(np.searchsorted(before, damping[0] - WATCHDOG_S - 0.1)) - 1, 0)
+    window = np.append(before[first:], damping[0])
     assert window.size >= 2 and np.diff(window).max() >= WATCHDOG_S - 0.005, \
         f"damped without a LowState gap of the watchdog's length (largest {np.diff(window).max():.4f} s)"
     assert "no LowState for" in log and "DAMPING" in log, log[-3000:]

@@ -158,3 +158,33 @@ def apply_from_env(log: Callable[[str], None], warn: Callable[[str], None],
         return None
     log(f"SCHED_FIFO priority {priority} on {threads} threads")
     return priority
+
+
+#: The speed probe's median on the development VM at its usual speed, ms.
+SPEED_PROBE_NOMINAL_MS = 1.35
+#: Above this the machine is too slow for the realtime stack: 500 Hz ticks miss most
+#: deadlines (seen at 3.7-5.4 ms, 2026-12-21; at 1.35-2.3 ms the stack mostly keeps them).
+SPEED_PROBE_REALTIME_LIMIT_MS = 3.0
+
+
+def speed_probe_ms(repeats: int = 25) -> float:
+    """Median wall time of a fixed workload (2000 small numpy dot products and float adds,
+    ~1.35 ms on the development VM at its usual speed), ms.  A VM's speed changes from
+    minute to minute without any steal reported (docs/realtime.md), so realtime
+    measurements record it beside their results."""
+    import statistics  # noqa: PLC0415
+    import time  # noqa: PLC0415
+
+    import numpy as np  # noqa: PLC0415
+
+    vector = np.arange(12.0)
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        total = 0.0
+        for i in range(2000):
+            total += float(np.dot(vector, vector)) * 1e-9 + i
+        times.append(1e3 * (time.perf_counter() - start))
+        time.sleep(0.02)
+    return round(statistics.median(times), 3)
+
