@@ -591,7 +591,10 @@ def _bringup(argv: list[str], stop: "_StopRequest") -> int:
     if robot_interface(args):
         from go2_common.robot_network import robot_environment  # noqa: PLC0415
 
-        domain = args.domain_id if args.domain_id is not None else int(os.environ.get("ROS_DOMAIN_ID", "0"))
+        # --robot go2 defaults to the Go2's domain 0 (resolve_robot_options); the simulated
+        # robot behind the unitree interface to the environment's domain, else Unitree's
+        # simulator's 1.
+        domain = args.domain_id if args.domain_id is not None else int(os.environ.get("ROS_DOMAIN_ID", "1"))
         # This process (the monitor) joins the robot's domain too.
         robot_env = robot_environment(args.network_interface, domain, run_dir)
         os.environ.update(robot_env)
