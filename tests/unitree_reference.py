@@ -130,6 +130,12 @@ def reference_crc(c_bytes: bytes) -> int:
 
 # ----------------------------------------------------------------------------- CycloneDDS
 
+#: CYCLONEDDS_URI of a participant on loopback with multicast, as Unitree's simulator sets
+#: up its channels (``ChannelFactoryInitialize(1, "lo")``).
+CYCLONE_ON_LOOPBACK = ('<CycloneDDS><Domain Id="any"><General><Interfaces>'
+                       '<NetworkInterface name="lo" priority="default" multicast="default"/>'
+                       '</Interfaces></General></Domain></CycloneDDS>')
+
 def _ros_class(type_name: str):
     package, name = type_name.split("/")
     return getattr(importlib.import_module(f"{package}.msg"), name)

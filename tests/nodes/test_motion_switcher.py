@@ -18,13 +18,10 @@ pytest.importorskip("cyclonedds")
 from unitree_api.msg import Request, Response  # noqa: E402
 
 from go2_common.motion_switcher import CHECK_MODE, RELEASE_MODE, MotionSwitcherError, SportModeRelease  # noqa: E402
-from unitree_reference import cyclone_from_ros, cyclone_type, ros_from_cyclone  # noqa: E402
+from unitree_reference import CYCLONE_ON_LOOPBACK, cyclone_from_ros, cyclone_type, ros_from_cyclone  # noqa: E402
 
 pytestmark = pytest.mark.dds
 
-CYCLONE_ON_LOOPBACK = ('<CycloneDDS><Domain Id="any"><General><Interfaces>'
-                       '<NetworkInterface name="lo" priority="default" multicast="default"/>'
-                       '</Interfaces></General></Domain></CycloneDDS>')
 
 
 class RobotMotionSwitcher(threading.Thread):

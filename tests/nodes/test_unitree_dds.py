@@ -25,17 +25,13 @@ from unitree_go.msg import LowCmd, LowState  # noqa: E402
 from go2_common import constants as C  # noqa: E402
 from go2_common.robot_network import robot_environment  # noqa: E402
 from harness import NodeProcess  # noqa: E402
-from unitree_reference import (CLowCmd, c_struct_of, cyclone_from_ros, cyclone_type,  # noqa: E402
+from unitree_reference import (CYCLONE_ON_LOOPBACK, CLowCmd, c_struct_of, cyclone_from_ros, cyclone_type,  # noqa: E402
                                reference_crc, ros_from_cyclone)
 
 pytestmark = pytest.mark.dds
 
 WATCHDOG_S = 0.05
 
-#: Where Unitree's simulator runs its DDS; multicast on loopback, as its channel set-up does.
-CYCLONE_ON_LOOPBACK = ('<CycloneDDS><Domain Id="any"><General><Interfaces>'
-                       '<NetworkInterface name="lo" priority="default" multicast="default"/>'
-                       '</Interfaces></General></Domain></CycloneDDS>')
 
 
 def _standing_lowstate() -> LowState:

@@ -206,7 +206,7 @@ class StateEstimatorNode(TickNode):
     def _decode_robot_lowstate(self, raw: bytes):
         """A unitree_go LowState, stamped with this machine's clock; its tick counts 2 ms
         control ticks since the first one arrived (a lost sample skips a tick, as it would
-        in the simulation).  The relay gets it as a go2_msgs LowState."""
+        in the simulation).  The relay encodes it as a go2_msgs LowState on policy ticks."""
         now = time.time()
         if self._robot_t0 is None:
             self._robot_t0 = now
@@ -218,17 +218,17 @@ class StateEstimatorNode(TickNode):
             raise
         self._robot_tick = tick
         self._last_arrival = time.monotonic()
-        return state, encode_lowstate(state) if self._relay else None
+        return state, None  # go2_msgs bytes for the relay: made only on policy ticks
 
     @staticmethod
     def _decode_mpc_output(raw: bytes):
         return decode_mpc_output(raw), raw
 
     def _on_lowstate_sample(self, sample) -> None:
-        state, raw = sample  # raw: the go2_msgs LowState bytes (the unitree interface's re-encoded)
+        state, raw = sample  # raw: the go2_msgs LowState bytes; None from the unitree interface
         if self._relay and state.tick % self.timing.policy_period_ticks == 0:
             # As it arrives (republished ticks too): the policy works in parallel with this tick.
-            self._pub_policy_state.publish(raw)
+            self._pub_policy_state.publish(raw if raw is not None else encode_lowstate(state))
         self._on_lowstate(state)
 
     def _on_mpc_sample(self, sample) -> None:
