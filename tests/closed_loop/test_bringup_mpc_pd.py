@@ -34,7 +34,7 @@ def _bringup(tmp_path: Path, *args: str, timeout: float = 600.0, output: list | 
     return json.loads(summary.read_text())
 
 
-FOXGLOVE_TOPICS = ("/tf", "/joint_states", "/robot_description", "/ccmpc/markers")
+FOXGLOVE_TOPICS = ("/tf", "/joint_states", "/robot_description", "/go2/ccmpc/markers")
 
 
 @pytest.fixture(scope="module")
@@ -130,20 +130,21 @@ def test_the_recorded_bag_is_complete_and_replays(trot_summary, tmp_path):
     with BagReader(bag) as reader:
         assert reader.complete, reader.problems
         counts = {name: t.count for name, t in reader.topics.items()}
-        stamps = [m.timestamp for m in reader.messages(["/lowstate"])]
-    for topic in ("/lowstate", "/lowcmd", "/ccmpc/output", "/state_estimate", "/sim/ground_truth",
-                  "/clock", "/controller/status", "/tf", "/tf_static", "/joint_states", "/robot_description",
-                  "/ccmpc/markers"):
+        stamps = [m.timestamp for m in reader.messages(["/go2/lowstate"])]
+    # The stack's topics under bringup's namespace; the ROS-global ones at the root.
+    for topic in ("/go2/lowstate", "/go2/lowcmd", "/go2/ccmpc/output", "/go2/state_estimate",
+                  "/go2/sim/ground_truth", "/go2/controller/status", "/go2/ccmpc/markers",
+                  "/clock", "/tf", "/tf_static", "/joint_states", "/robot_description"):
         assert counts.get(topic, 0) > 0, (topic, counts)
     # 10 s of sim time at 500 Hz; the recorder may join a little late.
-    assert 4000 <= counts["/lowstate"] <= 5100 and counts["/lowcmd"] >= 4000
+    assert 4000 <= counts["/go2/lowstate"] <= 5100 and counts["/go2/lowcmd"] >= 4000
     assert stamps == sorted(stamps)
 
     ros2 = str(REPO_ROOT / "bin" / "ros2")
-    player = subprocess.Popen([ros2, "bag", "play", str(bag), "--topics", "/lowstate"],
+    player = subprocess.Popen([ros2, "bag", "play", str(bag), "--topics", "/go2/lowstate"],
                               stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
     try:
-        echo = subprocess.run([ros2, "topic", "echo", "/lowstate", "--once", "--field", "tick"],
+        echo = subprocess.run([ros2, "topic", "echo", "/go2/lowstate", "--once", "--field", "tick"],
                               capture_output=True, text=True, timeout=60, check=False)
     finally:
         player.terminate()
@@ -170,7 +171,7 @@ def test_realtime_mode_runs_to_the_wall_clock_and_reports_deadline_misses(tmp_pa
         assert s["cpu_affinity"] == {"bridge": [cpus[0]], "estimator": [cpus[0]], "ccmpc": [cpus[1]]}, s
         for name, node, cpu in (("bridge", "sim_bridge", cpus[0]), ("estimator", "state_estimator", cpus[0]),
                                 ("ccmpc", "ccmpc", cpus[1])):
-            assert re.search(rf"\[{name}\] .*\[{node}\]: pinned to CPU\(s\) \[{cpu}\]", output[0]), name
+            assert re.search(rf"\[{name}\] .*\[go2\.{node}\]: pinned to CPU\(s\) \[{cpu}\]", output[0]), name
     else:
         assert s["cpu_affinity"] == {}
     d = s["deadline_misses_detail"]

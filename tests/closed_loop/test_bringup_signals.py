@@ -120,7 +120,7 @@ def test_sigterm_while_walking_writes_the_summary_and_a_complete_bag(tmp_path):
     assert 2.5 < summary["duration_s"] < 60.0  # stopped after locomotion started, long before the end
     with BagReader(run.bag) as reader:
         assert reader.complete, reader.problems
-        lowstates = reader.topics["/lowstate"].count
+        lowstates = reader.topics["/go2/lowstate"].count
     # The bag holds the run up to the signal: most of its 500 Hz ticks.
     assert lowstates >= 0.8 * 500 * summary["duration_s"]
 

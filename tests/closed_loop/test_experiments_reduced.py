@@ -76,8 +76,8 @@ def test_bags_and_series_are_complete(reduced_results):
     for r in _records(reduced_results):
         with BagReader(r["bag"]) as bag:
             assert bag.complete, bag.problems
-            assert bag.topics["/lowstate"].count > 1000
-            assert "/policy/action" in bag.topics and "/sim/ground_truth" in bag.topics
+            assert bag.topics["/go2/lowstate"].count > 1000
+            assert "/go2/policy/action" in bag.topics and "/go2/sim/ground_truth" in bag.topics
         series = TrialSeries.load(reduced_results / "series" / f"{r['trial_id']}.npz")
         # Ground truth at 100 Hz over the whole run (the bag starts with the stack).
         assert series.truth_t.size >= 0.9 * 100 * r["spec"]["duration_s"]

@@ -91,7 +91,7 @@ def _robot_attempt(out: Path, domain: int) -> tuple:
             if started is not None and service_out is None and time.monotonic() - started > 13.0:
                 called_at = time.monotonic() - started
                 call = subprocess.run(
-                    [str(REPO_ROOT / "bin" / "ros2"), "service", "call", "/state_estimator/damp",
+                    [str(REPO_ROOT / "bin" / "ros2"), "service", "call", "/go2/state_estimator/damp",
                      "std_srvs/srv/Trigger", "--timeout", "40"],
                     capture_output=True, text=True, timeout=90,
                     env={**os.environ, **robot_environment("lo", domain, out)})
@@ -190,7 +190,7 @@ def test_a_crashed_mpc_ends_in_damping_and_bringup_exits_by_itself(tmp_path):
     summary = json.loads(summary_path.read_text())
     stop = summary["safety_stop"]
     assert stop is not None and stop["reason"] in ("damp requested (service)", "MPC node gone "
-                                                   "(no publisher on /ccmpc/output)"), summary["controller_states"]
+                                                   "(no publisher on /go2/ccmpc/output)"), summary["controller_states"]
     assert stop["t_s"] > summary["locomotion_start_s"] + 0.5, stop  # after the kill, not before
     assert summary["fell"] is False or summary["fall_time_s"] >= stop["t_s"], summary
     # It ended long before the 60 s: bringup did not wait for the simulation to finish.

@@ -31,7 +31,8 @@ def test_teleop_keys_change_cmd_vel_and_call_the_llc(tmp_path):
     llc = NodeProcess("state_estimator_node", "state_estimator_node", {"llc.controller": "mpc_pd"},
                       tmp_path / "estimator.log")
     leader, follower = pty.openpty()
-    teleop = subprocess.Popen([sys.executable, str(REPO_ROOT / "scripts" / "teleop.py")],
+    # The LLC runs without a namespace here (bringup's is /go2).
+    teleop = subprocess.Popen([sys.executable, str(REPO_ROOT / "scripts" / "teleop.py"), "--namespace", "/"],
                               stdin=follower, stdout=follower, stderr=follower, close_fds=True,
                               start_new_session=True)
     os.close(follower)

@@ -45,6 +45,7 @@ from go2_common.timing import TimingPolicy, is_restart
 from go2_common.ros_support import CONTROL_QOS, STREAM_QOS, accept_live_changes, declare_config, run_tick_node
 from go2_common.tick_node import TickNode
 from go2_common.types import EstimatedStateData
+from go2_common.names import MPC_MARKERS, MPC_OUTPUT, STATE_ESTIMATE
 from go2_msgs.msg import EstimatedState, MpcOutput
 from visualization_msgs.msg import MarkerArray
 from ccmpc_node.config import CcmpcConfig
@@ -72,9 +73,9 @@ class CcmpcNode(TickNode):
         self.input = CommandInput(self, self.node_cfg.cmd_vel, self.node_cfg.heading,
                                   on_change=self._check_command_clamp)
         self._check_command_clamp(self.input.command)
-        self._pub = self.create_publisher(MpcOutput, "/ccmpc/output", CONTROL_QOS)
-        self._pub_markers = self.create_publisher(MarkerArray, "/ccmpc/markers", STREAM_QOS)
-        self.create_decoded_subscription(EstimatedState, "/state_estimate", decode_estimated_state,
+        self._pub = self.create_publisher(MpcOutput, MPC_OUTPUT, CONTROL_QOS)
+        self._pub_markers = self.create_publisher(MarkerArray, MPC_MARKERS, STREAM_QOS)
+        self.create_decoded_subscription(EstimatedState, STATE_ESTIMATE, decode_estimated_state,
                                          self._on_estimate, CONTROL_QOS)
         self._estimates: dict[int, object] = {}
         self._last_solved = -1

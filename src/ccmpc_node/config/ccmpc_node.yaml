@@ -3,7 +3,7 @@
 # command_limits; node_config.py: mode, cmd_vel), where every key is documented.
 # The controller values must equal those the reference dataset was generated with
 # (tests/unit/test_node_parameter_files.py checks it).
-ccmpc:
+/**/ccmpc:
   ros__parameters:
     mode: lockstep
     cmd_vel: [0.0, 0.0, 0.0]

@@ -24,6 +24,7 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
+from go2_common import names
 from go2_common.controllers import CONTROLLERS, spec as controller_spec
 from go2_common.scenario import ScenarioError, parse_scenario
 from go2_common.timing import MODES, TimingPolicy
@@ -39,8 +40,8 @@ NODE_NAMES = {"bridge": "sim_bridge", "estimator": "state_estimator", "ccmpc": "
               "policy": "policy", "robot_state": "robot_state_publisher", "foxglove": "foxglove_bridge"}
 #: The topic each node starts publishing once its set-up (model, MPC, policy) is done:
 #: a node counts as up when it has a publisher there, not merely a name in the graph.
-READY_TOPICS = {"bridge": "/lowstate", "estimator": "/lowcmd", "ccmpc": "/ccmpc/output",
-                "policy": "/policy/action", "robot_state": "/robot_description",
+READY_TOPICS = {"bridge": names.LOWSTATE, "estimator": names.LOWCMD, "ccmpc": names.MPC_OUTPUT,
+                "policy": names.POLICY_ACTION, "robot_state": names.ROBOT_DESCRIPTION,
                 "foxglove": None}  # publishes nothing: up once its node is in the graph
 #: After a fall the run goes on this long (sim time) so the recording shows it, s.
 AFTER_FALL_S = 1.0
@@ -208,6 +209,12 @@ def build_parser() -> argparse.ArgumentParser:
                         "model, /tf, /joint_states, MPC markers, odometry, command, status")
     p.add_argument("--start-timeout", type=_number("positive"), default=60.0,
                    help="wall seconds to wait for each node to come up")
+    p.add_argument("--namespace", metavar="NS", default=names.DEFAULT_NAMESPACE,
+                   help=f"ROS namespace of the stack's nodes, topics and services (default "
+                        f"{names.DEFAULT_NAMESPACE}; / for none). Against the Go2's interface "
+                        "lowcmd and lowstate are remapped to the robot's /lowcmd and /lowstate. "
+                        "/tf, /tf_static, /joint_states, /robot_description, /diagnostics and "
+                        "/clock stay global (docs/architecture.md, Names)")
     robot = p.add_argument_group("robot mode (docs/robot.md)")
     robot.add_argument("--robot", choices=("sim", "go2"), default="sim",
                        help="sim: the MuJoCo bridge (default); go2: a Go2 (or Unitree's simulator) "
@@ -223,7 +230,7 @@ def build_parser() -> argparse.ArgumentParser:
     robot.add_argument("--autostart", action=argparse.BooleanOptionalAction, default=None,
                        help="stand up and start walking by itself. Default: on in simulation, off with "
                             "--robot go2, where the LLC starts damped and waits for the operator "
-                            "(ros2 service call /state_estimator/stand_up std_srvs/srv/Trigger, then "
+                            "(ros2 service call /go2/state_estimator/stand_up std_srvs/srv/Trigger, then "
                             "start_locomotion; or scripts/teleop.py)")
     robot.add_argument("--lowstate-timeout-ms", type=_number("positive"), default=None, metavar="MS",
                        help="robot interface: the LLC damps after this long without a LowState (its "
@@ -246,6 +253,10 @@ def parse_args(argv: list[str]):
     """``argv`` parsed, with the defaults that depend on other options filled in (mode,
     autostart, robot interface and domain); raises OptionError."""
     args = build_parser().parse_args(argv)
+    try:
+        args.namespace = names.normalize_namespace(args.namespace)
+    except ValueError as exc:
+        raise OptionError(f"--namespace: {exc}") from None
     problem = resolve_robot_options(args)
     if problem:
         raise OptionError(problem)
@@ -377,12 +388,29 @@ def _node_specs(args, controller: str) -> list[NodeSpec]:
                  and hasattr(os, "sched_getaffinity")
                  else {})
     for spec in specs:
+        spec.namespace = args.namespace
+        spec.remaps = remaps_of(args, spec.name)
         if args.sched in ("fifo", "nice"):
             spec.nice = PROCESS_NICE.get(spec.name, 0)
         if args.sched == "fifo":
             spec.rt_priority = FIFO_PRIORITY.get(spec.name)
         spec.cpus = placement.get(spec.name)
     return specs
+
+
+def remaps_of(args, process: str) -> dict[str, str]:
+    """The topic remaps of ``process`` (a NodeSpec name): whatever speaks the Go2's own
+    interface -- the LLC against it, the bridge playing the robot -- has the low-level
+    pair on the robot's names (``names.ROBOT_REMAPS``)."""
+    if robot_interface(args) and process in ("estimator", "bridge"):
+        return dict(names.ROBOT_REMAPS)
+    return {}
+
+
+def ready_topic(args, process: str) -> str | None:
+    """The absolute topic on which ``process`` publishes once it is up (READY_TOPICS)."""
+    topic = READY_TOPICS[process]
+    return None if topic is None else names.resolve(topic, args.namespace, remaps_of(args, process))
 
 
 def cpu_plan(cpus: list[int]) -> dict[str, tuple[int, ...]]:
@@ -440,9 +468,10 @@ def _render_problem(backend: str) -> str | None:
     return None
 
 
-def ccmpc_params_problem(path: Path) -> str | None:
+def ccmpc_params_problem(path: Path, namespace: str = names.DEFAULT_NAMESPACE) -> str | None:
     """Why ``path`` is not a usable CCMPC parameter file (None if it is): it must exist and
-    hold ``ccmpc`` ``ros__parameters`` that build a valid ``CcmpcConfig`` (node keys
+    hold ``ros__parameters`` that ROS gives the ``ccmpc`` node in ``namespace`` (a key
+    ``/**/ccmpc``, or its full name) and that build a valid ``CcmpcConfig`` (node keys
     ``mode`` / ``cmd_vel`` / ``heading`` aside)."""
     from go2_common.config import ConfigError, config_from_dict, load_ros_parameters, unflatten  # noqa: PLC0415
     from ccmpc_node.config import CcmpcConfig  # noqa: PLC0415
@@ -451,11 +480,14 @@ def ccmpc_params_problem(path: Path) -> str | None:
     if not path.is_file():
         return f"'{path}' is not a file"
     try:
-        params = load_ros_parameters(path, "ccmpc")
+        params = load_ros_parameters(path, "ccmpc", namespace)
+    except ConfigError as exc:  # names the file
+        return str(exc)
+    try:
         nested = unflatten(params) if any("." in k for k in params) else dict(params)
         node_keys = {f.name for f in dataclasses.fields(CcmpcNodeConfig)}
         config_from_dict(CcmpcConfig, {k: v for k, v in nested.items() if k not in node_keys})
-    except (ConfigError, ValueError, KeyError, OSError) as exc:
+    except (ValueError, KeyError) as exc:  # ConfigError included
         return f"'{path}': {exc}"
     return None
 
@@ -473,8 +505,8 @@ def policy_metadata(path: Path) -> dict:
         raise PolicyFileError(f"'{path}' is not a file")
     try:
         with zipfile.ZipFile(path) as archive:
-            names = [n for n in archive.namelist() if n.endswith("/extra/policy_meta.json")]
-            text = archive.read(names[0]) if names else None
+            members = [n for n in archive.namelist() if n.endswith("/extra/policy_meta.json")]
+            text = archive.read(members[0]) if members else None
         meta = None if text is None else json.loads(text)
     except (zipfile.BadZipFile, OSError, ValueError) as exc:
         raise PolicyFileError(f"'{path}' is not an exported policy ({exc})") from None
@@ -514,20 +546,20 @@ def _record_problem(bag: Path) -> str | None:
     return None
 
 
-def _wait_for_nodes(monitor: RunMonitor, executor, names: list[str], group: ProcessGroup,
-                    timeout: float, stop: "_StopRequest") -> None:
-    """Wait until every process in ``names`` (NODE_NAMES keys) is up: its node is in
-    the graph and it publishes its READY_TOPICS topic."""
+def _wait_for_nodes(monitor: RunMonitor, executor, ready: dict[str, str | None], namespace: str,
+                    group: ProcessGroup, timeout: float, stop: "_StopRequest") -> None:
+    """Wait until every process of ``ready`` (NODE_NAMES key -> its ready topic, absolute,
+    or None) is up: its node is in the graph, in ``namespace``, and it publishes there."""
     deadline = time.monotonic() + timeout
-    missing = set(names)
+    missing = set(ready)
     while missing:
         stop.check()
         monitor.spin_others(executor, period_s=0.0)
         monitor.spin_ticks(0.05, executor)
-        graph = set(monitor.get_node_names())
+        graph = set(monitor.get_node_names_and_namespaces())
         missing = {n for n in missing
-                   if NODE_NAMES[n] not in graph
-                   or (READY_TOPICS[n] is not None and monitor.count_publishers(READY_TOPICS[n]) < 1)}
+                   if (NODE_NAMES[n], namespace) not in graph
+                   or (ready[n] is not None and monitor.count_publishers(ready[n]) < 1)}
         crashed = group.crashed()
         if crashed:
             raise LaunchError(f"node(s) exited during start-up: {crashed}")
@@ -572,7 +604,7 @@ def _bringup(argv: list[str], stop: "_StopRequest") -> int:
         print(f"bringup: --realtime-factor: {problem}", file=sys.stderr)
         return 2
     if args.ccmpc_params:
-        problem = ccmpc_params_problem(Path(args.ccmpc_params))
+        problem = ccmpc_params_problem(Path(args.ccmpc_params), args.namespace)
         if problem:
             print(f"bringup: --ccmpc-params: {problem}", file=sys.stderr)
             return 2
@@ -638,7 +670,8 @@ def _bringup(argv: list[str], stop: "_StopRequest") -> int:
     try:
         stop.check()
         monitor = RunMonitor(tuple(args.cmd_vel), scenario,
-                             pose_source="estimate" if robot_interface(args) else "ground_truth")
+                             pose_source="estimate" if robot_interface(args) else "ground_truth",
+                             namespace=args.namespace)
         executor.add_node(monitor)
         if args.record:
             bag = _start_recorder(args, group, env)
@@ -740,7 +773,11 @@ def _start_recorder(args, group: ProcessGroup, env: dict) -> str:
 
     It starts before the nodes, so that it sees every topic from the first tick on."""
     bag = str(Path(args.record).resolve())
-    topics = ([t.strip() for t in args.record_topics.split(",") if t.strip()]
+    # Relative names are the stack's (in --namespace; lowstate / lowcmd on the robot's names
+    # against its interface, as the LLC has them).
+    remaps = remaps_of(args, "estimator")
+    topics = ([names.resolve(t.strip(), args.namespace, remaps)
+               for t in args.record_topics.split(",") if t.strip()]
               if args.record_topics else ["-a"])
     group.start_command("recorder", ["ros2", "bag", "record", *topics, "-o", bag], env=env,
                         nice=PROCESS_NICE["recorder"] if args.sched == "nice" else 0,
@@ -764,7 +801,8 @@ def _start_nodes(args, specs: list[NodeSpec], env: dict, monitor: RunMonitor, ex
         for spec in wave:
             stop.check()
             group.start(spec, env=env)
-        _wait_for_nodes(monitor, executor, [s.name for s in wave], group, args.start_timeout, stop)
+        _wait_for_nodes(monitor, executor, {s.name: ready_topic(args, s.name) for s in wave},
+                        args.namespace, group, args.start_timeout, stop)
     if args.sched == "fifo" and TimingPolicy(args.mode).waits_for_inputs:
         _monitor_fifo()
     elif args.sched != "none":
@@ -794,7 +832,7 @@ def _lie_down(monitor: RunMonitor, executor, group: ProcessGroup,
     until the base is below DOWN_HEIGHT_M; what happened, as a sentence."""
     from std_srvs.srv import Trigger  # noqa: PLC0415
 
-    client = monitor.create_client(Trigger, "/state_estimator/damp")
+    client = monitor.create_client(Trigger, "state_estimator/damp")
     try:
         answer = None
         if client.wait_for_service(timeout_sec=2.0):
@@ -826,7 +864,7 @@ class AutoStart:
         from std_srvs.srv import Trigger  # noqa: PLC0415
 
         self._monitor, self._executor = monitor, executor
-        self._clients = {name: monitor.create_client(Trigger, f"/state_estimator/{name}")
+        self._clients = {name: monitor.create_client(Trigger, f"state_estimator/{name}")
                          for name in ("stand_up", "start_locomotion")}
         self._request = Trigger.Request()
         self._pending = None  # (service name, future)
@@ -879,8 +917,8 @@ def _await_lowstate(monitor: RunMonitor, executor, group: ProcessGroup, args,
     from go2_common.ros_support import ROBOT_READER_QOS  # noqa: PLC0415
 
     seen = []
-    sub = monitor.create_subscription(RobotLowState, "/lowstate", lambda raw: seen.append(raw),
-                                      ROBOT_READER_QOS, raw=True)
+    sub = monitor.create_subscription(RobotLowState, names.ROBOT_REMAPS[names.LOWSTATE],
+                                      lambda raw: seen.append(raw), ROBOT_READER_QOS, raw=True)
     try:
         deadline = time.monotonic() + args.start_timeout
         while not seen:
@@ -953,11 +991,11 @@ def _run(monitor: RunMonitor, executor, group: ProcessGroup, stop: _StopRequest,
             last_cpu_sample = time.monotonic()
         crashed = group.crashed()
         if crashed:
-            names = ", ".join(f"{n} (exit {c})" for n, c in crashed)
+            which = ", ".join(f"{n} (exit {c})" for n, c in crashed)
             if any(n in CRITICAL_NODES for n, _ in crashed):
-                print(f"bringup: node crashed: {names}; stopping", file=sys.stderr)
+                print(f"bringup: node crashed: {which}; stopping", file=sys.stderr)
             else:
-                print(f"bringup: node crashed: {names}; the LLC damps the motors (its inputs are "
+                print(f"bringup: node crashed: {which}; the LLC damps the motors (its inputs are "
                       "stale) and bringup stops the rest once the robot is down", file=sys.stderr)
             return 1
         if wall_duration_s is not None and time.monotonic() - started >= wall_duration_s:

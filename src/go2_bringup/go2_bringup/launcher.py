@@ -68,6 +68,10 @@ class NodeSpec:
     #: CPUs the node pins itself to once initialised, passed as ``GO2_CPU_AFFINITY``
     #: (see ``go2_common.realtime``); None: wherever the kernel puts it.
     cpus: tuple[int, ...] | None = None
+    #: ROS namespace of the node (``-r __ns:=``); "/" is none.
+    namespace: str = "/"
+    #: Topic remaps, ``{from: to}`` (``-r from:=to``; relative names are in ``namespace``).
+    remaps: dict = dataclasses.field(default_factory=dict)
 
 
 def find_executable(package: str, executable: str) -> Path:
@@ -101,6 +105,10 @@ def node_command(spec: NodeSpec) -> list[str]:
         cmd += ["--params-file", str(path)]
     for key, value in spec.params.items():
         cmd += ["-p", f"{key}:={_param_value(value)}"]
+    if spec.namespace not in ("", "/"):
+        cmd += ["-r", f"__ns:={spec.namespace}"]
+    for source, target in spec.remaps.items():
+        cmd += ["-r", f"{source}:={target}"]
     return cmd
 
 

@@ -21,6 +21,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from std_msgs.msg import String
 
 from go2_common import conversions as cv
+from go2_common import names
 from go2_common.constants import CONTROL_DT
 from go2_common.diagnostics import parse_value
 from go2_common.fast_cdr import decode_ground_truth, read_stamp
@@ -35,9 +36,9 @@ from go2_bringup.summary import RunRecord
 #: ``ground_truth_every`` and the estimator's ``odom_every_ticks``.
 SAMPLE_EVERY_TICKS = 5
 #: /diagnostics status name -> (topic whose rate it reports, count keys summed).
-OUTPUT_COUNTS = {"ccmpc": ("/ccmpc/output", ("solved", "fallbacks")),
-                 "policy": ("/policy/action", ("published",)),
-                 "state_estimator": ("/lowcmd", ("ticks",))}
+OUTPUT_COUNTS = {"ccmpc": (names.MPC_OUTPUT, ("solved", "fallbacks")),
+                 "policy": (names.POLICY_ACTION, ("published",)),
+                 "state_estimator": (names.LOWCMD, ("ticks",))}
 
 
 def _sampled(raw: bytes) -> float | None:
@@ -71,27 +72,27 @@ class RunMonitor(TickNode):
         self.estimator_stats: dict = {}
         self.last_sim_time = 0.0
         self._command = tuple(float(c) for c in command)
-        self._cmd_pub = self.create_publisher(Twist, "/cmd_vel", LATCHED_QOS)
+        self._cmd_pub = self.create_publisher(Twist, names.CMD_VEL, LATCHED_QOS)
         self.publish_command(command)
         # Commands from elsewhere (``ros2 topic pub /cmd_vel``): the RMSEs are taken against
         # the command in force, not the one the run started with.
-        self.create_subscription(Twist, "/cmd_vel", self._on_cmd_vel, COMMAND_QOS)
+        self.create_subscription(Twist, names.CMD_VEL, self._on_cmd_vel, COMMAND_QOS)
         if pose_source == "ground_truth":
-            self.create_tick_subscription(Odometry, "/sim/ground_truth", self._on_truth, STREAM_QOS,
+            self.create_tick_subscription(Odometry, names.GROUND_TRUTH, self._on_truth, STREAM_QOS,
                                           raw=True)
             # Passive (tick_node): drained whenever ground truth wakes the monitor; the
             # estimator publishes /odom on the same ticks.
-            self.create_tick_subscription(Odometry, "/odom", self._on_estimate, STREAM_QOS, raw=True,
+            self.create_tick_subscription(Odometry, names.ODOM, self._on_estimate, STREAM_QOS, raw=True,
                                           wakes=False)
         else:
-            self.create_tick_subscription(Odometry, "/odom", self._on_truth, STREAM_QOS, raw=True)
-        self.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 10)
+            self.create_tick_subscription(Odometry, names.ODOM, self._on_truth, STREAM_QOS, raw=True)
+        self.create_subscription(DiagnosticArray, names.DIAGNOSTICS, self._on_diagnostics, 10)
         # Every transition, not just the newest: the estimator publishes them latched (depth
         # 1), and a reader of depth 1 keeps only the last of those it has not taken yet.  In
         # an overloaded realtime run this monitor (a normal process below the SCHED_FIFO
         # stack) took HOLD -> LOCOMOTION and LOCOMOTION -> DAMPING 0.35 s apart together, kept
         # the second, and reported neither the locomotion start nor the stop.
-        self.create_subscription(String, "/controller/status", self._on_status, STATUS_LOG_QOS)
+        self.create_subscription(String, names.CONTROLLER_STATUS, self._on_status, STATUS_LOG_QOS)
 
     def publish_command(self, command: tuple[float, float, float]) -> None:
         msg = Twist()
@@ -122,7 +123,7 @@ class RunMonitor(TickNode):
                 return
             truth = decode_ground_truth(raw)
         except ValueError as exc:  # fast_cdr.CdrLayoutError: not the bridge's Odometry
-            self.get_logger().warn(f"undecodable /sim/ground_truth ignored: {exc}",
+            self.get_logger().warn(f"undecodable Odometry ignored: {exc}",
                                    throttle_duration_sec=1.0)
             return
         rec = self.record

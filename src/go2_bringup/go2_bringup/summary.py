@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 
+from go2_common import names
 from go2_common.timing import TimingPolicy
 
 #: A base whose body z axis is tilted more than this from vertical has fallen, rad.
@@ -36,7 +37,7 @@ class RunRecord:
     #: (p50, p99) of the MPC's cycle time (state in -> tau_ff out) over the run, ms.
     mpc_cycle_ms: tuple | None = None
     mpc_fallbacks: int = 0
-    #: topic -> messages published (/ccmpc/output, /policy/action, /lowcmd), as counted by
+    #: topic (relative name: ccmpc/output, policy/action, lowcmd) -> messages published, as counted by
     #: their nodes (/diagnostics, ``go2_common.diagnostics``).
     output_counts: dict = dataclasses.field(default_factory=dict)
     #: topic -> [first, last] stamp of those messages, s (the rates are taken over that window).
@@ -224,8 +225,8 @@ def summarize(record: RunRecord, *, controller: str, mode: str, command: tuple[f
         "mpc_cycle_ms_p50": cycle[0] if cycle else None,
         "mpc_cycle_ms_p99": cycle[1] if cycle else None,
         **{key: observed_rate(counts.get(topic, 0), record.stamp_span.get(topic), sim_t)
-           for key, topic in (("mpc_rate_hz", "/ccmpc/output"), ("policy_rate_hz", "/policy/action"),
-                              ("llc_rate_hz", "/lowcmd"))},
+           for key, topic in (("mpc_rate_hz", names.MPC_OUTPUT), ("policy_rate_hz", names.POLICY_ACTION),
+                              ("llc_rate_hz", names.LOWCMD))},
         "mpc_fallbacks": record.mpc_fallbacks,
         "estimator_vel_rmse": estimator_rmse(record.truth_v_world, record.estimate_v_world,
                                              (start or 0.0)),

@@ -18,6 +18,7 @@ from std_msgs.msg import String
 
 from go2_common import conversions as cv
 from go2_common.heading import HeadingConfig, HeadingHold, LocomotionClock
+from go2_common.names import CMD_VEL, CONTROLLER_STATUS
 from go2_common.ros_support import COMMAND_QOS, STATUS_LOG_QOS
 
 
@@ -38,8 +39,8 @@ class CommandInput:
         self.locomotion = LocomotionClock()
         self._node = node
         self._on_change = on_change
-        node.create_subscription(Twist, "/cmd_vel", self._on_cmd_vel, COMMAND_QOS)
-        node.create_subscription(String, "/controller/status", lambda m: self.locomotion.on_status(m.data),
+        node.create_subscription(Twist, CMD_VEL, self._on_cmd_vel, COMMAND_QOS)
+        node.create_subscription(String, CONTROLLER_STATUS, lambda m: self.locomotion.on_status(m.data),
                                  STATUS_LOG_QOS)
 
     def _on_cmd_vel(self, msg: Twist) -> None:

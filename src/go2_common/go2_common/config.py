@@ -126,8 +126,23 @@ def flatten(cfg: Any, prefix: str = "") -> dict[str, Any]:
     return out
 
 
-def load_ros_parameters(path: str | Path, node_name: str | None = None) -> dict[str, Any]:
-    """Read the ``ros__parameters`` mapping of ``node_name`` (or the only node) from a YAML file."""
+def node_key_matches(key: str, node_fqn: str) -> bool:
+    """Whether ROS applies a parameter file's node key ``key`` to the node whose fully
+    qualified name is ``node_fqn`` (rcl's rules: a key without a leading ``/`` is
+    absolute, ``/*`` stands for one name token, ``/**`` for any number of them)."""
+    import re  # noqa: PLC0415
+
+    pattern = ""
+    for token in key.strip("/").split("/"):
+        pattern += {"**": "(/[^/]+)*", "*": "/[^/]+"}.get(token, "/" + re.escape(token))
+    return re.fullmatch(pattern, "/" + node_fqn.strip("/")) is not None
+
+
+def load_ros_parameters(path: str | Path, node_name: str | None = None,
+                        namespace: str = "/") -> dict[str, Any]:
+    """The ``ros__parameters`` that ROS gives node ``node_name`` in ``namespace`` from a
+    YAML file: those of every node key that matches it (``node_key_matches``), later
+    keys winning, as rcl applies them; with ``node_name`` None, those of the only node."""
     path = Path(path)
     try:
         data = yaml.safe_load(path.read_text()) or {}
@@ -138,18 +153,27 @@ def load_ros_parameters(path: str | Path, node_name: str | None = None) -> dict[
     if node_name is None:
         if len(data) != 1:
             raise ConfigError(f"{path}: holds {len(data)} nodes; say which one")
-        node_name = next(iter(data))
-    entry = data.get(node_name, data.get("/**"))
-    if entry is None:
-        raise ConfigError(f"{path}: no entry for node {node_name!r}")
-    params = entry.get("ros__parameters") if isinstance(entry, Mapping) else None
-    if not isinstance(params, Mapping):
-        raise ConfigError(f"{path}: {node_name}.ros__parameters missing or not a mapping")
-    return dict(params)
+        keys = [next(iter(data))]
+        fqn = str(keys[0])
+    else:
+        fqn = f"{namespace.rstrip('/')}/{node_name}"
+        keys = [key for key in data if node_key_matches(str(key), fqn)]
+    if not keys:
+        raise ConfigError(f"{path}: no entry for node {fqn} (node keys: "
+                          f"{', '.join(map(str, data)) or 'none'}; '/**/{node_name}' matches it "
+                          "in any namespace)")
+    merged: dict[str, Any] = {}
+    for key in keys:
+        entry = data[key]
+        params = entry.get("ros__parameters") if isinstance(entry, Mapping) else None
+        if not isinstance(params, Mapping):
+            raise ConfigError(f"{path}: {key}.ros__parameters missing or not a mapping")
+        merged.update(params)
+    return merged
 
 
 def load_config(cls: type[T], path: str | Path, node_name: str | None = None) -> T:
-    """Load dataclass ``cls`` from the ``ros__parameters`` of ``node_name`` in a YAML file."""
+    """Load dataclass ``cls`` from the ``ros__parameters`` of node ``/node_name`` in a YAML file."""
     params = load_ros_parameters(path, node_name)
     # Accept both nested mappings and flat dotted keys.
     return config_from_dict(cls, unflatten(params) if any("." in k for k in params) else params)

@@ -26,6 +26,8 @@ from typing import Any, Callable
 from rclpy.executors import Executor
 from rclpy.node import Node
 
+from go2_common.names import DIAGNOSTICS
+
 try:  # rclpy's C binding of rcl wait sets (Jazzy); optional, see module docstring
     from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
@@ -69,7 +71,7 @@ class TickNode(Node):
         ``go2_common.diagnostics``."""
         from diagnostic_msgs.msg import DiagnosticArray  # noqa: PLC0415
 
-        self._diagnostics = (self.create_publisher(DiagnosticArray, "/diagnostics", 10), name, values, level)
+        self._diagnostics = (self.create_publisher(DiagnosticArray, DIAGNOSTICS, 10), name, values, level)
 
     def publish_diagnostics(self) -> None:
         """Publish the diagnostics now (no-op unless ``report_diagnostics`` was called)."""

@@ -32,7 +32,9 @@ class FoxgloveBridge(Node):
         super().__init__("foxglove_bridge", **kwargs)
         port = int(self.declare_parameter("port", DEFAULT_PORT).value)
         host = str(self.declare_parameter("host", "0.0.0.0").value)
-        self.topics = tuple(self.declare_parameter("topics", list(DEFAULT_TOPICS)).value)
+        # Resolved (namespace, remaps) as the graph names them.
+        self.topics = tuple(self.resolve_topic_name(t)
+                            for t in self.declare_parameter("topics", list(DEFAULT_TOPICS)).value)
         #: topic -> [channel, last message] of the latched (transient-local) topics.
         self.latched: dict[str, list] = {}
         self.server = foxglove.start_server(name="go2_stack", host=host, port=port,

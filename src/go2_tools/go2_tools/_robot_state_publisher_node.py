@@ -9,6 +9,7 @@ from std_msgs.msg import String
 from tf2_msgs.msg import TFMessage
 
 from go2_common.conversions import transform_stamped
+from go2_common.names import JOINT_STATES, ROBOT_DESCRIPTION, TF, TF_STATIC
 from go2_common.ros_support import run_spinning_node
 from go2_common.urdf import GO2_URDF_PATH
 from go2_tools.robot_state_publisher import JointTransforms, UrdfError
@@ -24,10 +25,10 @@ class RobotStatePublisher(Node):
         super().__init__("robot_state_publisher", **kwargs)
         urdf = self.declare_parameter("robot_description", GO2_URDF_PATH.read_text()).value
         self.transforms = JointTransforms(urdf)  # UrdfError: a clear message, no node
-        self._pub_description = self.create_publisher(String, "/robot_description", LATCHED)
-        self._pub_static = self.create_publisher(TFMessage, "/tf_static", LATCHED)
-        self._pub_tf = self.create_publisher(TFMessage, "/tf", 10)
-        self.create_subscription(JointState, "/joint_states", self._on_joint_states, 10)
+        self._pub_description = self.create_publisher(String, ROBOT_DESCRIPTION, LATCHED)
+        self._pub_static = self.create_publisher(TFMessage, TF_STATIC, LATCHED)
+        self._pub_tf = self.create_publisher(TFMessage, TF, 10)
+        self.create_subscription(JointState, JOINT_STATES, self._on_joint_states, 10)
         self._pub_description.publish(String(data=urdf))
         self._pub_static.publish(TFMessage(transforms=[
             transform_stamped(0.0, j.parent, j.child, *self.transforms.transform(j)) for j in self.transforms.fixed]))

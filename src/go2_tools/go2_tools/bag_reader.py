@@ -1,8 +1,8 @@
 """Read rosbag2 bags (mcap or sqlite3), complete or left behind by a killed recorder.
 
     with BagReader("runs/trot_bag") as bag:
-        print(bag.topics["/lowstate"].count)
-        for m in bag.messages(["/lowstate"]):      # decoded: m.message
+        print(bag.topics["/go2/lowstate"].count)
+        for m in bag.messages(["/go2/lowstate"]):      # decoded: m.message
             print(m.timestamp, m.message.tick)
 
 ``BagReader.messages(decode=...)``: ``'auto'`` gives rclpy message objects when the

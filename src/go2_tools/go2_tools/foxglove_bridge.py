@@ -16,13 +16,16 @@ subscribes, as a late-joining ROS subscriber would get them.  Open Foxglove, "Op
 
 from __future__ import annotations
 
+from go2_common import names
 from go2_tools import interfaces
 
 #: What a user wants to see: the model and frames, the MPC's plan, the odometry (estimate
 #: and ground truth), the command, the controller state and the diagnostics.  The 500 Hz
-#: control topics are left out (a viewer does not need them; ``--foxglove-topics`` adds them).
-DEFAULT_TOPICS = ("/robot_description", "/tf", "/tf_static", "/joint_states", "/ccmpc/markers",
-                  "/odom", "/sim/ground_truth", "/cmd_vel", "/controller/status", "/diagnostics")
+#: control topics are left out (a viewer does not need them; the node's ``topics`` parameter adds them).
+#: Relative names are the node's namespace's (bringup's --namespace).
+DEFAULT_TOPICS = (names.ROBOT_DESCRIPTION, names.TF, names.TF_STATIC, names.JOINT_STATES,
+                  names.MPC_MARKERS, names.ODOM, names.GROUND_TRUTH, names.CMD_VEL,
+                  names.CONTROLLER_STATUS, names.DIAGNOSTICS)
 DEFAULT_PORT = 8765
 
 

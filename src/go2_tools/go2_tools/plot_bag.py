@@ -28,19 +28,19 @@ from pathlib import Path
 
 import numpy as np
 
-try:
-    from go2_common.constants import LEG_NAMES
-except ImportError:  # go2_common not importable: the same order, spelled out
-    LEG_NAMES = ("FR", "FL", "RR", "RL")
+from go2_common import names
+from go2_common.constants import LEG_NAMES
 
 JOINT_LABELS = ("hip", "thigh", "calf")
 
+#: Relative names are looked up in the bag's namespace (``names.recorded_topic``);
+#: an absolute one (``--mpc-topic /other/ccmpc/output``) is taken as it is.
 DEFAULT_TOPICS = {
-    "ground_truth": "/sim/ground_truth",
-    "cmd_vel": "/cmd_vel",
-    "mpc": "/ccmpc/output",
-    "lowstate": "/lowstate",
-    "action": "/policy/action",
+    "ground_truth": names.GROUND_TRUTH,
+    "cmd_vel": names.CMD_VEL,
+    "mpc": names.MPC_OUTPUT,
+    "lowstate": names.LOWSTATE,
+    "action": names.POLICY_ACTION,
 }
 
 
@@ -78,6 +78,7 @@ def _extract(bag, topics: dict[str, str], time_mode: str, notes: list[str]) -> d
     }
     by_topic = {}
     for role, topic in topics.items():
+        topic = names.recorded_topic(bag.topics, topic)  # a relative name: in the bag's namespace
         summary = bag.topics.get(topic)
         if summary is None:
             continue
@@ -148,6 +149,7 @@ def plot_bag(bag_path: str | Path, out_dir: str | Path | None = None, *, leg: st
     out.mkdir(parents=True, exist_ok=True)
     notes: list[str] = []
     with BagReader(bag_path) as bag:
+        topics = {role: names.recorded_topic(bag.topics, name) for role, name in topics.items()}
         if not bag.complete:
             notes.append(f"bag not closed properly ({'; '.join(bag.problems)}): plotting what "
                          f"was recovered")
@@ -181,7 +183,7 @@ def plot_bag(bag_path: str | Path, out_dir: str | Path | None = None, *, leg: st
                 # /cmd_vel has no header: its receive time is put on the plot's time base
                 # through the ground truth's (receive time, stamp) pairs.
                 t_cmd = np.interp(t_cmd, np.asarray(gt.bag_t), np.asarray(gt.t))
-            command = ("/cmd_vel", _step_values(t_cmd - t0, v_cmd, t))
+            command = (topics["cmd_vel"], _step_values(t_cmd - t0, v_cmd, t))
         elif cmd_vel is not None:
             command = ("--cmd-vel", np.tile(np.asarray(cmd_vel, dtype=float), (len(t), 1)))
         for i, (ax, label) in enumerate(zip(axes, ("vx [m/s] (body)", "vy [m/s] (body)",

@@ -170,12 +170,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--network-interface", metavar="IFACE", default=None,
                    help="robot mode: join the robot's DDS graph on this interface (with --domain-id)")
     p.add_argument("--domain-id", type=int, default=None, metavar="N", help="DDS domain (ROS_DOMAIN_ID)")
-    p.add_argument("--llc", default="/state_estimator", help="node whose operator services to call")
+    p.add_argument("--namespace", default=None, metavar="NS",
+                   help="the stack's ROS namespace, as bringup's --namespace (default: /go2)")
+    p.add_argument("--llc", default="state_estimator",
+                   help="node whose operator services to call (relative names are in --namespace)")
     return p
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    from go2_common.names import DEFAULT_NAMESPACE, normalize_namespace  # noqa: PLC0415
+
+    try:
+        args.namespace = normalize_namespace(DEFAULT_NAMESPACE if args.namespace is None else args.namespace)
+    except ValueError as exc:
+        parser.error(str(exc))
     if args.network_interface is not None:
         from pathlib import Path  # noqa: PLC0415
 
@@ -199,20 +209,22 @@ def main(argv: list[str] | None = None) -> int:
 def _run(args, gamepad) -> int:
     import rclpy  # noqa: PLC0415
     from geometry_msgs.msg import Twist  # noqa: PLC0415
+    from rclpy.duration import Duration  # noqa: PLC0415
     from rclpy.signals import SignalHandlerOptions  # noqa: PLC0415
     from std_msgs.msg import String  # noqa: PLC0415
     from std_srvs.srv import Trigger  # noqa: PLC0415
 
+    from go2_common.names import CMD_VEL, CONTROLLER_STATUS  # noqa: PLC0415
     from go2_common.ros_support import COMMAND_QOS, STATUS_LOG_QOS  # noqa: PLC0415
 
     config = TeleopConfig()
     state = TeleopState(config)
     rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
-    node = rclpy.create_node("teleop")
-    publisher = node.create_publisher(Twist, "/cmd_vel", COMMAND_QOS)
+    node = rclpy.create_node("teleop", namespace=args.namespace)
+    publisher = node.create_publisher(Twist, CMD_VEL, COMMAND_QOS)
     clients = {name: node.create_client(Trigger, f"{args.llc}/{name}") for name in set(SERVICE_KEYS.values())}
     statuses: list[str] = []
-    node.create_subscription(String, "/controller/status", lambda m: statuses.append(m.data), STATUS_LOG_QOS)
+    node.create_subscription(String, CONTROLLER_STATUS, lambda m: statuses.append(m.data), STATUS_LOG_QOS)
     pending: list = []
     fd = sys.stdin.fileno()
     saved = termios.tcgetattr(fd) if gamepad is None else None
@@ -223,7 +235,7 @@ def _run(args, gamepad) -> int:
 
     def call(name: str) -> None:
         if not clients[name].service_is_ready():
-            say(f"{args.llc}/{name}: no such service (is the stack up, on this domain?)")
+            say(f"{node.resolve_service_name(clients[name].srv_name)}: no such service (is the stack up, on this domain?)")
             return
         pending.append((name, clients[name].call_async(Trigger.Request())))
 
@@ -235,7 +247,8 @@ def _run(args, gamepad) -> int:
     try:
         if saved is not None:
             tty.setcbreak(fd)
-        say("teleop: publishing /cmd_vel at %g Hz; keys:\r\n%s" % (config.rate_hz, HELP.replace("\n", "\r\n")))
+        say("teleop: publishing %s at %g Hz; keys:\r\n%s"
+            % (node.resolve_topic_name(CMD_VEL), config.rate_hz, HELP.replace("\n", "\r\n")))
         period = 1.0 / config.rate_hz
         next_publish = time.monotonic()
         while True:
@@ -278,7 +291,10 @@ def _run(args, gamepad) -> int:
         if saved is not None:
             termios.tcsetattr(fd, termios.TCSADRAIN, saved)
         publish((0.0, 0.0, 0.0))
-        say("teleop: sent a zero command; bye")
+        # Reliable: wait until the readers have it (destroying the node at once could drop it).
+        acked = publisher.wait_for_all_acked(Duration(seconds=1.0))
+        say("teleop: sent a zero command; bye" if acked else
+            "teleop: sent a zero command, not acknowledged within 1 s (is the stack still up?); bye")
         node.destroy_node()
         rclpy.try_shutdown()
     return 0

@@ -1,6 +1,6 @@
 # Parameters of the policy node: only what differs from the defaults of
 # policy_node/node_config.py (PolicyNodeConfig), where every key is documented.
-policy:
+/**/policy:
   ros__parameters:
     mode: lockstep
     cmd_vel: [0.0, 0.0, 0.0]

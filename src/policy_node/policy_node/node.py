@@ -68,6 +68,7 @@ from go2_common.timing import TimingPolicy, is_restart
 from go2_common.ros_support import CONTROL_QOS, declare_config, run_tick_node
 from go2_common.tick_node import TickNode
 from go2_common.types import MpcOutputData, PolicyActionData
+from go2_common.names import POLICY_ACTION
 from go2_msgs.msg import LowState, MpcOutput, PolicyAction
 from policy_node.inference import PolicyInference, lowstate_problem, mpc_reference_problem
 from policy_node.node_config import PolicyNodeConfig
@@ -104,7 +105,7 @@ class PolicyNode(TickNode):
         for _ in range(3):  # TorchScript optimises on the first calls: not on a control tick
             policy(np.zeros(OBS_DIM, dtype=np.float32))
         self.input = CommandInput(self, self.cfg.cmd_vel, self.cfg.heading)
-        self._pub = self.create_publisher(PolicyAction, "/policy/action", CONTROL_QOS)
+        self._pub = self.create_publisher(PolicyAction, POLICY_ACTION, CONTROL_QOS)
         # Decoded only on policy ticks (see _on_lowstate).
         self.create_decoded_subscription(LowState, self.cfg.lowstate_topic, _peek_lowstate, self._on_lowstate,
                                          CONTROL_QOS)

@@ -1,6 +1,6 @@
 # Parameters of the MuJoCo bridge: only what differs from the defaults of
 # sim_bridge_node/config.py (BridgeConfig), where every key is documented.
-sim_bridge:
+/**/sim_bridge:
   ros__parameters:
     mode: lockstep
     ground_truth_every: 5     # 100 Hz, what the run monitor samples (default 1: every tick)

@@ -44,6 +44,8 @@ from go2_common.scenario import parse_scenario
 from go2_common.tick_node import TickNode
 from go2_common.timing import TimingPolicy
 from go2_common.types import GroundTruthData
+from go2_common.names import (CLOCK, DIAGNOSTICS, GROUND_TRUTH, LOWCMD, LOWSTATE, SIM_APPLY_PUSH, SIM_PUSH,
+                              SIM_SET_FRICTION, SIM_SET_PAYLOAD)
 from go2_msgs.msg import LowCmd, LowState
 from go2_msgs.srv import ApplyPush, SetFriction, SetPayload
 from nav_msgs.msg import Odometry
@@ -87,28 +89,28 @@ class SimBridgeNode(TickNode):
         self._unitree = self.cfg.interface == "unitree"
         if self._unitree:
             from unitree_go.msg import LowCmd as RobotLowCmd, LowState as RobotLowState  # noqa: PLC0415
-            self._pub_state = self.create_publisher(RobotLowState, "/lowstate", CONTROL_QOS)
+            self._pub_state = self.create_publisher(RobotLowState, LOWSTATE, CONTROL_QOS)
             self._pub_clock = None  # a robot has no /clock: the stack runs on wall time
         else:
-            self._pub_state = self.create_publisher(LowState, "/lowstate", CONTROL_QOS)
-            self._pub_clock = self.create_publisher(Clock, "/clock", CONTROL_QOS)
-        self._pub_truth = self.create_publisher(Odometry, "/sim/ground_truth", STREAM_QOS)
-        self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+            self._pub_state = self.create_publisher(LowState, LOWSTATE, CONTROL_QOS)
+            self._pub_clock = self.create_publisher(Clock, CLOCK, CONTROL_QOS)
+        self._pub_truth = self.create_publisher(Odometry, GROUND_TRUTH, STREAM_QOS)
+        self._pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS, 10)
         # /lowcmd is read raw and decoded with the numpy CDR codec (go2_common.fast_cdr).
         # Realtime: passive, drained at each step's deadline (the bridge sleeps until then
         # instead of being woken by every command: one wake-up per tick instead of two).
         self._sleep_to_deadline = self.rules.paced_by_wall_clock and self.lean_wait
         if self._unitree:
-            self.create_decoded_subscription(RobotLowCmd, "/lowcmd", self._decode_robot_lowcmd,
+            self.create_decoded_subscription(RobotLowCmd, LOWCMD, self._decode_robot_lowcmd,
                                              self._on_lowcmd, ROBOT_READER_QOS,
                                              wakes=not self._sleep_to_deadline)
         else:
-            self.create_decoded_subscription(LowCmd, "/lowcmd", decode_lowcmd, self._on_lowcmd, CONTROL_QOS,
+            self.create_decoded_subscription(LowCmd, LOWCMD, decode_lowcmd, self._on_lowcmd, CONTROL_QOS,
                                              wakes=not self._sleep_to_deadline)
-        self.create_subscription(WrenchStamped, "/sim/push", self._on_push_topic, 10)
-        self.create_service(ApplyPush, "/sim/apply_push", self._on_apply_push)
-        self.create_service(SetPayload, "/sim/set_payload", self._on_set_payload)
-        self.create_service(SetFriction, "/sim/set_friction", self._on_set_friction)
+        self.create_subscription(WrenchStamped, SIM_PUSH, self._on_push_topic, 10)
+        self.create_service(ApplyPush, SIM_APPLY_PUSH, self._on_apply_push)
+        self.create_service(SetPayload, SIM_SET_PAYLOAD, self._on_set_payload)
+        self.create_service(SetFriction, SIM_SET_FRICTION, self._on_set_friction)
 
         self._commands: dict[int, object] = {}  # tick -> MotorCommand
         self._latest_command_tick = -1
@@ -239,7 +241,7 @@ class SimBridgeNode(TickNode):
             "last_rejection": self.sim.last_rejection,
             "command_timeouts": self.sim.command_timeouts, "divergences": self.sim.divergences,
             "damping": int(self.sim.damping_active),
-            "undecodable_commands": self.undecodable["/lowcmd"], **self.stats,
+            "undecodable_commands": self.undecodable[LOWCMD], **self.stats,
         }
 
     def final_report(self) -> dict:
@@ -314,7 +316,8 @@ class SimBridgeNode(TickNode):
                 self.publish_state()
                 last_publish = now
             if now - last_log >= 5.0:
-                self.get_logger().info(f"waiting for the first /lowcmd ({now - waited_since:.0f} s)")
+                self.get_logger().info(f"waiting for the first LowCmd on {self.resolve_topic_name(LOWCMD)} "
+                                       f"({now - waited_since:.0f} s)")
                 last_log = now
 
     def _lockstep_wait(self, executor) -> None:
@@ -326,7 +329,7 @@ class SimBridgeNode(TickNode):
                 self.stats["lockstep_timeouts"] += 1
                 self._timeouts_in_a_row += 1
                 self.get_logger().warn(
-                    f"no /lowcmd for tick {tick} within {self.cfg.lockstep_timeout_s} s; stepping "
+                    f"no LowCmd for tick {tick} within {self.cfg.lockstep_timeout_s} s; stepping "
                     f"with the held command (timeouts: {self.stats['lockstep_timeouts']})",
                     throttle_duration_sec=1.0)
                 limit = self.cfg.lockstep_max_consecutive_timeouts

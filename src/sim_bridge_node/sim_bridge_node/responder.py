@@ -15,6 +15,7 @@ from go2_common.fast_cdr import decode_lowstate, encode_lowcmd
 from go2_common.ros_support import CONTROL_QOS, run_tick_node
 from go2_common.tick_node import TickNode
 from go2_common.types import MotorCommand
+from go2_common.names import LOWCMD, LOWSTATE
 from go2_msgs.msg import LowCmd, LowState
 
 
@@ -24,8 +25,8 @@ class LowCmdResponder(TickNode):
         self.kp = float(self.declare_parameter("kp", 40.0).value)
         self.kd = float(self.declare_parameter("kd", 1.0).value)
         self._cmd = MotorCommand.hold(C.DEFAULT_JOINT_POSITIONS, kp=self.kp, kd=self.kd)
-        self._pub = self.create_publisher(LowCmd, "/lowcmd", CONTROL_QOS)
-        self.create_decoded_subscription(LowState, "/lowstate", decode_lowstate, self._on_lowstate,
+        self._pub = self.create_publisher(LowCmd, LOWCMD, CONTROL_QOS)
+        self.create_decoded_subscription(LowState, LOWSTATE, decode_lowstate, self._on_lowstate,
                                          CONTROL_QOS)
         self.answered = 0
 

@@ -49,7 +49,9 @@ from go2_common.fast_cdr import (decode_lowstate, decode_mpc_output, decode_poli
                                  encode_lowstate)
 from go2_common.conversions import estimate_to_tf, lowstate_to_joint_states
 from go2_common.diagnostics import ERROR, CounterWatch, StampWindow
-from go2_common.names import POLICY_INPUT_LOWSTATE, POLICY_INPUT_MPC_OUTPUT
+from go2_common.names import (CONTROLLER_STATUS, JOINT_STATES, LOWCMD, LOWSTATE, MPC_OUTPUT, ODOM,
+                              POLICY_ACTION, POLICY_INPUT_LOWSTATE, POLICY_INPUT_MPC_OUTPUT,
+                              STATE_ESTIMATE, TF)
 from go2_common.timing import TimingPolicy, is_restart
 from go2_common.ros_support import (CONTROL_QOS, LATCHED_QOS, ROBOT_READER_QOS, STREAM_QOS,
                                     declare_config, run_tick_node)
@@ -61,7 +63,6 @@ from state_estimator_node.core import ControlCore
 from state_estimator_node.safety import SafetyState
 
 
-POLICY_ACTION_TOPIC = "/policy/action"
 #: Lockstep inputs held for later ticks at most (a few ticks' worth are in flight).
 _MAX_INBOX = 50
 
@@ -89,17 +90,17 @@ class StateEstimatorNode(TickNode):
         if self._unitree:
             from unitree_go.msg import LowCmd as RobotLowCmd, LowState as RobotLowState  # noqa: PLC0415
             self._encode_cmd = unitree_interface.encode_lowcmd
-            self._pub_cmd = self.create_publisher(RobotLowCmd, "/lowcmd", CONTROL_QOS)
+            self._pub_cmd = self.create_publisher(RobotLowCmd, LOWCMD, CONTROL_QOS)
         else:
             self._encode_cmd = encode_lowcmd
-            self._pub_cmd = self.create_publisher(LowCmd, "/lowcmd", CONTROL_QOS)
-        self._pub_est = self.create_publisher(EstimatedState, "/state_estimate", CONTROL_QOS)
-        self._pub_odom = self.create_publisher(Odometry, "/odom", STREAM_QOS)
+            self._pub_cmd = self.create_publisher(LowCmd, LOWCMD, CONTROL_QOS)
+        self._pub_est = self.create_publisher(EstimatedState, STATE_ESTIMATE, CONTROL_QOS)
+        self._pub_odom = self.create_publisher(Odometry, ODOM, STREAM_QOS)
         # For RViz / Foxglove, at the /odom rate: odom -> base_link, and the measured joints
         # (go2_tools' robot_state_publisher turns them into the legs' frames).
-        self._pub_tf = self.create_publisher(TFMessage, "/tf", STREAM_QOS)
-        self._pub_joints = self.create_publisher(JointState, "/joint_states", STREAM_QOS)
-        self._pub_status = self.create_publisher(String, "/controller/status", LATCHED_QOS)
+        self._pub_tf = self.create_publisher(TFMessage, TF, STREAM_QOS)
+        self._pub_joints = self.create_publisher(JointState, JOINT_STATES, STREAM_QOS)
+        self._pub_status = self.create_publisher(String, CONTROLLER_STATUS, LATCHED_QOS)
         # With the relay (TimingConfig.relay_policy_inputs) the raw bytes are kept too.
         self._relay = self._uses_policy and self.timing.relay_policy_inputs
         if self._relay:
@@ -111,19 +112,19 @@ class StateEstimatorNode(TickNode):
         self._last_arrival = time.monotonic()
         self._watchdog_sent = 0.0
         if self._unitree:
-            self.create_decoded_subscription(RobotLowState, "/lowstate", self._decode_robot_lowstate,
+            self.create_decoded_subscription(RobotLowState, LOWSTATE, self._decode_robot_lowstate,
                                              self._on_lowstate_sample, ROBOT_READER_QOS)
         else:
-            self.create_decoded_subscription(LowState, "/lowstate", self._decode_lowstate,
+            self.create_decoded_subscription(LowState, LOWSTATE, self._decode_lowstate,
                                              self._on_lowstate_sample, CONTROL_QOS)
         # Lockstep waits for the MPC output and the action due at a tick, so they wake the
         # node.  Realtime uses whatever has arrived when a LowState comes: there they are
         # passive (tick_node), taken on the LowState's wake-up -- one wake-up per tick
         # instead of two, ~70 us of CPU each on this machine.
         inputs_wake = self.rules.inputs_wake
-        self.create_decoded_subscription(MpcOutput, "/ccmpc/output", self._decode_mpc_output,
+        self.create_decoded_subscription(MpcOutput, MPC_OUTPUT, self._decode_mpc_output,
                                          self._on_mpc_sample, CONTROL_QOS, wakes=inputs_wake)
-        self.create_decoded_subscription(PolicyAction, POLICY_ACTION_TOPIC, decode_policy_action,
+        self.create_decoded_subscription(PolicyAction, POLICY_ACTION, decode_policy_action,
                                          self._on_policy, CONTROL_QOS, wakes=inputs_wake)
         self._pending = None  # LowStateData waiting for its inputs (lockstep)
         self._pending_since = 0.0
@@ -353,9 +354,10 @@ class StateEstimatorNode(TickNode):
         """After an input timeout: an input whose node has left the graph (no publisher) is a
         fault at once -- the MPC or the policy process died -- rather than after its age
         limit, which in lockstep would take one input timeout per tick."""
-        needed = (("/ccmpc/output", "MPC", self.core.safety.needs_mpc),
-                  (POLICY_ACTION_TOPIC, "policy", self._uses_policy))
+        needed = ((MPC_OUTPUT, "MPC", self.core.safety.needs_mpc),
+                  (POLICY_ACTION, "policy", self._uses_policy))
         for topic, name, needed_now in needed:
+            topic = self.resolve_topic_name(topic)  # with the namespace and any remap
             if needed_now and self.count_publishers(topic) == 0:
                 self.core.safety.report_fault(f"{name} node gone (no publisher on {topic})")
 

@@ -181,11 +181,17 @@ def test_ccmpc_params_files_are_checked_and_reach_the_ccmpc_node(tmp_path):
     assert cli.ccmpc_params_problem(ablation) is None
     assert "is not a file" in cli.ccmpc_params_problem(tmp_path / "none.yaml")
     bad = tmp_path / "bad.yaml"
-    bad.write_text("ccmpc:\n  ros__parameters:\n    mpc:\n      friction_coefficient: -1.0\n")
+    bad.write_text("/**/ccmpc:\n  ros__parameters:\n    mpc:\n      friction_coefficient: -1.0\n")
     assert "friction_coefficient must be > 0" in cli.ccmpc_params_problem(bad)
     typo = tmp_path / "typo.yaml"
-    typo.write_text("ccmpc:\n  ros__parameters:\n    mpc:\n      frction: 0.5\n")
+    typo.write_text("/go2/ccmpc:\n  ros__parameters:\n    mpc:\n      frction: 0.5\n")
     assert "frction" in cli.ccmpc_params_problem(typo)
+    # A key ROS would not apply to the namespaced node is refused, not silently ignored.
+    unmatched = tmp_path / "unmatched.yaml"
+    unmatched.write_text("ccmpc:\n  ros__parameters:\n    mpc:\n      friction_coefficient: 0.3\n")
+    problem = cli.ccmpc_params_problem(unmatched)
+    assert "no entry for node /go2/ccmpc" in problem and "/**/ccmpc" in problem
+    assert cli.ccmpc_params_problem(unmatched, namespace="/") is None
     args = cli.parse_args(["--controller", "mpc_pd", "--ccmpc-params", str(ablation)])
     args.sched = "none"
     ccmpc = next(s for s in cli._node_specs(args, "mpc_pd") if s.name == "ccmpc")

@@ -57,7 +57,7 @@ def test_summary_keys_and_values():
     rec = _level_walk(1000, lambda i: 0.45 if i % 2 else 0.55)
     rec.locomotion_start_s = 2.0
     rec.mpc_cycle_ms = (0.4, 2.0)
-    rec.output_counts = {"/ccmpc/output": 5000, "/lowcmd": 5000, "/policy/action": 500}
+    rec.output_counts = {"ccmpc/output": 5000, "lowcmd": 5000, "policy/action": 500}
     s = summarize(rec, controller="mpc_pd", mode="lockstep", command=(0.5, 0.0, 0.0),
                   sim_duration_s=10.0, wall_s=20.0, bridge_stats={}, bag=None)
     for key in ("controller", "mode", "duration_s", "fell", "fall_time_s", "rmse_vx", "rmse_vy",

@@ -7,8 +7,8 @@ from typing import Literal
 
 import pytest
 
-from go2_common.config import (ConfigError, config_from_dict, flatten, load_config,
-                               unflatten)
+from go2_common.config import (ConfigError, config_from_dict, flatten, load_config, load_ros_parameters,
+                               node_key_matches, unflatten)
 
 
 @dataclass
@@ -76,8 +76,27 @@ def test_load_from_ros_parameters_yaml(tmp_path):
 def test_missing_node_and_broken_file_are_clear_errors(tmp_path):
     path = tmp_path / "params.yaml"
     path.write_text("other:\n  ros__parameters: {}\n")
-    with pytest.raises(ConfigError, match="no entry for node 'ccmpc_node'"):
+    with pytest.raises(ConfigError, match="no entry for node /ccmpc_node"):
         load_config(_Outer, path, "ccmpc_node")
     path.write_text("a: [unclosed\n")
     with pytest.raises(ConfigError, match="cannot read parameter file"):
         load_config(_Outer, path, "a")
+
+
+@pytest.mark.parametrize("key, fqn, applies", [
+    # rcl's rules, checked against rclpy by tests/nodes/test_namespaces.py
+    ("ccmpc", "/ccmpc", True), ("ccmpc", "/go2/ccmpc", False), ("/ccmpc", "/go2/ccmpc", False),
+    ("/**/ccmpc", "/ccmpc", True), ("/**/ccmpc", "/go2/ccmpc", True), ("/**/ccmpc", "/a/b/ccmpc", True),
+    ("/*/ccmpc", "/go2/ccmpc", True), ("/*/ccmpc", "/ccmpc", False), ("/**", "/go2/policy", True),
+    ("/go2/ccmpc", "/go2/ccmpc", True), ("/go2/ccmpc", "/go3/ccmpc", False), ("/**/ccmpc", "/go2/ccmpc2", False),
+])
+def test_node_keys_match_as_rcl_matches_them(key, fqn, applies):
+    assert node_key_matches(key, fqn) is applies
+
+
+def test_parameters_of_every_matching_key_merge_in_file_order(tmp_path):
+    path = tmp_path / "params.yaml"
+    path.write_text("/**:\n  ros__parameters:\n    mode: realtime\n    inner.horizon: 4\n"
+                    "/**/ccmpc_node:\n  ros__parameters:\n    inner.horizon: 9\n"
+                    "other:\n  ros__parameters:\n    mode: lockstep\n")
+    assert load_ros_parameters(path, "ccmpc_node", "/go2") == {"mode": "realtime", "inner.horizon": 9}

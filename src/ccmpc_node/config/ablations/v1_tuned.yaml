@@ -3,7 +3,7 @@
 # errors of 5 kg / 6 cm, finite-horizon LQR gains per contact plan), where they differ
 # from the CcmpcConfig defaults. Same values as ccmpc_node.config.V1_TUNED_OVERRIDES
 # (a unit test checks it). Use with make_reference_dataset.py --config.
-ccmpc:
+/**/ccmpc:
   ros__parameters:
     mpc:
       state_weights: [2.0, 2.0, 10.0, 2.0, 2.0, 50.0, 0.1, 0.1, 0.3, 1.0, 1.0, 0.2, 0.0]

@@ -21,13 +21,15 @@ from pathlib import Path
 import numpy as np
 
 from go2_bringup.experiments import protocols as P
+from go2_common import names
 
 CALF_JOINTS = (2, 5, 8, 11)
 #: A foot whose measured contact force is above this is in contact (gait diagrams), N.
 CONTACT_FORCE_THRESHOLD_N = 20.0
 
-TOPICS = {"truth": "/sim/ground_truth", "mpc": "/ccmpc/output", "lowstate": "/lowstate",
-          "action": "/policy/action"}
+#: The topics read, by their relative names (found in the bag's namespace, ``recorded_topic``).
+TOPICS = {"truth": names.GROUND_TRUTH, "mpc": names.MPC_OUTPUT, "lowstate": names.LOWSTATE,
+          "action": names.POLICY_ACTION}
 
 
 @dataclasses.dataclass
@@ -66,14 +68,14 @@ def _stamp(msg) -> float:
 
 
 def load_trial_series(bag_path: str | Path, lowstate_every: int = 5) -> TrialSeries:
-    """The experiment topics of a bag as arrays; ``/lowstate`` is kept every
+    """The experiment topics of a bag as arrays; the LowStates are kept every
     ``lowstate_every``-th message (100 Hz of 500 Hz is plenty for plots)."""
     from go2_tools.bag_reader import BagReader  # noqa: PLC0415  (rosbags import is slow)
 
     rows = {key: [] for key in ("truth", "mpc", "lowstate", "action")}
-    by_topic = {topic: key for key, topic in TOPICS.items()}
     low_seen = 0
     with BagReader(bag_path) as bag:
+        by_topic = {names.recorded_topic(bag.topics, name): key for key, name in TOPICS.items()}
         topics = [t for t in by_topic if t in bag.topics]
         for m in bag.messages(topics):
             key, msg = by_topic[m.topic], m.message

@@ -34,6 +34,7 @@ from typing import Callable
 from go2_bringup.experiments import analysis
 from go2_bringup.launcher import PARENT_DEATH_SIGNAL
 from go2_bringup.experiments import protocols as P
+from go2_common import names
 
 #: Domain id of job slot 0; slots count up from here (ids 0-232 are valid for Fast DDS).
 #: Two ``run_experiments.py`` at once need different bases (``--domain-base``).
@@ -43,8 +44,9 @@ DOMAIN_ID_BASE = 60
 #: topic (``bringup.py --record`` alone) makes the recorder the busiest process of
 #: a run (/clock, /lowcmd and /state_estimate at 500 Hz); rerun a trial with
 #: ``bringup.py --record`` (its command is in the trial record) to get them all.
-RECORDED_TOPICS = ("/sim/ground_truth", "/ccmpc/output", "/lowstate", "/policy/action", "/cmd_vel",
-                   "/controller/status", "/diagnostics", "/odom")
+#: Relative names are in the stack's namespace (bringup resolves them).
+RECORDED_TOPICS = (names.GROUND_TRUTH, names.MPC_OUTPUT, names.LOWSTATE, names.POLICY_ACTION,
+                   names.CMD_VEL, names.CONTROLLER_STATUS, names.DIAGNOSTICS, names.ODOM)
 #: Wall-time limit of one trial: this much per simulated second, plus start-up.
 TIMEOUT_PER_SIM_S = 8.0
 TIMEOUT_STARTUP_S = 180.0
