@@ -64,6 +64,13 @@ def _bridge_report(log: str) -> dict:
 ATTEMPTS = 3
 
 
+#: The LLC's LowState watchdog in these runs, ms. The robot here is a Python process on the
+#: same 2 cores as the stack (the Go2's firmware sends every 2 ms); its LowStates came
+#: 23 ms apart now and then, and the default 20 ms watchdog damped a walk that the
+#: interface carried well. The watchdog itself is tested in tests/nodes/test_unitree_dds.py.
+LOWSTATE_TIMEOUT_MS = 60
+
+
 def _timing_stop(summary: dict) -> bool:
     stop = summary.get("safety_stop")
     return stop is not None and "stale" in stop["reason"]
@@ -79,7 +86,7 @@ def _robot_attempt(out: Path, domain: int) -> tuple:
         bringup = subprocess.Popen(
             [PYTHON, str(REPO_ROOT / "scripts" / "bringup.py"), "--robot", "go2", "--network-interface", "lo",
              "--domain-id", str(domain), "--autostart", "--duration", "24", "--controller", "mpc_pd",
-             "--summary", str(summary_path)],
+             "--lowstate-timeout-ms", str(LOWSTATE_TIMEOUT_MS), "--summary", str(summary_path)],
             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         out_lines = _Lines(bringup)
         service_out, called_at = None, None

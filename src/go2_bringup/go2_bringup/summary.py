@@ -13,6 +13,7 @@ import math
 import numpy as np
 
 from go2_common import names
+from go2_common.heading import operator_requested
 from go2_common.timing import TimingPolicy
 
 #: A base whose body z axis is tilted more than this from vertical has fallen, rad.
@@ -194,7 +195,15 @@ def summarize(record: RunRecord, *, controller: str, mode: str, command: tuple[f
     """The JSON summary of issue 6 (keys fixed; None where a figure is not available)."""
     t = np.asarray(record.truth_t)
     start = record.locomotion_start_s
+    stop = safety_stop(record.controller_states, start)
+    # A stop the operator asked for (damp, e-stop) ends the run's window: the robot lying
+    # down after it is no fall, and no part of its velocity tracking.  A stop for a fault
+    # does not: where the robot then drops, that is a fall of the controller.
+    window_end = stop["t_s"] if stop is not None and operator_requested(stop["reason"]) else None
     fell_at = fall_time(t, record.truth_height, record.truth_tilt, start) if t.size else None
+    if fell_at is not None and window_end is not None and fell_at >= window_end:
+        fell_at = None
+    window_end = fell_at if fell_at is not None else window_end
     v = np.asarray(record.truth_v_body).reshape(-1, 3)
     w = np.asarray(record.truth_w_body).reshape(-1, 3)
     # Against the command in force at each sample where it changed during the run.
@@ -204,7 +213,7 @@ def summarize(record: RunRecord, *, controller: str, mode: str, command: tuple[f
                              ("rmse_vy", v[:, 1] if v.size else v, commands[1]),
                              ("rmse_wz", w[:, 2] if w.size else w, commands[2])):
         rmse[key] = (None if start is None or not t.size
-                     else velocity_rmse(t, series, cmd, start + 1.0, fell_at))
+                     else velocity_rmse(t, series, cmd, start + 1.0, window_end))
     cycle = record.mpc_cycle_ms
     counts = record.output_counts
     sim_t = max(sim_duration_s, 1e-9)
@@ -218,9 +227,9 @@ def summarize(record: RunRecord, *, controller: str, mode: str, command: tuple[f
         "fell": fell_at is not None,
         "fall_time_s": fell_at,
         "locomotion_start_s": start,
-        "safety_stop": safety_stop(record.controller_states, start),
+        "safety_stop": stop,
         **rmse,
-        **drift(t, record.truth_xy, record.truth_yaw, start, fell_at),
+        **drift(t, record.truth_xy, record.truth_yaw, start, window_end),
         "rtf": _rtf(mode, sim_duration_s, wall_s, bridge_stats),
         "mpc_cycle_ms_p50": cycle[0] if cycle else None,
         "mpc_cycle_ms_p99": cycle[1] if cycle else None,

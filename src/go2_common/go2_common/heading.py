@@ -37,6 +37,16 @@ def parse_controller_status(text: str) -> tuple[str, float | None]:
     return state, _status_time(text)
 
 
+#: The end of the reason of a transition the operator asked for (the LLC's services), e.g.
+#: ``"DAMPING: damp requested (service) (t=12.000 s)"``: a deliberate stop, not a fault.
+OPERATOR_REQUEST = "(service)"
+
+
+def operator_requested(reason: str) -> bool:
+    """Whether a transition's reason (``status_reason``) says the operator asked for it."""
+    return reason.rstrip().endswith(OPERATOR_REQUEST)
+
+
 def status_reason(text: str) -> str:
     """The reason of a ``/controller/status`` text, without its ``(t=.. s)`` stamp."""
     return _STATUS_TIME.sub("", text.partition(":")[2]).strip()

@@ -44,6 +44,7 @@ from std_srvs.srv import Trigger
 
 from go2_common import unitree_interface
 from go2_common.constants import CONTROL_DT
+from go2_common.heading import OPERATOR_REQUEST
 from go2_common.fast_cdr import (decode_lowstate, decode_mpc_output, decode_policy_action,
                                  encode_estimate_odometry, encode_estimated_state, encode_lowcmd,
                                  encode_lowstate)
@@ -179,7 +180,7 @@ class StateEstimatorNode(TickNode):
         return True, "locomotion requested (starts once the MPC and policy inputs are fresh)"
 
     def _request_damp(self) -> tuple[bool, str]:
-        self.core.safety.request_damping("damp requested (service)")
+        self.core.safety.request_damping(f"damp requested {OPERATOR_REQUEST}")
         return True, f"damping requested (from {self.core.state})"
 
     def _request_reset(self) -> tuple[bool, str]:
@@ -190,7 +191,7 @@ class StateEstimatorNode(TickNode):
         return (False, f"reset refused: {refused}") if refused else (True, "reset requested: DAMPING -> PASSIVE")
 
     def _request_e_stop(self) -> tuple[bool, str]:
-        self.core.safety.request_e_stop("e-stop (service)")
+        self.core.safety.request_e_stop(f"e-stop {OPERATOR_REQUEST}")
         return True, f"e-stop: damping, latched until rearm (from {self.core.state})"
 
     def _request_rearm(self) -> tuple[bool, str]:

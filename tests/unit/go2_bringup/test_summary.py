@@ -211,3 +211,34 @@ def test_summary_reports_the_drift():
     assert s["progress_m"] == pytest.approx(0.5 * 3.99)
     assert s["lateral_drift_m"] == pytest.approx(0.0) and s["heading_drift_deg"] == pytest.approx(0.0)
     assert f"Walked {s['progress_m']:.2f} m along the start heading, +0.00 m to its left" in describe(s)
+
+
+def _lies_down_after(rec: RunRecord, t_stop: float) -> RunRecord:
+    """The robot of ``rec`` sinks to 0.10 m and stops from ``t_stop`` on."""
+    for i, t in enumerate(rec.truth_t):
+        if t >= t_stop:
+            rec.truth_height[i] = 0.10
+            rec.truth_v_body[i] = np.zeros(3)
+            rec.truth_xy[i] = rec.truth_xy[i - 1]
+    return rec
+
+
+@pytest.mark.parametrize("reason, operator", [("damp requested (service)", True),
+                                              ("e-stop (service)", True),
+                                              ("MPC output stale: age 30 ticks > 25", False)])
+def test_an_operator_stop_ends_the_window_and_a_fault_stop_does_not(reason, operator):
+    # Walks at exactly 0.5 m/s from t = 0 and is damped at t = 6 s, then lies down.
+    rec = _lies_down_after(_level_walk(1000, lambda i: 0.5), 6.0)
+    rec.locomotion_start_s = 2.0
+    rec.controller_states = [(2.0, "LOCOMOTION", "auto locomotion"), (6.0, "DAMPING", reason)]
+    s = summarize(rec, controller="mpc_pd", mode="lockstep", command=(0.5, 0.0, 0.0),
+                  sim_duration_s=10.0, wall_s=20.0, bridge_stats={}, bag=None)
+    assert s["safety_stop"] == {"t_s": 6.0, "reason": reason}
+    if operator:
+        # No fall; tracking and progress over [2, 6] s only: exact, 4 s x 0.5 m/s.
+        assert s["fell"] is False and s["fall_time_s"] is None
+        assert s["rmse_vx"] == pytest.approx(0.0, abs=1e-12)
+        assert s["progress_m"] == pytest.approx(2.0, abs=0.006)
+    else:
+        assert s["fell"] is True and s["fall_time_s"] == pytest.approx(6.0)
+        assert s["progress_m"] == pytest.approx(2.0, abs=0.006)  # up to the fall
