@@ -71,7 +71,7 @@ class CcmpcNode(TickNode):
         self.controller = CcmpcController.from_model(declare_config(self, CcmpcConfig()), Go2Model())
         accept_live_changes(self, self.controller.cfg, LIVE_PARAMETERS, self._apply_live_config)
         self.input = CommandInput(self, self.node_cfg.cmd_vel, self.node_cfg.heading,
-                                  on_change=self._check_command_clamp)
+                                  self.node_cfg.command_ramp, on_change=self._check_command_clamp)
         self._check_command_clamp(self.input.command)
         self._pub = self.create_publisher(MpcOutput, MPC_OUTPUT, CONTROL_QOS)
         self._pub_markers = self.create_publisher(MarkerArray, MPC_MARKERS, STREAM_QOS)

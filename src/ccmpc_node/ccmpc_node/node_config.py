@@ -5,7 +5,7 @@ from __future__ import annotations
 import dataclasses
 from typing import Literal
 
-from go2_common.heading import HeadingConfig
+from go2_common.heading import CommandRampConfig, HeadingConfig
 
 
 @dataclasses.dataclass
@@ -19,6 +19,8 @@ class CcmpcNodeConfig:
     markers_every_ticks: int = 17
     #: Heading hold of the commanded yaw rate (go2_common.heading).
     heading: HeadingConfig = dataclasses.field(default_factory=HeadingConfig)
+    #: Slew-rate limit of the command (go2_common.heading; the same rule in the MPC and the policy).
+    command_ramp: CommandRampConfig = dataclasses.field(default_factory=CommandRampConfig)
 
     def __post_init__(self) -> None:
         if self.markers_every_ticks < 0:

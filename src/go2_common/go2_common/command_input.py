@@ -3,8 +3,8 @@
 ``CommandInput`` subscribes to ``/cmd_vel`` (non-finite commands are refused with a
 warning, changes are logged) and to ``/controller/status`` (the LLC's LOCOMOTION
 state, for the heading hold), and gives the command to use at a tick:
-``at(t, yaw)`` = the command with the heading-holding yaw rate of
-``go2_common.heading``.  The MPC and the policy nodes thereby apply one rule to the
+``at(t, yaw)`` = the command, ramped from standing and with the heading-holding yaw
+rate (``go2_common.heading``).  The MPC and the policy nodes thereby apply one rule to the
 same inputs.
 """
 
@@ -17,7 +17,7 @@ from geometry_msgs.msg import Twist
 from std_msgs.msg import String
 
 from go2_common import conversions as cv
-from go2_common.heading import HeadingConfig, HeadingHold, LocomotionClock
+from go2_common.heading import CommandRamp, CommandRampConfig, HeadingConfig, HeadingHold, LocomotionClock
 from go2_common.names import CMD_VEL, CONTROLLER_STATUS
 from go2_common.ros_support import COMMAND_QOS, STATUS_LOG_QOS
 
@@ -29,12 +29,14 @@ class CommandInput:
         node: the node that owns the subscriptions and the logger.
         initial: (3,) command until /cmd_vel arrives: vx, vy (m/s), wz (rad/s), body frame.
         heading: heading-hold settings.
+        ramp: slew-rate limit of the command (default ``CommandRampConfig()``).
         on_change: called after each accepted change of the command.
     """
 
-    def __init__(self, node, initial, heading: HeadingConfig,
+    def __init__(self, node, initial, heading: HeadingConfig, ramp: CommandRampConfig | None = None,
                  on_change: Callable[[np.ndarray], None] | None = None) -> None:
         self.command = np.array(initial, dtype=float)
+        self.ramp = CommandRamp(ramp)
         self.heading = HeadingHold(heading)
         self.locomotion = LocomotionClock()
         self._node = node
@@ -56,8 +58,10 @@ class CommandInput:
 
     def at(self, t: float, yaw: float) -> np.ndarray:
         """(3,) the command for the state at sim time ``t`` s with base yaw ``yaw`` rad."""
-        return self.heading.update(t, yaw, self.command, self.locomotion(t))
+        locomotion = self.locomotion(t)
+        return self.heading.update(t, yaw, self.ramp.update(t, self.command, locomotion), locomotion)
 
     def reset(self) -> None:
-        """Forget the heading target (the simulation restarted)."""
+        """Forget the heading target and the ramp (the simulation restarted)."""
+        self.ramp.reset()
         self.heading.reset()

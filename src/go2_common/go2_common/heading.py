@@ -15,6 +15,10 @@ the command, the measured yaw and the LLC's LOCOMOTION state), so that the MPC's
 reference and the policy's command observation agree.
 
 Units: rad, rad/s, s.  Yaw is the Z-Y-X yaw of the base in the world (odom) frame.
+
+Before the heading hold, the command is slew-rate limited (``CommandRamp``): from zero
+at the start of locomotion, it moves to the command at ``linear_accel`` / ``yaw_accel``.
+The heading target integrates the ramped rate.
 """
 
 from __future__ import annotations
@@ -146,3 +150,56 @@ class HeadingHold:
         correction = self.config.gain * wrap_angle(self.target - yaw)
         out[2] += min(max(correction, -limit), limit)
         return out
+
+
+@dataclasses.dataclass
+class CommandRampConfig:
+    """Slew-rate limit of the velocity command (``command_ramp.*`` parameters of the MPC
+    and policy nodes).  A start from standing is then a ramp, not a step: with the step,
+    the MPC asked for ~9 m/s^2 at the first tick of locomotion, its two stance feet at the
+    friction cone (docs/robot.md, Unitree's simulator)."""
+
+    #: Ramp the command (False: pass it through unchanged).
+    enabled: bool = True
+    #: Largest rate of change of the commanded vx and vy, m/s^2 (0.5 m/s takes 0.5 s).
+    linear_accel: float = 1.0
+    #: Largest rate of change of the commanded yaw rate, rad/s^2.
+    yaw_accel: float = 2.0
+
+    def __post_init__(self) -> None:
+        for name in ("linear_accel", "yaw_accel"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f"command_ramp.{name} must be finite and > 0, got {value!r}")
+
+
+class CommandRamp:
+    """The command the controllers follow: from zero at the first tick of locomotion, it
+    moves towards the commanded ``(vx, vy, wz)`` at most ``linear_accel`` / ``yaw_accel``
+    per second (outside locomotion it is zero, so every start ramps).  ``update`` is
+    called once per control tick, in time order; body frame, m/s and rad/s."""
+
+    def __init__(self, config: CommandRampConfig | None = None) -> None:
+        self.config = config or CommandRampConfig()
+        self.reset()
+
+    def reset(self) -> None:
+        """Back to standing (a restart, or locomotion stopped)."""
+        self.value = np.zeros(3)
+        self._last_t: float | None = None
+
+    def update(self, t: float, command, locomotion: bool) -> np.ndarray:
+        """(3,) the ramped command at sim time ``t`` s for the commanded ``command`` (3,)."""
+        command = np.array(command, dtype=float)
+        if not self.config.enabled:
+            return command
+        if not locomotion:
+            # Standing: plan for standing still, so that the outputs the LLC takes over at
+            # the first ticks of locomotion (computed just before it) ask for no start either.
+            self.reset()
+            return self.value.copy()
+        dt = 0.0 if self._last_t is None else max(t - self._last_t, 0.0)
+        self._last_t = t
+        step = np.array([self.config.linear_accel, self.config.linear_accel, self.config.yaw_accel]) * dt
+        self.value = self.value + np.clip(command - self.value, -step, step)
+        return self.value.copy()

@@ -104,7 +104,7 @@ class PolicyNode(TickNode):
         self.core = PolicyInference(policy)
         for _ in range(3):  # TorchScript optimises on the first calls: not on a control tick
             policy(np.zeros(OBS_DIM, dtype=np.float32))
-        self.input = CommandInput(self, self.cfg.cmd_vel, self.cfg.heading)
+        self.input = CommandInput(self, self.cfg.cmd_vel, self.cfg.heading, self.cfg.command_ramp)
         self._pub = self.create_publisher(PolicyAction, POLICY_ACTION, CONTROL_QOS)
         # Decoded only on policy ticks (see _on_lowstate).
         self.create_decoded_subscription(LowState, self.cfg.lowstate_topic, _peek_lowstate, self._on_lowstate,

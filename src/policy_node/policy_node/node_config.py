@@ -5,7 +5,7 @@ from __future__ import annotations
 import dataclasses
 from typing import Literal
 
-from go2_common.heading import HeadingConfig
+from go2_common.heading import CommandRampConfig, HeadingConfig
 from go2_common.names import POLICY_INPUT_LOWSTATE, POLICY_INPUT_MPC_OUTPUT
 
 
@@ -41,6 +41,8 @@ class PolicyNodeConfig:
     mpc_output_topic: str = POLICY_INPUT_MPC_OUTPUT
     #: Heading hold of the commanded yaw rate (go2_common.heading; the same rule as the MPC's).
     heading: HeadingConfig = dataclasses.field(default_factory=HeadingConfig)
+    #: Slew-rate limit of the command (go2_common.heading; the same rule in the MPC and the policy).
+    command_ramp: CommandRampConfig = dataclasses.field(default_factory=CommandRampConfig)
 
     def __post_init__(self) -> None:
         if self.policy_period_ticks < 1 or self.mpc_latency_ticks < 1:

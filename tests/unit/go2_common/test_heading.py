@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from go2_common.heading import (HeadingConfig, HeadingHold, LocomotionClock, parse_controller_status,
-                                status_reason, wrap_angle, yaw_of_quaternion)
+from go2_common.heading import (CommandRamp, CommandRampConfig, HeadingConfig, HeadingHold, LocomotionClock,
+                                parse_controller_status, status_reason, wrap_angle, yaw_of_quaternion)
 
 
 def test_no_correction_before_locomotion_and_at_the_anchor():
@@ -76,3 +76,42 @@ def test_yaw_and_wrap():
     assert wrap_angle(math.pi) == pytest.approx(-math.pi)
     assert wrap_angle(-3 * math.pi / 2) == pytest.approx(math.pi / 2)
 
+
+
+def _ramp_series(ramp, command, times, locomotion=lambda t: True):
+    return np.array([ramp.update(t, command, locomotion(t)) for t in times])
+
+
+def test_the_ramp_starts_from_standing_at_the_configured_rates():
+    ramp = CommandRamp(CommandRampConfig(linear_accel=1.0, yaw_accel=2.0))
+    times = np.arange(0, 301) * 0.002  # 0 .. 0.6 s in 2 ms ticks
+    out = _ramp_series(ramp, (0.5, -0.2, 0.3), times)
+    # By hand: vx = min(t, 0.5), vy = max(-t, -0.2), wz = min(2 t, 0.3).
+    expected = np.stack([np.minimum(times, 0.5), np.maximum(-times, -0.2), np.minimum(2 * times, 0.3)], axis=1)
+    np.testing.assert_allclose(out, expected, atol=1e-12)
+
+
+def test_outside_locomotion_the_command_is_zero_and_every_start_ramps_again():
+    ramp = CommandRamp()
+    times = np.arange(0, 401) * 0.002  # 0 .. 0.8 s
+    out = _ramp_series(ramp, (0.5, 0.0, 0.0), times, locomotion=lambda t: not 0.4 <= t < 0.5)
+    assert out[times < 0.4][-1][0] == pytest.approx(0.398)  # 0.398 s of ramp at 1 m/s^2
+    assert np.all(out[(times >= 0.4) & (times < 0.5)] == 0.0)
+    # From t = 0.5 s again from zero: at 0.8 s, 0.3 s of ramp.
+    assert out[-1][0] == pytest.approx(0.3)
+
+
+def test_a_later_command_change_is_ramped_too_and_disabled_passes_through():
+    ramp = CommandRamp()
+    for t in np.arange(0, 501) * 0.002:  # 1 s: at 0.5 m/s
+        ramp.update(t, (0.5, 0.0, 0.0), True)
+    after = [ramp.update(1.0 + k * 0.002, (-0.5, 0.0, 0.0), True)[0] for k in range(1, 6)]
+    np.testing.assert_allclose(after, [0.498, 0.496, 0.494, 0.492, 0.490], atol=1e-12)
+    off = CommandRamp(CommandRampConfig(enabled=False))
+    assert off.update(0.0, (0.5, 0.1, 0.2), False).tolist() == [0.5, 0.1, 0.2]
+
+
+@pytest.mark.parametrize("field, value", [("linear_accel", 0.0), ("yaw_accel", -1.0), ("linear_accel", math.inf)])
+def test_bad_ramp_settings_are_refused(field, value):
+    with pytest.raises(ValueError, match=f"command_ramp.{field}"):
+        CommandRampConfig(**{field: value})
