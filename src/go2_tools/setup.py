@@ -25,6 +25,8 @@ setup(
             "robot_state_publisher = go2_tools.robot_state_publisher:main",
             # Stand-in for ros-jazzy-foxglove-bridge (go2_tools.foxglove_bridge).
             "foxglove_bridge = go2_tools.foxglove_bridge:main",
+            # Stand-in for ros-jazzy-diagnostic-aggregator (go2_tools.diagnostic_aggregator).
+            "diagnostic_aggregator = go2_tools.diagnostic_aggregator:main",
         ],
     },
 )

@@ -19,6 +19,7 @@ import pytest
 rclpy = pytest.importorskip("rclpy", reason="needs the ROS environment (run via scripts/test.py)")
 
 from geometry_msgs.msg import Twist  # noqa: E402
+from std_msgs.msg import String  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.serialization import deserialize_message  # noqa: E402
 
@@ -26,7 +27,7 @@ from go2_common import constants as C  # noqa: E402
 from go2_common import conversions as cv  # noqa: E402
 from go2_common import leg_kinematics as lk  # noqa: E402
 from go2_common.fast_cdr import encode_estimated_state, read_mpc_output_status  # noqa: E402
-from go2_common.ros_support import COMMAND_QOS, CONTROL_QOS  # noqa: E402
+from go2_common.ros_support import COMMAND_QOS, CONTROL_QOS, LATCHED_QOS  # noqa: E402
 from go2_common.tick_node import TickNode  # noqa: E402
 from go2_common.types import (MPC_STATUS_FALLBACK_PREVIOUS, MPC_STATUS_FALLBACK_STATIC,  # noqa: E402
                               MPC_STATUS_SOLVED, MPC_STATUS_SOLVED_INACCURATE,
@@ -64,6 +65,7 @@ class MpcClient(TickNode):
         self.outputs: dict[int, MpcOutput] = {}
         self._est = self.create_publisher(EstimatedState, "/state_estimate", CONTROL_QOS)
         self._cmd = self.create_publisher(Twist, "/cmd_vel", COMMAND_QOS)
+        self._status = self.create_publisher(String, "/controller/status", LATCHED_QOS)
         self.create_tick_subscription(MpcOutput, "/ccmpc/output", self._on_output, CONTROL_QOS,
                                       raw=True)
         self.status_reads = []
@@ -80,6 +82,9 @@ class MpcClient(TickNode):
 
     def send(self, tick: int, nan: bool = False) -> None:
         self._est.publish(cv.estimated_state_to_msg(_estimate(tick, nan)))
+
+    def status(self, text: str) -> None:
+        self._status.publish(String(data=text))
 
     def command(self, vx: float, vy: float, wz: float) -> None:
         msg = Twist()
@@ -123,16 +128,20 @@ def test_outputs_per_tick_forces_and_bad_input(tmp_path):
         for tick in range(200, 210):
             client.send(tick, nan=True)
             assert spin_until(client, lambda: tick in client.outputs, 10.0, executor), node.log()[-2000:]
-        # A command outside the grid is clamped and flagged.  The node reads /cmd_vel
-        # between ticks at ~10 Hz of wall time (TickNode.spin_others), so the ticks go on
-        # until an output carries it: within 5 s, however slowly the machine runs.
+        # A command outside the grid is clamped and flagged -- once the command ramp
+        # (go2_common.heading.CommandRamp, 1 m/s^2 from zero at the start of locomotion)
+        # passes the grid's vx 1.0 m/s: 1.0 s = 500 ticks after LOCOMOTION, by hand.
+        start_tick = 260
         client.command(3.0, 0.0, 0.0)
-        tick, deadline = 209, time.monotonic() + 5.0
+        client.status(f"LOCOMOTION: test (t={start_tick * C.CONTROL_DT:.3f} s)")
+        time.sleep(1.0)  # the node reads /cmd_vel and the status between ticks, ~10 Hz wall
+        tick, deadline = 209, time.monotonic() + 60.0
         while not client.outputs[tick].command_clamped:
             assert time.monotonic() < deadline, "the clamped command never reached the outputs"
             tick += 1
             client.send(tick)
             assert spin_until(client, lambda: tick in client.outputs, 10.0, executor)
+        assert (tick - start_tick) * C.CONTROL_DT == pytest.approx(1.0, abs=0.01), tick
         last_tick = tick
         assert node.proc.poll() is None, node.log()[-2000:]
 

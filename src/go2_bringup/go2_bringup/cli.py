@@ -37,11 +37,13 @@ from go2_tools.foxglove_bridge import DEFAULT_PORT as FOXGLOVE_DEFAULT_PORT
 
 #: Node name (as in ``ros2 node list``) of each process, for the start-up wait.
 NODE_NAMES = {"bridge": "sim_bridge", "estimator": "state_estimator", "ccmpc": "ccmpc",
-              "policy": "policy", "robot_state": "robot_state_publisher", "foxglove": "foxglove_bridge"}
+              "policy": "policy", "robot_state": "robot_state_publisher", "foxglove": "foxglove_bridge",
+              "diagnostics": "diagnostic_aggregator"}
 #: The topic each node starts publishing once its set-up (model, MPC, policy) is done:
 #: a node counts as up when it has a publisher there, not merely a name in the graph.
 READY_TOPICS = {"bridge": names.LOWSTATE, "estimator": names.LOWCMD, "ccmpc": names.MPC_OUTPUT,
                 "policy": names.POLICY_ACTION, "robot_state": names.ROBOT_DESCRIPTION,
+                "diagnostics": names.DIAGNOSTICS_AGG,
                 "foxglove": None}  # publishes nothing: up once its node is in the graph
 #: After a fall the run goes on this long (sim time) so the recording shows it, s.
 AFTER_FALL_S = 1.0
@@ -182,6 +184,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="with --record: only these topics (default: every topic); the recorder is "
                         "one of the busiest processes, so a short list makes long runs faster")
     p.add_argument("--render", metavar="FILE.mp4", default=None, help="offscreen video of the run")
+    p.add_argument("--viewer", action="store_true",
+                   help="show the simulation live in MuJoCo's viewer (a window: needs a display; "
+                        "on a machine without one, xvfb-run -a python3 scripts/bringup.py --viewer)")
     p.add_argument("--summary", metavar="FILE.json", default=None, help="write the run summary")
     p.add_argument("--setup-only", action="store_true", help="only set up the environment")
     p.add_argument("--sched", choices=("fifo", "nice", "none"), default=None,
@@ -269,7 +274,8 @@ def robot_interface(args) -> bool:
 
 
 #: Options that only mean something in simulation (with their default values).
-SIMULATION_ONLY = {"scenario": [], "render": None, "sensor_noise": False, "realtime_factor": 1.0, "seed": 0}
+SIMULATION_ONLY = {"scenario": [], "render": None, "sensor_noise": False, "realtime_factor": 1.0, "seed": 0,
+                   "viewer": False}
 
 
 def resolve_robot_options(args) -> str | None:
@@ -373,6 +379,8 @@ def _node_specs(args, controller: str) -> list[NodeSpec]:
                                "cmd_vel": list(args.cmd_vel)}))
     # The robot model and the legs' frames for RViz / Foxglove (a normal-priority observer).
     specs.append(NodeSpec("robot_state", "go2_tools", "robot_state_publisher"))
+    # /diagnostics_agg: every node's status, STALE once a node stops reporting (an observer).
+    specs.append(NodeSpec("diagnostics", "go2_tools", "diagnostic_aggregator"))
     if args.foxglove:
         specs.append(NodeSpec("foxglove", "go2_tools", "foxglove_bridge", params={"port": args.foxglove}))
     if args.robot == "sim":
@@ -381,6 +389,8 @@ def _node_specs(args, controller: str) -> list[NodeSpec]:
                          "realtime_factor": float(args.realtime_factor), "interface": args.bridge_interface}
         if args.render:
             bridge_params["render_path"] = str(Path(args.render).resolve())
+        if args.viewer:
+            bridge_params["viewer"] = True
         specs.append(NodeSpec("bridge", "sim_bridge_node", "sim_bridge_node",
                               _config_file("sim_bridge_node"), bridge_params))
     placement = (cpu_plan(sorted(os.sched_getaffinity(0)))
@@ -639,6 +649,12 @@ def _bringup(argv: list[str], stop: "_StopRequest") -> int:
     elif args.domain_id is not None:
         os.environ["ROS_DOMAIN_ID"] = str(args.domain_id)
     env = dict(os.environ)
+    if args.viewer:
+        if not (env.get("DISPLAY") or env.get("WAYLAND_DISPLAY")):
+            print("bringup: --viewer needs a display (DISPLAY is not set); on a machine without "
+                  "one: xvfb-run -a python3 scripts/bringup.py --viewer", file=sys.stderr)
+            return 2
+        env.setdefault("MUJOCO_GL", "glfw")  # the video (--render) then shares the display's GL
     if args.render:
         env.setdefault("MUJOCO_GL", "osmesa")
         problem = _render_problem(env["MUJOCO_GL"])

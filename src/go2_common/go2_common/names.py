@@ -9,7 +9,7 @@ interface the low-level pair is remapped onto the robot's names (``ROBOT_REMAPS`
 documented remap: ``--ros-args -r lowcmd:=/lowcmd -r lowstate:=/lowstate``).
 
 A few names are global by ROS convention and stay absolute: ``/tf`` and ``/tf_static``
-(tf2), ``/clock`` (ROS time), ``/diagnostics`` (diagnostic_aggregator), and the two that
+(tf2), ``/clock`` (ROS time), ``/diagnostics`` and ``/diagnostics_agg`` (diagnostic_aggregator), and the two that
 RViz's and Foxglove's robot-model displays read by default, ``/robot_description`` and
 ``/joint_states``. A second robot on one graph remaps those with absolute rules, e.g.
 ``-r /joint_states:=/go2b/joint_states`` (docs/architecture.md, "Names").
@@ -50,6 +50,7 @@ TF = "/tf"
 TF_STATIC = "/tf_static"
 CLOCK = "/clock"
 DIAGNOSTICS = "/diagnostics"
+DIAGNOSTICS_AGG = "/diagnostics_agg"  #: go2_tools' stand-in for diagnostic_aggregator
 ROBOT_DESCRIPTION = "/robot_description"
 JOINT_STATES = "/joint_states"
 

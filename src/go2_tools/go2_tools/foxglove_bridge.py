@@ -25,7 +25,7 @@ from go2_tools import interfaces
 #: Relative names are the node's namespace's (bringup's --namespace).
 DEFAULT_TOPICS = (names.ROBOT_DESCRIPTION, names.TF, names.TF_STATIC, names.JOINT_STATES,
                   names.MPC_MARKERS, names.ODOM, names.GROUND_TRUTH, names.CMD_VEL,
-                  names.CONTROLLER_STATUS, names.DIAGNOSTICS)
+                  names.CONTROLLER_STATUS, names.DIAGNOSTICS, names.DIAGNOSTICS_AGG)
 DEFAULT_PORT = 8765
 
 

@@ -85,12 +85,16 @@ class BridgeConfig:
     render_fps: float = 30.0
     render_width: int = 640
     render_height: int = 480
+    #: Show the simulation live in MuJoCo's passive viewer (a window: needs a display).
+    viewer: bool = False
+    #: Frames per wall second the viewer is given.
+    viewer_fps: float = 30.0
 
     def __post_init__(self) -> None:
         if self.physics_dt not in (0.001, 0.002):
             raise ValueError(f"physics_dt must be 0.001 or 0.002, got {self.physics_dt}")
         for name in ("friction", "lockstep_timeout_s", "startup_republish_s", "realtime_factor",
-                     "render_fps"):
+                     "render_fps", "viewer_fps"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
         for name in ("command_timeout_s", "duration_s"):

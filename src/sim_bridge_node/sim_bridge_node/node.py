@@ -130,6 +130,10 @@ class SimBridgeNode(TickNode):
             from sim_bridge_node.video import FollowCameraVideo  # noqa: PLC0415 (needs GL)
             self._video = FollowCameraVideo(self.sim, self.cfg.render_path, self.cfg.render_fps,
                                             self.cfg.render_width, self.cfg.render_height)
+        self._viewer = None
+        if self.cfg.viewer:
+            from sim_bridge_node.viewer import LiveViewer  # noqa: PLC0415 (needs GLFW, a display)
+            self._viewer = LiveViewer(self.sim, self.cfg.viewer_fps)
         self.get_logger().info(
             f"{self.cfg.mode} bridge: {self.scenario.describe()}, physics dt {self.cfg.physics_dt} s, "
             f"start pose {self.cfg.initial_pose}, total mass {self.sim.total_mass:.3f} kg")
@@ -227,6 +231,8 @@ class SimBridgeNode(TickNode):
                 linear_velocity_world=lin, angular_velocity_body=ang)))
         if self._video is not None:
             self._video.maybe_capture()
+        if self._viewer is not None:
+            self._viewer.maybe_sync()
 
     def diagnostics(self, wall_elapsed: float) -> dict[str, float | int | str]:
         sim_time = self.sim.tick * C.CONTROL_DT
@@ -301,6 +307,10 @@ class SimBridgeNode(TickNode):
         self._pub_diag.wait_for_all_acked(Duration(seconds=1.0))
         if self._video is not None:
             self._video.close()
+        if self._viewer is not None:
+            self.get_logger().info(f"viewer: {self._viewer.frames} frames"
+                                   + (" (window closed by the user)" if self._viewer.closed_by_user else ""))
+            self._viewer.close()
         self.get_logger().info(f"bridge stopped: {self.diagnostics(time.monotonic() - start)}")
 
     def _wait_for_first_command(self, executor) -> None:

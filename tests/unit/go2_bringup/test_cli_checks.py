@@ -161,9 +161,14 @@ def test_a_cmd_vel_beyond_the_robot_is_refused(cmd_vel, fragment):
     (["--cmd-vel", "0.5", "nan", "0"], "'nan' is not a finite number"),
     (["--cmd-vel", "9", "0", "0"], "--cmd-vel: VX = 9 is outside"),
     (["--scenario", "push:fx=nan"], "bad --scenario"),
+    (["--viewer"], "--viewer needs a display (DISPLAY is not set)"),
+    (["--namespace", "/go-2"], "--namespace: invalid ROS namespace"),
 ])
-def test_bringup_main_exits_2_before_starting_anything(argv, fragment, capsys):
+def test_bringup_main_exits_2_before_starting_anything(argv, fragment, capsys, monkeypatch):
     from go2_bringup.cli import main
+
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
 
     with pytest.raises(SystemExit) as err:  # argparse's own exit
         code = main(argv)
