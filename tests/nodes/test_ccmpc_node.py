@@ -112,7 +112,7 @@ def _mpc_node(tmp_path, params: dict):
 
 
 def test_outputs_per_tick_forces_and_bad_input(tmp_path):
-    with _mpc_node(tmp_path, {}) as (node, client, executor):
+    with _mpc_node(tmp_path, {"command_ramp.enabled": True}) as (node, client, executor):
         # The estimate of the tick solved last, again (the estimator resends tick 0 at
         # start-up): answered again with the same output, not solved a second time.
         def answers_to_0():

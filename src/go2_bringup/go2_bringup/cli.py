@@ -722,7 +722,7 @@ def _bringup(argv: list[str], stop: "_StopRequest") -> int:
             for _ in range(20):
                 monitor.spin_ticks(0.01, executor)
                 # ... and the bridge's last /diagnostics (its final counts), which only the
-                # executor serves (spin_others would take one per 0.1 s).
+                # executor serves (spin_others serves at most every 0.1 s).
                 executor.spin_once(timeout_sec=0.0)
     try:
         if monitor is None:

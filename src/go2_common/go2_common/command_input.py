@@ -42,8 +42,16 @@ class CommandInput:
         self._node = node
         self._on_change = on_change
         node.create_subscription(Twist, CMD_VEL, self._on_cmd_vel, COMMAND_QOS)
-        node.create_subscription(String, CONTROLLER_STATUS, lambda m: self.locomotion.on_status(m.data),
-                                 STATUS_LOG_QOS)
+        node.create_subscription(String, CONTROLLER_STATUS, self._on_status, STATUS_LOG_QOS)
+
+    def _on_status(self, msg: String) -> None:
+        was = self.locomotion.since
+        self.locomotion.on_status(msg.data)
+        if self.locomotion.since is not None and was is None:
+            ramp = self.ramp.config
+            how = (f"ramps to {self.command.tolist()} at {ramp.linear_accel:g} m/s^2, {ramp.yaw_accel:g} rad/s^2"
+                   if ramp.enabled else f"is {self.command.tolist()} (no ramp)")
+            self._node.get_logger().info(f"locomotion from t={self.locomotion.since:.3f} s: the command {how}")
 
     def _on_cmd_vel(self, msg: Twist) -> None:
         command = cv.twist_to_command(msg)

@@ -157,10 +157,16 @@ class CommandRampConfig:
     """Slew-rate limit of the velocity command (``command_ramp.*`` parameters of the MPC
     and policy nodes).  A start from standing is then a ramp, not a step: with the step,
     the MPC asked for ~9 m/s^2 at the first tick of locomotion, its two stance feet at the
-    friction cone (docs/robot.md, Unitree's simulator)."""
+    friction cone (docs/robot.md, Unitree's simulator).
+
+    Off by default for now: the ramp starts when the node learns of LOCOMOTION from
+    /controller/status, which its executor serves on the wall clock (measured 0.02 to
+    1.5 s after the transition in lockstep runs). Lockstep runs would then depend on
+    the machine's timing and no longer be deterministic. It becomes the default once the
+    start of locomotion reaches the MPC and the policy on the tick path (issue 17)."""
 
     #: Ramp the command (False: pass it through unchanged).
-    enabled: bool = True
+    enabled: bool = False
     #: Largest rate of change of the commanded vx and vy, m/s^2 (0.5 m/s takes 0.5 s).
     linear_accel: float = 1.0
     #: Largest rate of change of the commanded yaw rate, rad/s^2.

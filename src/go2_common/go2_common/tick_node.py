@@ -23,7 +23,7 @@ import contextlib
 import time
 from typing import Any, Callable
 
-from rclpy.executors import Executor
+from rclpy.executors import Executor, ShutdownException, TimeoutException
 from rclpy.node import Node
 
 from go2_common.names import DIAGNOSTICS
@@ -186,17 +186,22 @@ class TickNode(Node):
             count += 1
             tick_sub.handler(taken[0])
 
-    def spin_others(self, executor: Executor, period_s: float = 0.1) -> None:
-        """Serve services, parameters and non-tick subscriptions: one ready callback per ``period_s``.
+    def spin_others(self, executor: Executor, period_s: float = 0.1, max_callbacks: int = 50,
+                    budget_s: float = 0.01) -> None:
+        """Serve services, parameters and non-tick subscriptions: every ready callback, at
+        most every ``period_s``.
 
-        One ``spin_once`` rebuilds the executor's wait set from every entity of the
-        node (services, parameter services, the QoS event handlers of each publisher
-        and subscription): 1-2 ms of Python per call measured with cProfile in the
-        bridge, even when nothing is ready.  At 50 Hz that was 8 % of a core per node;
-        so it runs at most every ``period_s`` (10 Hz).  A service call or a /cmd_vel
-        change thus takes effect up to ~0.1 s (wall) later -- a few such periods when
-        several callbacks are ready at once, as rclpy serves one per call.  It also
-        publishes the node's diagnostics once per wall second (``report_diagnostics``).
+        A wait of the executor rebuilds its wait set from every entity of the node
+        (services, parameter services, the QoS event handlers of each publisher and
+        subscription): 1-2 ms of Python per call measured with cProfile in the bridge, even
+        when nothing is ready.  At 50 Hz that was 8 % of a core per node; so it runs at most
+        every ``period_s`` (10 Hz), and a service call or a /cmd_vel change takes effect up
+        to ~0.1 s (wall) later.  Each time it serves all that is ready (up to
+        ``max_callbacks`` or ``budget_s``): served one callback per period, a backlog --
+        the latched /controller/status history, the QoS events of a recorder that joins --
+        kept the LOCOMOTION transition from the MPC for 2 s of sim time, and the command
+        ramp with it.  It also publishes the node's diagnostics once per wall second
+        (``report_diagnostics``).
         """
         now = time.monotonic()
         if self._diagnostics is not None and now - self._last_diagnostics >= 1.0:
@@ -204,4 +209,14 @@ class TickNode(Node):
         if now - self._last_other_spin < period_s:
             return
         self._last_other_spin = now
-        executor.spin_once(timeout_sec=0.0)
+        deadline = now + budget_s
+        for _ in range(max_callbacks):
+            try:
+                handler, _entity, _node = executor.wait_for_ready_callbacks(timeout_sec=0.0)
+            except (TimeoutException, ShutdownException):
+                return  # nothing (more) is ready
+            handler()
+            if handler.exception() is not None:
+                raise handler.exception()
+            if time.monotonic() > deadline:
+                return

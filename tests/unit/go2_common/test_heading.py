@@ -83,7 +83,7 @@ def _ramp_series(ramp, command, times, locomotion=lambda t: True):
 
 
 def test_the_ramp_starts_from_standing_at_the_configured_rates():
-    ramp = CommandRamp(CommandRampConfig(linear_accel=1.0, yaw_accel=2.0))
+    ramp = CommandRamp(CommandRampConfig(enabled=True, linear_accel=1.0, yaw_accel=2.0))
     times = np.arange(0, 301) * 0.002  # 0 .. 0.6 s in 2 ms ticks
     out = _ramp_series(ramp, (0.5, -0.2, 0.3), times)
     # By hand: vx = min(t, 0.5), vy = max(-t, -0.2), wz = min(2 t, 0.3).
@@ -92,7 +92,7 @@ def test_the_ramp_starts_from_standing_at_the_configured_rates():
 
 
 def test_outside_locomotion_the_command_is_zero_and_every_start_ramps_again():
-    ramp = CommandRamp()
+    ramp = CommandRamp(CommandRampConfig(enabled=True))
     times = np.arange(0, 401) * 0.002  # 0 .. 0.8 s
     out = _ramp_series(ramp, (0.5, 0.0, 0.0), times, locomotion=lambda t: not 0.4 <= t < 0.5)
     assert out[times < 0.4][-1][0] == pytest.approx(0.398)  # 0.398 s of ramp at 1 m/s^2
@@ -102,12 +102,12 @@ def test_outside_locomotion_the_command_is_zero_and_every_start_ramps_again():
 
 
 def test_a_later_command_change_is_ramped_too_and_disabled_passes_through():
-    ramp = CommandRamp()
+    ramp = CommandRamp(CommandRampConfig(enabled=True))
     for t in np.arange(0, 501) * 0.002:  # 1 s: at 0.5 m/s
         ramp.update(t, (0.5, 0.0, 0.0), True)
     after = [ramp.update(1.0 + k * 0.002, (-0.5, 0.0, 0.0), True)[0] for k in range(1, 6)]
     np.testing.assert_allclose(after, [0.498, 0.496, 0.494, 0.492, 0.490], atol=1e-12)
-    off = CommandRamp(CommandRampConfig(enabled=False))
+    off = CommandRamp()  # the default: off
     assert off.update(0.0, (0.5, 0.1, 0.2), False).tolist() == [0.5, 0.1, 0.2]
 
 
