@@ -234,3 +234,46 @@ def test_push_and_payload_services(tmp_path, ros_context):
     finally:
         bridge.stop()
         client.destroy_node()
+
+
+def test_sensor_noise_is_switched_on_live_and_frozen_parameters_are_refused(tmp_path):
+    """``ros2 param set /sim_bridge sensor_noise true`` on a running bridge: the encoders of a
+    robot lying still (settling by less than 1e-4 rad a tick) scatter from then on with the
+    configured std (0.0005 rad: the difference of two readings has std 0.0005 sqrt 2); the
+    scenario is read-only."""
+    from rclpy.parameter import Parameter
+    from rclpy.parameter_client import AsyncParameterClient
+
+    rclpy.init()
+    bridge = NodeProcess("sim_bridge_node", "sim_bridge_node",
+                         {"mode": "realtime", "initial_pose": "lying", "duration_s": 0.0}, tmp_path / "bridge.log")
+    node = TickNode("noise_probe")
+    q: list[np.ndarray] = []
+    node.create_tick_subscription(LowState, "/lowstate", lambda raw: q.append(decode_lowstate(raw).q.copy()),
+                                  CONTROL_QOS, raw=True)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+
+    def scatter(n: int) -> float:
+        start = len(q)
+        assert spin_until(node, lambda: len(q) >= start + n, 60.0, executor), bridge.log()[-2000:]
+        return float(np.diff(np.array(q[start:start + n]), axis=0).std())
+
+    try:
+        assert spin_until(node, lambda: len(q) > 500, 60.0, executor), bridge.log()[-2000:]  # settled
+        exact = scatter(200)
+        params = AsyncParameterClient(node, "/sim_bridge")
+        assert params.wait_for_services(timeout_sec=30.0)
+        future = params.set_parameters([Parameter("sensor_noise", value=True), Parameter("scenario", value="slope")])
+        executor.spin_until_future_complete(future, timeout_sec=30.0)
+        noise_on, scenario = future.result().results
+        assert noise_on.successful, noise_on.reason
+        assert not scenario.successful and "read-only" in scenario.reason
+        spin_until(node, lambda: False, 0.5, executor)  # let the change land
+        noisy = scatter(400)
+    finally:
+        bridge.stop()
+        node.destroy_node()
+        rclpy.shutdown()
+    assert exact < 1e-4, exact  # the robot lying down, damped, still settles a little
+    assert noisy == pytest.approx(0.0005 * np.sqrt(2), rel=0.25), noisy

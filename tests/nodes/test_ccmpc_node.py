@@ -237,7 +237,7 @@ def test_live_parameters_change_the_running_mpc_and_bad_ones_are_refused(tmp_pat
         fz, solved = run(200)
         assert fz > 0.8 * weight and solved == 1.0, (fz, solved)  # measured: 134 N, rising
         refused = _set_parameters(client, executor, mpc__horizon=12)
-        assert not refused[0].successful and "cannot change while the node runs" in refused[0].reason
+        assert not refused[0].successful and "read-only parameter: mpc.horizon" in refused[0].reason
         refused = _set_parameters(client, executor, chance__alpha=1.5)
         assert not refused[0].successful and "chance.alpha must be in (0, 1)" in refused[0].reason
         assert "live parameter change: chance.alpha=0.9999999" in node.log()

@@ -169,3 +169,54 @@ def test_lockstep_start_waits_for_a_late_mpc_instead_of_stalling(tmp_path, first
     assert "tick 0: inputs not there" not in log, log[-2000:]
     # Zero expected; at most one 0.25 s hiccup of the in-process stand-in is tolerated.
     assert int(mpc.diagnostics["input_timeouts"]) <= 1, (mpc.diagnostics, log[-2000:])
+
+
+def _set_llc_parameters(node, executor, **values):
+    """Set parameters of /state_estimator through its parameter services (as `ros2 param set`)."""
+    from rclpy.parameter import Parameter
+    from rclpy.parameter_client import AsyncParameterClient
+
+    params = AsyncParameterClient(node, "/state_estimator")
+    assert params.wait_for_services(timeout_sec=30.0)
+    future = params.set_parameters([Parameter(name.replace("__", "."), value=v) for name, v in values.items()])
+    executor.spin_until_future_complete(future, timeout_sec=30.0)
+    return future.result().results
+
+
+def test_live_llc_gains_reach_the_motors_and_unsafe_ones_are_refused(tmp_path):
+    """``ros2 param set /state_estimator llc.kp 40`` while walking: the LowCmds carry kp 40
+    from then on; a kp beyond its range (60) and a structural parameter are refused, and
+    the gains stay."""
+    from go2_msgs.msg import LowCmd
+
+    rclpy.init()
+    bridge = NodeProcess("sim_bridge_node", "sim_bridge_node", {"initial_pose": "lying", "lockstep_timeout_s": 5.0},
+                         tmp_path / "bridge.log")
+    llc = NodeProcess("state_estimator_node", "state_estimator_node", {"llc.controller": "mpc_pd"},
+                      tmp_path / "estimator.log")
+    mpc = MpcStandIn(silent_after_s=1e9)
+    gains: list[tuple[float, float, float]] = []  # (stamp, kp, kd) of each LowCmd
+    mpc.create_tick_subscription(LowCmd, "/lowcmd", lambda m: gains.append(
+        (cv.time_to_seconds(m.header.stamp), m.motor_cmd[0].kp, m.motor_cmd[0].kd)), CONTROL_QOS, wakes=False)
+    executor = SingleThreadedExecutor()
+    executor.add_node(mpc)
+    try:
+        assert spin_until(mpc, lambda: any(s.startswith("LOCOMOTION") for _, s in mpc.statuses), 150.0, executor), \
+            llc.log()[-3000:]
+        assert spin_until(mpc, lambda: gains and gains[-1][1:] == (28.0, 1.0), 30.0, executor), gains[-3:]
+        results = _set_llc_parameters(mpc, executor, llc__kp=40.0, llc__kd=2.0)
+        assert all(r.successful for r in results), [r.reason for r in results]
+        assert spin_until(mpc, lambda: gains[-1][1:] == (40.0, 2.0), 30.0, executor), gains[-3:]
+        (too_stiff,) = _set_llc_parameters(mpc, executor, llc__kp=100.0)
+        assert not too_stiff.successful and "out of range" in too_stiff.reason.lower(), too_stiff.reason
+        (frozen,) = _set_llc_parameters(mpc, executor, llc__controller="ours")
+        assert not frozen.successful and "read-only" in frozen.reason, frozen.reason
+        n = len(gains)
+        assert spin_until(mpc, lambda: len(gains) > n + 50, 30.0, executor)
+        assert {g[1:] for g in gains[n:]} == {(40.0, 2.0)}
+    finally:
+        llc.stop()
+        bridge.stop()
+        mpc.destroy_node()
+        rclpy.shutdown()
+    assert "live parameter change: llc.kp=40.0" in llc.log()

@@ -400,7 +400,12 @@ def test_param_get_set_dump_against_a_running_ccmpc(tmp_path):
             == "Set parameter successful"
         assert ros2("param", "get", "/ccmpc", "chance.alpha", timeout=120).stdout.strip() == "Double value is: 0.99"
         refused = ros2("param", "set", "/ccmpc", "mpc.horizon", "12", timeout=120)
-        assert refused.returncode == 1 and "mpc.horizon cannot change while the node runs" in refused.stdout
+        assert refused.returncode == 1 and "read-only parameter: mpc.horizon" in refused.stdout, refused.stdout
+        described = ros2("param", "describe", "/ccmpc", "mpc.horizon", timeout=120).stdout
+        assert "Type: integer" in described and "Read only: true" in described, described
+        assert "read at start-up" in described
+        live = ros2("param", "describe", "/ccmpc", "chance.alpha", timeout=120).stdout
+        assert "Type: double" in live and "Read only" not in live and "applied while the node runs" in live
         dump = ros2("param", "dump", "/ccmpc", timeout=120)
         assert dump.returncode == 0 and "/ccmpc:\n  ros__parameters:\n" in dump.stdout
         assert "alpha: 0.99" in dump.stdout and "horizon: 10" in dump.stdout

@@ -68,7 +68,8 @@ class CcmpcNode(TickNode):
         super().__init__("ccmpc", **node_kwargs)
         self.node_cfg: CcmpcNodeConfig = declare_config(self, CcmpcNodeConfig())
         self.rules = TimingPolicy(self.node_cfg.mode)
-        self.controller = CcmpcController.from_model(declare_config(self, CcmpcConfig()), Go2Model())
+        self.controller = CcmpcController.from_model(declare_config(self, CcmpcConfig(), live=LIVE_PARAMETERS),
+                                                     Go2Model())
         accept_live_changes(self, self.controller.cfg, LIVE_PARAMETERS, self._apply_live_config)
         self.input = CommandInput(self, self.node_cfg.cmd_vel, self.node_cfg.heading,
                                   self.node_cfg.command_ramp, on_change=self._check_command_clamp)

@@ -56,16 +56,40 @@ STREAM_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
                         history=HistoryPolicy.KEEP_LAST)
 
 
-def declare_config(node: Node, default: T) -> T:
+def declare_config(node: Node, default: T, live: tuple[str, ...] = (),
+                   ranges: dict[str, tuple[float, float]] | None = None) -> T:
     """Declare every field of config ``default`` as a parameter of ``node``; return the config.
 
     The returned config holds the parameter values (defaults overridden by a
     params file or ``-p``).  Raises ``go2_common.config.ConfigError`` on a bad value.
+
+    Each parameter gets a descriptor (``ros2 param describe``): read-only unless it is in
+    ``live`` (the ones the node applies while it runs, ``accept_live_changes``), so that
+    ``ros2 param set`` refuses the others instead of being ignored; a range for a
+    ``ranges`` entry, ``(low, high)``, which ROS enforces on a set.
     """
+    from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor  # noqa: PLC0415
+
     flat = flatten(default)
     for name, value in flat.items():
-        if not node.has_parameter(name):
-            node.declare_parameter(name, value)
+        if node.has_parameter(name):
+            continue
+        descriptor = ParameterDescriptor(read_only=name not in live)
+        descriptor.additional_constraints = (
+            "applied while the node runs" if name in live else
+            "read at start-up: set it with -p NAME:=VALUE or a params file")
+        bounds = (ranges or {}).get(name)
+        if bounds is not None:
+            low, high = bounds
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise TypeError(f"a range needs a number parameter; {name} is {value!r}")
+            if isinstance(value, int):
+                descriptor.integer_range = [IntegerRange(from_value=int(low), to_value=int(high), step=0)]
+            else:
+                descriptor.floating_point_range = [FloatingPointRange(from_value=float(low),
+                                                                      to_value=float(high), step=0.0)]
+            descriptor.additional_constraints += f"; range [{low:g}, {high:g}]"
+        node.declare_parameter(name, value, descriptor)
     values = {name: node.get_parameter(name).value for name in flat}
     return config_from_dict(type(default), unflatten(values))
 

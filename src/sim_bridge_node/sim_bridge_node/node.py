@@ -39,7 +39,8 @@ from go2_common import conversions as cv
 from go2_common import unitree_interface
 from go2_common.diagnostics import CounterWatch, diagnostic_array
 from go2_common.fast_cdr import decode_lowcmd, encode_ground_truth, encode_lowstate
-from go2_common.ros_support import CONTROL_QOS, ROBOT_READER_QOS, STREAM_QOS, declare_config, run_tick_node
+from go2_common.ros_support import (CONTROL_QOS, ROBOT_READER_QOS, STREAM_QOS, accept_live_changes,
+                                    declare_config, run_tick_node)
 from go2_common.scenario import parse_scenario
 from go2_common.tick_node import TickNode
 from go2_common.timing import TimingPolicy
@@ -74,16 +75,23 @@ def next_realtime_deadline(previous: float, now: float, period: float, max_lag_t
     return deadline, 0
 
 
+#: Parameters ``ros2 param set`` may change while the bridge runs: the sensor noise, on or
+#: off and its standard deviations (the biases are drawn at the episode's start).
+LIVE_PARAMETERS = ("sensor_noise", "joint_pos_noise_std", "joint_vel_noise_std", "gyro_noise_std",
+                   "acc_noise_std")
+
+
 class SimBridgeNode(TickNode):
     """Go2 simulator behind /lowcmd -> /lowstate; ``run()`` is the main loop."""
 
     def __init__(self, **node_kwargs) -> None:
         super().__init__("sim_bridge", **node_kwargs)
-        self.cfg: BridgeConfig = declare_config(self, BridgeConfig())
+        self.cfg: BridgeConfig = declare_config(self, BridgeConfig(), live=LIVE_PARAMETERS)
         self.rules = TimingPolicy(self.cfg.mode)
         self.scenario = parse_scenario(self.cfg.scenario)
         self.sim = Go2Simulator(simulator_config(self.cfg))
         self.sim.reset(self.cfg.seed, initial=self.cfg.initial_pose)
+        accept_live_changes(self, self.cfg, LIVE_PARAMETERS, self._apply_live_config)
         self._events = scenario_events(self.sim, self.scenario)
 
         self._unitree = self.cfg.interface == "unitree"
@@ -137,6 +145,10 @@ class SimBridgeNode(TickNode):
         self.get_logger().info(
             f"{self.cfg.mode} bridge: {self.scenario.describe()}, physics dt {self.cfg.physics_dt} s, "
             f"start pose {self.cfg.initial_pose}, total mass {self.sim.total_mass:.3f} kg")
+
+    def _apply_live_config(self, cfg: BridgeConfig) -> None:
+        self.cfg = cfg
+        self.sim.config.noise = simulator_config(cfg).noise
 
     # ------------------------------------------------------------------ inputs
 

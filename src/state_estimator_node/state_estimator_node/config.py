@@ -151,6 +151,12 @@ class ContactConfig:
         _positive("contact.stance_duration_s", self.stance_duration_s)
 
 
+#: LLC gains ``ros2 param set`` may change while the node runs, with the range ROS enforces
+#: (N m/rad, N m s/rad): up to about twice the stand-up gains (``SafetyConfig.stand_kp``
+#: 50, ``stand_kd`` 3); the policies were trained at kp 28, kd 1.
+LIVE_GAIN_RANGES = {"llc.kp": (0.0, 60.0), "llc.kd": (0.0, 5.0)}
+
+
 @dataclasses.dataclass
 class LLCConfig:
     """Low-level controller: ``q = a, dq = 0, kp, kd, tau = tau_ff`` per motor."""

@@ -82,6 +82,12 @@ class LowLevelController:
         #: Number of commands in which some q or tau was clipped to its limit.
         self.clipped_commands = 0
 
+    def set_gains(self, kp: float, kd: float) -> None:
+        """The position and velocity gains of the commands from now on (N m/rad, N m s/rad)."""
+        self.config.kp, self.config.kd = float(kp), float(kd)
+        self._kp[:] = self.config.kp
+        self._kd[:] = self.config.kd
+
     @property
     def needs_policy(self) -> bool:
         return variant_needs_policy(self.variant)

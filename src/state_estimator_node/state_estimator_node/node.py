@@ -54,12 +54,13 @@ from go2_common.names import (CONTROLLER_STATUS, JOINT_STATES, LOWCMD, LOWSTATE,
                               POLICY_ACTION, POLICY_INPUT_LOWSTATE, POLICY_INPUT_MPC_OUTPUT,
                               STATE_ESTIMATE, TF)
 from go2_common.timing import TimingPolicy, is_restart
-from go2_common.ros_support import (CONTROL_QOS, LATCHED_QOS, ROBOT_READER_QOS, STREAM_QOS,
+from go2_common.ros_support import (CONTROL_QOS, LATCHED_QOS, ROBOT_READER_QOS, STREAM_QOS, accept_live_changes,
                                     declare_config, run_tick_node)
 from go2_common.tick_node import TickNode
 from go2_common.types import MpcOutputData, PolicyActionData
 from go2_msgs.msg import EstimatedState, LowCmd, LowState, MpcOutput, PolicyAction
-from state_estimator_node.config import RobotInterfaceConfig, StateEstimatorConfig, TimingConfig
+from state_estimator_node.config import (LIVE_GAIN_RANGES, RobotInterfaceConfig, StateEstimatorConfig,
+                                         TimingConfig)
 from state_estimator_node.core import ControlCore
 from state_estimator_node.safety import SafetyState
 
@@ -75,7 +76,7 @@ class StateEstimatorNode(TickNode):
         self.rules = TimingPolicy(self.timing.mode)
         self.robot = declare_config(self, RobotInterfaceConfig())
         self._unitree = self.robot.interface == "unitree"
-        config = declare_config(self, StateEstimatorConfig())
+        config = declare_config(self, StateEstimatorConfig(), live=tuple(LIVE_GAIN_RANGES), ranges=LIVE_GAIN_RANGES)
         if self._unitree:
             if not self.rules.paced_by_wall_clock:
                 raise ValueError("interface 'unitree' runs in realtime mode only (the robot's "
@@ -84,6 +85,8 @@ class StateEstimatorNode(TickNode):
             # from the gait schedule.
             config.contact.use_foot_force = False
         self.core = ControlCore(config)
+        accept_live_changes(self, config, tuple(LIVE_GAIN_RANGES),
+                            lambda c: self.core.safety.llc.set_gains(c.llc.kp, c.llc.kd))
         self._uses_policy = self.core.safety.needs_policy
         if self._unitree and self._uses_policy and not self.timing.relay_policy_inputs:
             raise ValueError("interface 'unitree' needs relay_policy_inputs: the policy reads "

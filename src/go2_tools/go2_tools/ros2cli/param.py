@@ -1,4 +1,4 @@
-"""``ros2 param``: list, get, set, dump (through the node's parameter services, as ros2cli)."""
+"""``ros2 param``: list, get, set, describe, dump (through the node's parameter services, as ros2cli)."""
 
 from __future__ import annotations
 
@@ -19,6 +19,8 @@ def add_parser(subparsers) -> None:
     for name, help_text, extra in (("list", "Output a list of available parameters", ()),
                                    ("get", "Get parameter", ("parameter_name",)),
                                    ("set", "Set parameter", ("parameter_name", "value")),
+                                   ("describe", "Show descriptive information about declared parameters",
+                                    ("parameter_name",)),
                                    ("dump", "Show all of the parameters of a node in a YAML file format", ())):
         p = verbs.add_parser(name, help=help_text)
         p.add_argument("node_name", help="Name of the ROS node")
@@ -100,6 +102,34 @@ def cmd_set(args) -> int:
     reason = results[0].reason if results else "no answer"
     print_flush(f"Setting parameter failed: {reason}")
     return 1
+
+
+#: rcl_interfaces/ParameterType -> the name ros2cli's ``param describe`` prints.
+_TYPE_NAMES = {1: "boolean", 2: "integer", 3: "double", 4: "string", 5: "byte array",
+               6: "boolean array", 7: "integer array", 8: "double array", 9: "string array"}
+
+
+def cmd_describe(args) -> int:
+    with ros_node() as node:
+        client, remote = _client(node, args)
+        descriptors = _wait(node, client.describe_parameters([args.parameter_name]), args.timeout).descriptors
+    if not descriptors or descriptors[0].type == 0:
+        raise CliError(f"Parameter not set: {args.parameter_name} (node {remote})")
+    d = descriptors[0]
+    lines = [f"Parameter name: {d.name}", f"  Type: {_TYPE_NAMES.get(d.type, d.type)}"]
+    if d.description:
+        lines.append(f"  Description: {d.description}")
+    lines.append("  Constraints:")
+    if d.read_only:
+        lines.append("    Read only: true")
+    for r in list(d.floating_point_range) + list(d.integer_range):
+        lines += [f"    Min value: {r.from_value}", f"    Max value: {r.to_value}"]
+        if r.step:
+            lines.append(f"    Step: {r.step}")
+    if d.additional_constraints:
+        lines.append(f"    Additional constraints: {d.additional_constraints}")
+    print_flush("\n".join(lines))
+    return 0
 
 
 def cmd_dump(args) -> int:
