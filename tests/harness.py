@@ -93,6 +93,19 @@ def spin_until(node, predicate, timeout: float, executor=None) -> bool:
     return predicate()
 
 
+def set_parameters(node, executor, remote: str, **values) -> list:
+    """Set parameters of node ``remote`` (e.g. "/ccmpc") through its parameter services, as
+    ``ros2 param set`` does; ``a__b=1`` sets ``a.b``. The SetParametersResults."""
+    from rclpy.parameter import Parameter  # noqa: PLC0415
+    from rclpy.parameter_client import AsyncParameterClient  # noqa: PLC0415
+
+    params = AsyncParameterClient(node, remote)
+    assert params.wait_for_services(timeout_sec=30.0), f"no parameter services of {remote}"
+    future = params.set_parameters([Parameter(name.replace("__", "."), value=v) for name, v in values.items()])
+    executor.spin_until_future_complete(future, timeout_sec=30.0)
+    return future.result().results
+
+
 class FoxgloveListener:
     """A Foxglove WebSocket client in a thread (the protocol of foxglove-sdk's server):
     it connects to ``ws://127.0.0.1:port`` (retrying until ``timeout``), subscribes to

@@ -29,7 +29,7 @@ from go2_common.types import MotorCommand  # noqa: E402
 from go2_msgs.msg import LowCmd, LowState  # noqa: E402
 from go2_msgs.srv import ApplyPush, SetPayload  # noqa: E402
 
-from harness import NodeProcess, spin_until  # noqa: E402
+from harness import NodeProcess, set_parameters, spin_until  # noqa: E402
 
 pytestmark = pytest.mark.dds
 
@@ -241,9 +241,6 @@ def test_sensor_noise_is_switched_on_live_and_frozen_parameters_are_refused(tmp_
     robot lying still (settling by less than 1e-4 rad a tick) scatter from then on with the
     configured std (0.0005 rad: the difference of two readings has std 0.0005 sqrt 2); the
     scenario is read-only."""
-    from rclpy.parameter import Parameter
-    from rclpy.parameter_client import AsyncParameterClient
-
     rclpy.init()
     bridge = NodeProcess("sim_bridge_node", "sim_bridge_node",
                          {"mode": "realtime", "initial_pose": "lying", "duration_s": 0.0}, tmp_path / "bridge.log")
@@ -262,11 +259,7 @@ def test_sensor_noise_is_switched_on_live_and_frozen_parameters_are_refused(tmp_
     try:
         assert spin_until(node, lambda: len(q) > 500, 60.0, executor), bridge.log()[-2000:]  # settled
         exact = scatter(200)
-        params = AsyncParameterClient(node, "/sim_bridge")
-        assert params.wait_for_services(timeout_sec=30.0)
-        future = params.set_parameters([Parameter("sensor_noise", value=True), Parameter("scenario", value="slope")])
-        executor.spin_until_future_complete(future, timeout_sec=30.0)
-        noise_on, scenario = future.result().results
+        noise_on, scenario = set_parameters(node, executor, "/sim_bridge", sensor_noise=True, scenario="slope")
         assert noise_on.successful, noise_on.reason
         assert not scenario.successful and "read-only" in scenario.reason
         spin_until(node, lambda: False, 0.5, executor)  # let the change land

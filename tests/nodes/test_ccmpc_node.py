@@ -34,7 +34,7 @@ from go2_common.types import (MPC_STATUS_FALLBACK_PREVIOUS, MPC_STATUS_FALLBACK_
                               EstimatedStateData)
 from go2_msgs.msg import EstimatedState, MpcOutput  # noqa: E402
 
-from harness import NodeProcess, spin_until  # noqa: E402
+from harness import NodeProcess, set_parameters, spin_until  # noqa: E402
 
 pytestmark = pytest.mark.dds
 
@@ -192,14 +192,7 @@ def test_realtime_skips_a_backlog_to_the_newest_tick(tmp_path):
 
 def _set_parameters(client, executor, **values):
     """Set parameters of /ccmpc as `ros2 param set` does (its parameter services); the results."""
-    from rclpy.parameter import Parameter
-    from rclpy.parameter_client import AsyncParameterClient
-
-    params = AsyncParameterClient(client, "/ccmpc")
-    assert params.wait_for_services(timeout_sec=30.0)
-    future = params.set_parameters([Parameter(name.replace("__", "."), value=v) for name, v in values.items()])
-    executor.spin_until_future_complete(future, timeout_sec=30.0)
-    return future.result().results
+    return set_parameters(client, executor, "/ccmpc", **values)
 
 
 def test_live_parameters_change_the_running_mpc_and_bad_ones_are_refused(tmp_path):

@@ -28,7 +28,7 @@ from go2_common.tick_node import TickNode  # noqa: E402
 from go2_common.types import MpcOutputData  # noqa: E402
 from go2_msgs.msg import EstimatedState, LowState, MpcOutput  # noqa: E402
 
-from harness import NodeProcess, spin_until  # noqa: E402
+from harness import NodeProcess, set_parameters, spin_until  # noqa: E402
 
 pytestmark = pytest.mark.dds
 
@@ -171,18 +171,6 @@ def test_lockstep_start_waits_for_a_late_mpc_instead_of_stalling(tmp_path, first
     assert int(mpc.diagnostics["input_timeouts"]) <= 1, (mpc.diagnostics, log[-2000:])
 
 
-def _set_llc_parameters(node, executor, **values):
-    """Set parameters of /state_estimator through its parameter services (as `ros2 param set`)."""
-    from rclpy.parameter import Parameter
-    from rclpy.parameter_client import AsyncParameterClient
-
-    params = AsyncParameterClient(node, "/state_estimator")
-    assert params.wait_for_services(timeout_sec=30.0)
-    future = params.set_parameters([Parameter(name.replace("__", "."), value=v) for name, v in values.items()])
-    executor.spin_until_future_complete(future, timeout_sec=30.0)
-    return future.result().results
-
-
 def test_live_llc_gains_reach_the_motors_and_unsafe_ones_are_refused(tmp_path):
     """``ros2 param set /state_estimator llc.kp 40`` while walking: the LowCmds carry kp 40
     from then on; a kp beyond its range (60) and a structural parameter are refused, and
@@ -204,12 +192,12 @@ def test_live_llc_gains_reach_the_motors_and_unsafe_ones_are_refused(tmp_path):
         assert spin_until(mpc, lambda: any(s.startswith("LOCOMOTION") for _, s in mpc.statuses), 150.0, executor), \
             llc.log()[-3000:]
         assert spin_until(mpc, lambda: gains and gains[-1][1:] == (28.0, 1.0), 30.0, executor), gains[-3:]
-        results = _set_llc_parameters(mpc, executor, llc__kp=40.0, llc__kd=2.0)
+        results = set_parameters(mpc, executor, "/state_estimator", llc__kp=40.0, llc__kd=2.0)
         assert all(r.successful for r in results), [r.reason for r in results]
         assert spin_until(mpc, lambda: gains[-1][1:] == (40.0, 2.0), 30.0, executor), gains[-3:]
-        (too_stiff,) = _set_llc_parameters(mpc, executor, llc__kp=100.0)
+        (too_stiff,) = set_parameters(mpc, executor, "/state_estimator", llc__kp=100.0)
         assert not too_stiff.successful and "out of range" in too_stiff.reason.lower(), too_stiff.reason
-        (frozen,) = _set_llc_parameters(mpc, executor, llc__controller="ours")
+        (frozen,) = set_parameters(mpc, executor, "/state_estimator", llc__controller="ours")
         assert not frozen.successful and "read-only" in frozen.reason, frozen.reason
         n = len(gains)
         assert spin_until(mpc, lambda: len(gains) > n + 50, 30.0, executor)
