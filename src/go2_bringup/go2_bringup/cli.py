@@ -25,6 +25,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
 from go2_common import names
+from go2_common.constants import ROBOT_JOINT_DAMPING
 from go2_common.controllers import CONTROLLERS, spec as controller_spec
 from go2_common.scenario import ScenarioError, parse_scenario
 from go2_common.timing import MODES, TimingPolicy
@@ -347,6 +348,9 @@ def _node_specs(args, controller: str) -> list[NodeSpec]:
     # the LowState watchdog on the 2-core machine).
     auto = bool(args.autostart) and not robot_interface(args)
     llc = {"llc.controller": spec.variant, "safety.auto_stand_up": auto, "safety.auto_locomotion": auto}
+    if args.robot == "go2":
+        # The robot's joints, not the simulation model's (go2_common.constants).
+        llc["llc.mpc_pd_damping_compensation"] = ROBOT_JOINT_DAMPING
     if robot_interface(args):
         llc["interface"] = "unitree"
         if args.lowstate_timeout_ms is not None:

@@ -94,6 +94,12 @@ JOINT_VELOCITY_LIMIT = 30.1
 #: At a 10 rad/s swing this is 20 N m against the motion: comparable to the motors'
 #: torque limits, so controllers that plan joint motions compensate it.
 JOINT_DAMPING = 2.0
+#: The same damping as Unitree's own MJCF of the Go2 gives it (unitree_mujoco
+#: ``unitree_robots/go2/go2.xml``: joint damping 0.1), N m s/rad: the best figure at hand
+#: for a real Go2 (MuJoCo Menagerie's 2, above, is a modelling choice). The LLC's damping
+#: compensation must match the robot it drives: compensating 2 where there is 0.1 made
+#: mpc_pd fall at the first steps (docs/robot.md).
+ROBOT_JOINT_DAMPING = 0.1
 #: Dry (Coulomb) friction of every joint, N m [MJCF joint frictionloss 0.2].
 JOINT_FRICTION_LOSS = 0.2
 

@@ -174,7 +174,8 @@ class LLCConfig:
     mpc_pd_velocity_reference: bool = True
     #: ``mpc_pd`` with ``mpc_pd_velocity_reference`` only: add ``D dq_ref`` to ``tau``, the
     #: torque the joints' viscous damping ``D`` takes along the MPC's planned joint
-    #: motion, N m s/rad [GO2 JOINT_DAMPING, the model's joint damping; 0 disables].
+    #: motion, N m s/rad [GO2 JOINT_DAMPING, the model's joint damping; 0 disables].  It
+    #: must be the damping of the robot driven: bringup --robot go2 sets ROBOT_JOINT_DAMPING.
     #: Uncompensated, it brakes every swing (20 N m at 10 rad/s against the Kp = 28
     #: PD: the swing foot lags its reference by ~D / Kp = 70 ms, lands late and hard)
     #: and every stance sweep.

@@ -298,3 +298,19 @@ def test_robot_mode_options_are_checked_and_shape_the_nodes(monkeypatch):
     assert unitree_specs["bridge"].params["interface"] == "unitree"
     # bringup sequences the LLC itself against the Go2's interface (AutoStart)
     assert unitree_specs["estimator"].params["safety.auto_stand_up"] is False
+
+
+def test_on_a_robot_the_llc_compensates_the_robots_joint_damping_not_the_models():
+    from go2_bringup import cli
+    from go2_common.constants import ROBOT_JOINT_DAMPING
+
+    def estimator_params(argv):
+        args = cli.parse_args(["--controller", "mpc_pd", *argv])
+        args.sched = "none"
+        return next(s for s in cli._node_specs(args, "mpc_pd") if s.name == "estimator").params
+
+    robot = estimator_params(["--robot", "go2", "--network-interface", "lo"])
+    assert robot["llc.mpc_pd_damping_compensation"] == ROBOT_JOINT_DAMPING == 0.1
+    # Simulation, also behind the Go2's interface: the model's damping (2), the LLC's default.
+    for argv in ([], ["--bridge-interface", "unitree"]):
+        assert "llc.mpc_pd_damping_compensation" not in estimator_params(argv)
