@@ -406,7 +406,9 @@ def _node_specs(args, controller: str) -> list[NodeSpec]:
         spec.remaps = remaps_of(args, spec.name)
         if args.sched in ("fifo", "nice"):
             spec.nice = PROCESS_NICE.get(spec.name, 0)
-        if args.sched == "fifo":
+        if args.sched == "fifo" and not (args.viewer and spec.name == "bridge"):
+            # (With --viewer the bridge's threads include the viewer's renderer -- software
+            # GL on a machine without a GPU -- which under SCHED_FIFO took both cores: rtf 0.08.)
             spec.rt_priority = FIFO_PRIORITY.get(spec.name)
         spec.cpus = placement.get(spec.name)
     return specs

@@ -8,7 +8,9 @@ Point the stack at it as at a robot, from another terminal::
     python3 scripts/bringup.py --robot go2 --network-interface lo --domain-id 1 --autostart
 
 It runs until Ctrl-C (or ``--duration``).  It also publishes /sim/ground_truth on the same
-domain, for evaluation only: the stack in robot mode never reads it.
+domain, for evaluation only: the stack in robot mode never reads it.  Its Go2's joints
+have the damping of Unitree's MJCF (0.1 N m s/rad, ``constants.ROBOT_JOINT_DAMPING``), as a
+real Go2 would, not the simulation model's 2.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from pathlib import Path
 
 from go2_bringup.cli import FIFO_PRIORITY, _config_file, _domain_id, _number, _seed, cpu_plan, fifo_allowed
 from go2_bringup.launcher import LaunchError, NodeSpec, ProcessGroup
+from go2_common.constants import ROBOT_JOINT_DAMPING
 from go2_common.robot_network import NetworkInterfaceError, robot_environment
 from go2_common.scenario import ScenarioError, parse_scenario
 
@@ -58,7 +61,10 @@ def main(argv: list[str]) -> int:
     spec = NodeSpec("bridge", "sim_bridge_node", "sim_bridge_node", _config_file("sim_bridge_node"),
                     {"mode": "realtime", "interface": "unitree", "duration_s": float(args.duration),
                      "scenario": "+".join(args.scenario) or "flat", "seed": args.seed,
-                     "sensor_noise": bool(args.sensor_noise), "use_sim_time": False})
+                     "sensor_noise": bool(args.sensor_noise), "use_sim_time": False,
+                     # A Go2's joints (Unitree's MJCF), not the simulation model's: bringup
+                     # --robot go2 compensates that damping (go2_common.constants).
+                     "joint_damping": ROBOT_JOINT_DAMPING})
     # The robot's motor loop: above the stack's nodes under SCHED_FIFO, and on the CPU that
     # bringup's realtime plan gives the bridge (beside the estimator/LLC, whose work follows
     # each of its steps; elsewhere, three busy SCHED_FIFO processes on two CPUs hit the

@@ -102,6 +102,8 @@ class SceneConfig:
     payload_offset_base: tuple[float, float, float] = (0.0, 0.0, 0.0)
     #: Half extents of the payload box (for its inertia and its picture), m.
     payload_half_size_m: tuple[float, float, float] = (0.08, 0.06, 0.03)
+    #: Viscous damping of the 12 leg joints, N m s/rad; None: the MJCF's (2, ``constants.JOINT_DAMPING``).
+    joint_damping: float | None = None
 
     def __post_init__(self) -> None:
         if not 0 < self.physics_dt <= 0.01:
@@ -112,6 +114,8 @@ class SceneConfig:
             raise ValueError("payload_offset_base and payload_half_size_m need 3 values")
         if min(self.payload_half_size_m) <= 0:
             raise ValueError("payload_half_size_m must be positive")
+        if self.joint_damping is not None and not self.joint_damping >= 0:
+            raise ValueError(f"joint_damping must be >= 0, got {self.joint_damping}")
 
 
 # ----------------------------------------------------------------------------------
@@ -268,7 +272,10 @@ def build_scene_spec(config: SceneConfig | None = None) -> mujoco.MjSpec:
 
 def build_scene(config: SceneConfig | None = None) -> mujoco.MjModel:
     """Compile the scene of ``config`` (default: flat ground, no payload) to an MjModel."""
-    return build_scene_spec(config).compile()
+    model = build_scene_spec(config).compile()
+    if config is not None and config.joint_damping is not None:
+        model.dof_damping[6:] = config.joint_damping  # the legs' dofs, after the free joint's 6
+    return model
 
 
 def build_scene_xml(config: SceneConfig | None = None) -> str:

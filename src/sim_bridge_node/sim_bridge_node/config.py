@@ -11,6 +11,7 @@ import dataclasses
 import math
 from typing import Literal
 
+from go2_common.constants import JOINT_DAMPING
 from go2_common.scenario import ScenarioError, parse_scenario
 from go2_common.scene import SceneConfig, TerrainConfig
 from sim_bridge_node.simulator import NoiseConfig, SimulatorConfig
@@ -85,6 +86,9 @@ class BridgeConfig:
     render_fps: float = 30.0
     render_width: int = 640
     render_height: int = 480
+    #: Viscous damping of the leg joints, N m s/rad: the MJCF's 2 by default;
+    #: ``scripts/unitree_sim.py`` gives its "robot" the Go2's (``constants.ROBOT_JOINT_DAMPING``).
+    joint_damping: float = JOINT_DAMPING
     #: Show the simulation live in MuJoCo's passive viewer (a window: needs a display).
     viewer: bool = False
     #: Frames per wall second the viewer is given.
@@ -102,6 +106,8 @@ class BridgeConfig:
                 raise ValueError(f"{name} must be >= 0 (0 = off), got {getattr(self, name)}")
         if self.lockstep_max_consecutive_timeouts < 0:
             raise ValueError("lockstep_max_consecutive_timeouts must be >= 0 (0 = never)")
+        if not (math.isfinite(self.joint_damping) and self.joint_damping >= 0):
+            raise ValueError(f"joint_damping must be finite and >= 0, got {self.joint_damping}")
         if self.realtime_max_lag_ticks < 1:
             raise ValueError("realtime_max_lag_ticks must be >= 1")
         if self.ground_truth_every < 1:
@@ -133,7 +139,8 @@ def simulator_config(cfg: BridgeConfig) -> SimulatorConfig:
                             gyro_std=cfg.gyro_noise_std, acc_std=cfg.acc_noise_std,
                             gyro_bias_std=cfg.gyro_bias_std, acc_bias_std=cfg.acc_bias_std)
     return SimulatorConfig(
-        scene=SceneConfig(terrain=terrain, physics_dt=cfg.physics_dt),
+        scene=SceneConfig(terrain=terrain, physics_dt=cfg.physics_dt,
+                          joint_damping=None if cfg.joint_damping == JOINT_DAMPING else cfg.joint_damping),
         damping_kd=cfg.damping_kd,
         command_timeout_s=cfg.command_timeout_s if cfg.command_timeout_s > 0 else None,
         initial_yaw_rad=math.radians(scenario.initial_yaw_deg),

@@ -148,3 +148,17 @@ def test_physics_dt_is_applied():
 def test_bad_terrain_config_is_rejected(kwargs):
     with pytest.raises(ValueError):
         S.TerrainConfig(**kwargs)
+
+
+def test_joint_damping_is_the_mjcfs_unless_given_and_only_the_legs_change():
+    from pathlib import Path
+
+    mjcf = mujoco.MjModel.from_xml_path(str(Path(S.__file__).parent / "model" / "go2.xml"))
+    default = S.build_scene(S.SceneConfig())
+    np.testing.assert_array_equal(default.dof_damping, mjcf.dof_damping)
+    assert set(mjcf.dof_damping[6:]) == {2.0}  # the MJCF's default class: damping="2"
+    robot = S.build_scene(S.SceneConfig(joint_damping=0.1))
+    np.testing.assert_array_equal(robot.dof_damping[6:], np.full(12, 0.1))
+    np.testing.assert_array_equal(robot.dof_damping[:6], mjcf.dof_damping[:6])  # the free joint
+    with pytest.raises(ValueError, match="joint_damping"):
+        S.SceneConfig(joint_damping=-1.0)
