@@ -71,13 +71,21 @@ def cmd_list(args) -> int:
     return 0
 
 
-def cmd_get(args) -> int:
+def _query_one(args, request: str, field: str):
+    """The node's answer about ``args.parameter_name`` to its parameter service ``request``
+    (``get_parameters``: a ParameterValue, ``describe_parameters``: a ParameterDescriptor);
+    CliError when the node has no such parameter."""
     with ros_node() as node:
         client, remote = _client(node, args)
-        values = _wait(node, client.get_parameters([args.parameter_name]), args.timeout).values
-    if not values or values[0].type == 0:
+        answer = getattr(_wait(node, getattr(client, request)([args.parameter_name]), args.timeout), field)
+    if not answer or answer[0].type == 0:
         raise CliError(f"Parameter not set: {args.parameter_name} (node {remote})")
-    print_flush(f"{_TYPES[values[0].type][0]} value is: {_value(values[0])}")
+    return answer[0]
+
+
+def cmd_get(args) -> int:
+    value = _query_one(args, "get_parameters", "values")
+    print_flush(f"{_TYPES[value.type][0]} value is: {_value(value)}")
     return 0
 
 
@@ -110,12 +118,7 @@ _TYPE_NAMES = {1: "boolean", 2: "integer", 3: "double", 4: "string", 5: "byte ar
 
 
 def cmd_describe(args) -> int:
-    with ros_node() as node:
-        client, remote = _client(node, args)
-        descriptors = _wait(node, client.describe_parameters([args.parameter_name]), args.timeout).descriptors
-    if not descriptors or descriptors[0].type == 0:
-        raise CliError(f"Parameter not set: {args.parameter_name} (node {remote})")
-    d = descriptors[0]
+    d = _query_one(args, "describe_parameters", "descriptors")
     lines = [f"Parameter name: {d.name}", f"  Type: {_TYPE_NAMES.get(d.type, d.type)}"]
     if d.description:
         lines.append(f"  Description: {d.description}")
