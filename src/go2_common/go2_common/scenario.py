@@ -15,7 +15,10 @@ options); each item is ``kind`` or ``kind:key=value,key=value``:
 * ``payload:kg=5,x=0,y=0.07,z=0,t=0``        payload (kg) at a base-frame offset (m),
                                              attached at t (s)
 * ``start:yaw=30``                           yaw of the robot at the start, deg
-* ``motors:strength=0.95``                   factor on every motor's torque (1: nominal)
+* ``motors:strength=0.95,damping=0.1``      factor on every motor's torque (1: nominal) and
+                                             the joints' viscous damping, N m s/rad (default:
+                                             the model's 2; the LLC still compensates 2, as
+                                             a controller facing an unknown robot would)
 
 Times are sim time from the start of the run.  At most one terrain item
 (flat/uneven/slope) may be given.
@@ -59,6 +62,7 @@ class Scenario:
     payloads: tuple[PayloadEvent, ...] = ()
     initial_yaw_deg: float = 0.0  #: yaw at the start, deg
     motor_strength: float = 1.0  #: factor on every motor's torque
+    joint_damping: float | None = None  #: the joints' viscous damping, N m s/rad; None = the model's
 
     def describe(self) -> str:
         """A short human description, e.g. ``uneven ground (h 0.04 m, seed 1), push 50 N at 5 s``."""
@@ -77,6 +81,8 @@ class Scenario:
             parts.append(f"start yaw {self.initial_yaw_deg:g} deg")
         if self.motor_strength != 1.0:
             parts.append(f"motor strength x{self.motor_strength:g}")
+        if self.joint_damping is not None:
+            parts.append(f"joint damping {self.joint_damping:g} N m s/rad")
         return ", ".join(parts)
 
 
@@ -88,7 +94,7 @@ _KEYS = {
     "push": {"fx": float, "fy": float, "fz": float, "t": float, "dur": float, "frame": str},
     "payload": {"kg": float, "x": float, "y": float, "z": float, "t": float},
     "start": {"yaw": float},
-    "motors": {"strength": float},
+    "motors": {"strength": float, "damping": float},
 }
 #: Accepted range of each key (inclusive); the stricter checks (h >= 0, mu > 0, ...)
 #: follow in parse_scenario.  Forces beyond 1 kN or payloads beyond 50 kg (3x the
@@ -101,12 +107,11 @@ _RANGES = {
     "payload": {"kg": (0.0, 50.0), "x": (-1.0, 1.0), "y": (-1.0, 1.0), "z": (-1.0, 1.0),
                 "t": (0.0, math.inf)},
     "start": {"yaw": (-180.0, 180.0)},
-    "motors": {"strength": (0.5, 1.5)},
+    "motors": {"strength": (0.5, 1.5), "damping": (0.0, 10.0)},
 }
 #: Accepted words of each text key.
 _CHOICES = {"push": {"frame": ("world", "body")}}
-_REQUIRED = {"uneven": {"h"}, "slope": {"deg"}, "friction": {"mu"}, "payload": {"kg"}, "start": {"yaw"},
-             "motors": {"strength"}}
+_REQUIRED = {"uneven": {"h"}, "slope": {"deg"}, "friction": {"mu"}, "payload": {"kg"}, "start": {"yaw"}}
 
 
 def _show(value: float | int) -> str:
@@ -178,7 +183,12 @@ def parse_scenario(specs: str | Iterable[str]) -> Scenario:
         elif kind == "start":
             fields["initial_yaw_deg"] = v["yaw"]
         elif kind == "motors":
-            fields["motor_strength"] = v["strength"]
+            if not v:
+                raise ScenarioError(f"{item!r}: give strength=.. and/or damping=..")
+            if "strength" in v:
+                fields["motor_strength"] = v["strength"]
+            if "damping" in v:
+                fields["joint_damping"] = v["damping"]
         elif kind == "payload":
             if v["kg"] < 0:
                 raise ScenarioError(f"{item!r}: kg must be >= 0")

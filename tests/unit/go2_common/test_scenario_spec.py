@@ -65,6 +65,8 @@ def test_push_without_duration_is_continuous():
     ("start", "missing yaw"),
     ("motors:strength=0.2", "strength=0.2 is outside [0.5, 1.5]"),
     ("motors:strength=inf", "strength='inf' is not a finite number"),
+    ("motors:damping=-0.1", "damping=-0.1 is outside [0, 10]"),
+    ("motors", "give strength=.. and/or damping=.."),
 ])
 def test_bad_specs_are_clear_errors(spec, fragment):
     with pytest.raises(ScenarioError) as err:
@@ -77,3 +79,17 @@ def test_start_yaw_and_motor_strength():
     assert s.initial_yaw_deg == -45.0 and s.motor_strength == 0.95
     assert "start yaw -45 deg" in s.describe() and "motor strength x0.95" in s.describe()
     assert parse_scenario("flat").motor_strength == 1.0
+
+
+def test_joint_damping_reaches_the_simulated_joints():
+    from sim_bridge_node.config import BridgeConfig, simulator_config
+    from sim_bridge_node.simulator import Go2Simulator
+
+    s = parse_scenario("motors:damping=0.1")
+    assert s.joint_damping == 0.1 and s.motor_strength == 1.0
+    assert "joint damping 0.1 N m s/rad" in s.describe()
+    assert parse_scenario("flat").joint_damping is None
+    sim = Go2Simulator(simulator_config(BridgeConfig(scenario="motors:damping=0.1+friction:mu=0.6")))
+    assert set(sim.model.dof_damping[6:]) == {0.1}
+    default = Go2Simulator(simulator_config(BridgeConfig()))
+    assert set(default.model.dof_damping[6:]) == {2.0}  # the MJCF's
