@@ -19,7 +19,7 @@ import dataclasses
 import numpy as np
 
 from go2_common import constants as C
-from go2_common.heading import LOCOMOTION_STATE, CommandRamp, CommandRampConfig, HeadingConfig, HeadingHold
+from go2_common.heading import LOCOMOTION_STATE, CommandRampConfig, ControllerCommand, HeadingConfig
 from go2_common.kinematics import Go2Model
 from go2_common.rotations import quaternion_to_rotation_matrix
 from go2_common.scenario import Scenario, parse_scenario
@@ -76,8 +76,7 @@ def run_offline(duration_s: float, command=(0.5, 0.0, 0.0), scenario: str | Scen
     core = ControlCore(est_cfg)
     mpc = CcmpcController.from_model(ccmpc or CcmpcConfig(), Go2Model())
     command = np.asarray(command, dtype=float)
-    hold = HeadingHold(heading or HeadingConfig())
-    slew = CommandRamp(ramp)
+    rule = ControllerCommand(heading, ramp)
 
     n = int(round(duration_s / C.CONTROL_DT))
     out = {k: [] for k in ("t", "p", "vb", "wb", "ve", "pe", "vw", "tau", "yaw")}
@@ -106,9 +105,8 @@ def run_offline(duration_s: float, command=(0.5, 0.0, 0.0), scenario: str | Scen
         out["tau"].append(np.zeros(12) if pending_mpc is None else np.asarray(pending_mpc.tau_ff))
         states.append(str(result.state))
         if est is not None:
-            walking = states[-1] == LOCOMOTION_STATE
-            held = hold.update(state.stamp, float(est.rpy[2]), slew.update(state.stamp, command, walking), walking)
-            mpc_out = mpc.step(BaseState.from_estimate(est), state.q, held, state.stamp)
+            shaped = rule.update(state.stamp, float(est.rpy[2]), command, states[-1] == LOCOMOTION_STATE)
+            mpc_out = mpc.step(BaseState.from_estimate(est), state.q, shaped, state.stamp)
             fallbacks += int(mpc_out.status.is_fallback)
             mpc_outputs[state.tick] = mpc_out.to_record(state.tick, state.stamp)
         sim.step_tick()

@@ -17,7 +17,7 @@ from geometry_msgs.msg import Twist
 from std_msgs.msg import String
 
 from go2_common import conversions as cv
-from go2_common.heading import CommandRamp, CommandRampConfig, HeadingConfig, HeadingHold, LocomotionClock
+from go2_common.heading import CommandRampConfig, ControllerCommand, HeadingConfig, LocomotionClock
 from go2_common.names import CMD_VEL, CONTROLLER_STATUS
 from go2_common.ros_support import COMMAND_QOS, STATUS_LOG_QOS
 
@@ -36,8 +36,7 @@ class CommandInput:
     def __init__(self, node, initial, heading: HeadingConfig, ramp: CommandRampConfig | None = None,
                  on_change: Callable[[np.ndarray], None] | None = None) -> None:
         self.command = np.array(initial, dtype=float)
-        self.ramp = CommandRamp(ramp)
-        self.heading = HeadingHold(heading)
+        self.rule = ControllerCommand(heading, ramp)
         self.locomotion = LocomotionClock()
         self._node = node
         self._on_change = on_change
@@ -48,7 +47,7 @@ class CommandInput:
         was = self.locomotion.since
         self.locomotion.on_status(msg.data)
         if self.locomotion.since is not None and was is None:
-            ramp = self.ramp.config
+            ramp = self.rule.ramp.config
             how = (f"ramps to {self.command.tolist()} at {ramp.linear_accel:g} m/s^2, {ramp.yaw_accel:g} rad/s^2"
                    if ramp.enabled else f"is {self.command.tolist()} (no ramp)")
             self._node.get_logger().info(f"locomotion from t={self.locomotion.since:.3f} s: the command {how}")
@@ -66,10 +65,8 @@ class CommandInput:
 
     def at(self, t: float, yaw: float) -> np.ndarray:
         """(3,) the command for the state at sim time ``t`` s with base yaw ``yaw`` rad."""
-        locomotion = self.locomotion(t)
-        return self.heading.update(t, yaw, self.ramp.update(t, self.command, locomotion), locomotion)
+        return self.rule.update(t, yaw, self.command, self.locomotion(t))
 
     def reset(self) -> None:
         """Forget the heading target and the ramp (the simulation restarted)."""
-        self.ramp.reset()
-        self.heading.reset()
+        self.rule.reset()

@@ -209,3 +209,24 @@ class CommandRamp:
         step = np.array([self.config.linear_accel, self.config.linear_accel, self.config.yaw_accel]) * dt
         self.value = self.value + np.clip(command - self.value, -step, step)
         return self.value.copy()
+
+
+class ControllerCommand:
+    """The command a controller follows at a tick: the command ramped from standing
+    (``CommandRamp``), then with the heading-holding yaw rate (``HeadingHold``). The MPC
+    node, the policy node (``command_input.CommandInput``) and the offline loop each run
+    one, so that they apply the same rule."""
+
+    def __init__(self, heading: HeadingConfig | None = None, ramp: CommandRampConfig | None = None) -> None:
+        self.ramp = CommandRamp(ramp)
+        self.heading = HeadingHold(heading)
+
+    def reset(self) -> None:
+        """Forget the ramp and the heading target (a restart)."""
+        self.ramp.reset()
+        self.heading.reset()
+
+    def update(self, t: float, yaw: float, command, locomotion: bool) -> np.ndarray:
+        """(3,) ``(vx, vy, wz_eff)`` for the state at sim time ``t`` s with base yaw ``yaw``
+        rad, the commanded ``command`` (3,) and whether the LLC is in LOCOMOTION."""
+        return self.heading.update(t, yaw, self.ramp.update(t, command, locomotion), locomotion)

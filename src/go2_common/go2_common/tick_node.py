@@ -197,11 +197,10 @@ class TickNode(Node):
         when nothing is ready.  At 50 Hz that was 8 % of a core per node; so it runs at most
         every ``period_s`` (10 Hz), and a service call or a /cmd_vel change takes effect up
         to ~0.1 s (wall) later.  Each time it serves all that is ready (up to
-        ``max_callbacks`` or ``budget_s``): served one callback per period, a backlog --
-        the latched /controller/status history, the QoS events of a recorder that joins --
-        kept the LOCOMOTION transition from the MPC for 2 s of sim time, and the command
-        ramp with it.  It also publishes the node's diagnostics once per wall second
-        (``report_diagnostics``).
+        ``max_callbacks`` or ``budget_s``), so that a backlog -- the latched
+        /controller/status history, the QoS events of a recorder that joins -- does not
+        wait one period per callback.  It also publishes the node's diagnostics once per
+        wall second (``report_diagnostics``).
         """
         now = time.monotonic()
         if self._diagnostics is not None and now - self._last_diagnostics >= 1.0:

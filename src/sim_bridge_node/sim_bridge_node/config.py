@@ -141,7 +141,7 @@ def simulator_config(cfg: BridgeConfig) -> SimulatorConfig:
     return SimulatorConfig(
         scene=SceneConfig(terrain=terrain, physics_dt=cfg.physics_dt,
                           joint_damping=(scenario.joint_damping if scenario.joint_damping is not None
-                                         else None if cfg.joint_damping == JOINT_DAMPING else cfg.joint_damping)),
+                                         else cfg.joint_damping)),
         damping_kd=cfg.damping_kd,
         command_timeout_s=cfg.command_timeout_s if cfg.command_timeout_s > 0 else None,
         initial_yaw_rad=math.radians(scenario.initial_yaw_deg),

@@ -24,7 +24,6 @@ class LiveViewer:
     def __init__(self, sim, fps: float = 30.0) -> None:
         import mujoco.viewer  # noqa: PLC0415 (GLFW: only with --viewer)
 
-        self._sim = sim
         self._period = 1.0 / fps
         self._next = 0.0
         try:
