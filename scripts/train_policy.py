@@ -6,6 +6,7 @@ Usage (from anywhere; sets the environment up on first use)::
     python3 scripts/train_policy.py --method {ours,baseline,baseline_dr}
         [--iterations N] [--envs N] [--resume] [--seed N] [--out DIR]
         [--dataset data/reference_dataset.npz] [--save-interval N] [--no-install]
+        [--joint-damping LOW HIGH | --model-damping] [--accept-change KEY]
 
 Shows a progress bar (mean episode reward, reward per step, env steps/s); writes
 TensorBoard scalars, ``progress.csv``, checkpoints ``model_<it>.pt`` and, when all
@@ -66,6 +67,15 @@ def main() -> int:
                     help="ours only: the LLC's velocity reference of mpc_pd, (Kd + D) dq_ref more "
                          "feed-forward (beyond the paper's LLC; the policy records it and bringup "
                          "configures the LLC to match)")
+    ap.add_argument("--joint-damping", type=float, nargs=2, metavar=("LOW", "HIGH"), default=None,
+                    help="leg joints' viscous damping range, N m s/rad, drawn per model copy (default "
+                         "0.1 2: Unitree's model to MuJoCo Menagerie's; LOW = HIGH fixes it)")
+    ap.add_argument("--model-damping", action="store_true",
+                    help="keep the model's joint damping (2), no randomisation (the runs before it existed)")
+    ap.add_argument("--accept-change", action="append", default=[], metavar="KEY",
+                    help="with --resume: change this resume-checked setting on purpose from here on, "
+                         "e.g. env.randomization.joint_damping_range (recorded in config.json and "
+                         "on the model card); repeatable")
     ap.add_argument("--no-install", action="store_true",
                     help="do not copy the exported policy to src/policy_node/policies/<method>/")
     args = ap.parse_args()
@@ -87,14 +97,22 @@ def main() -> int:
                                       compensate=not args.no_force_compensation)
     except ValueError as exc:
         ap.error(str(exc))
+    if args.model_damping and args.joint_damping is not None:
+        ap.error("--model-damping and --joint-damping exclude each other")
+    randomization = RandomizationConfig(sustained_force=forces)
+    if args.model_damping:
+        randomization.joint_damping_range = None
+    elif args.joint_damping is not None:
+        randomization.joint_damping_range = tuple(args.joint_damping)
     env = EnvConfig(method=args.method, num_envs=args.envs, seed=args.seed, nthread=args.threads,
-                    randomization=RandomizationConfig(sustained_force=forces),
+                    randomization=randomization,
                     stance_reference=args.stance_reference, velocity_feedforward=args.velocity_feedforward)
     cfg = TrainConfig(method=args.method, iterations=args.iterations, num_envs=args.envs, seed=args.seed,
                       out_dir=args.out, dataset=args.dataset, torch_threads=args.threads, ppo=ppo, env=env,
                       keep_checkpoints=args.keep_checkpoints)
     try:
-        result = train(cfg, resume=args.resume, install=not args.no_install)
+        result = train(cfg, resume=args.resume, install=not args.no_install,
+                       accept_changes=tuple(args.accept_change))
     except ValueError as exc:
         print(f"train_policy: {exc}", file=sys.stderr)
         return 2

@@ -101,6 +101,11 @@ class RandomizationConfig:
     added_mass_range: tuple[float, float] | None = None
     #: Max push velocity, m/s (1 for Ours/Baseline, 1.5 for Baseline-DR); 0 disables pushes.
     max_push_vel: float | None = None
+    #: Viscous damping of the 12 leg joints, N m s/rad, uniform per pool model (all methods).
+    #: The Go2 MJCFs disagree: MuJoCo Menagerie's (the bridge's) says 2, Unitree's own 0.1,
+    #: legged_gym's URDF none; a policy trained at one value alone fails at the other
+    #: (docs/robot.md).  None keeps the model's 2.
+    joint_damping_range: tuple[float, float] | None = (C.ROBOT_JOINT_DAMPING, C.JOINT_DAMPING)
     push_interval_s: float = 15.0
     #: Sustained horizontal forces on the base (``sustained_force.py``; off by default).
     sustained_force: SustainedForceConfig = dataclasses.field(default_factory=SustainedForceConfig)
@@ -186,6 +191,10 @@ class EnvConfig:
             r.added_mass_range = mass
         if r.max_push_vel is None:
             r.max_push_vel = push
+        if r.joint_damping_range is not None:
+            lo, hi = map(float, r.joint_damping_range)
+            if not 0.0 <= lo <= hi:
+                raise ValueError(f"joint_damping_range must satisfy 0 <= low <= high, got {r.joint_damping_range}")
 
     @property
     def feedforward(self) -> bool:
@@ -270,8 +279,6 @@ class Go2TrackingEnv(VecEnv):
         self._bv = self._qvel0 + self.idx.base_qvel_adr
         self._base_body = self.idx.base_body_id
         self._nominal_base_mass = float(self.model.body_mass[self._base_body])
-        #: Kd + the joints' own damping D (the model's), per joint: velocity feed-forward gain.
-        self._velocity_gain = config.kd + self.model.dof_damping[self.idx.joint_qvel_adr]
         self._build_model_pool()
 
         self._nthread = config.nthread
@@ -302,6 +309,10 @@ class Go2TrackingEnv(VecEnv):
         # model, which keeps the model in the cache (about 30 % faster than a random pick).
         self._model_idx = (np.arange(n) * len(self._pool)) // n
         self._model_list: list[mujoco.MjModel] = [self._pool[i] for i in self._model_idx]
+        #: Kd + the joints' own damping D of each env's model, (N, 12): the velocity
+        #: feed-forward gain.  The LLC compensates the damping of the robot it runs on
+        #: (``llc.mpc_pd_damping_compensation``), so training matches it per env.
+        self._velocity_gain = config.kd + self.pool_joint_damping[self._model_idx][:, None] * np.ones(C.NUM_JOINTS)
         self._action = np.zeros((n, C.NUM_JOINTS))  # clipped raw action of the last step
         self._prev_action = np.zeros((n, C.NUM_JOINTS))
         self._prev_joint_vel = np.zeros((n, C.NUM_JOINTS))
@@ -330,11 +341,18 @@ class Go2TrackingEnv(VecEnv):
         m = min(self.cfg.num_models, self.num_envs)
         self.pool_friction = self.rng.uniform(*r.friction_range, size=m)
         self.pool_added_mass = self.rng.uniform(*r.added_mass_range, size=m)
+        model_damping = self.model.dof_damping[self.idx.joint_qvel_adr]
+        if not np.allclose(model_damping, model_damping[0]):
+            raise RuntimeError("the training model's joints have unequal damping")
+        # Drawn after friction and mass, so that a fixed seed keeps those draws.
+        self.pool_joint_damping = (np.full(m, float(model_damping[0])) if r.joint_damping_range is None
+                                   else self.rng.uniform(*r.joint_damping_range, size=m))
         scratch = mujoco.MjData(self.model)
         self._pool: list[mujoco.MjModel] = []
-        for mu, dm in zip(self.pool_friction, self.pool_added_mass):
+        for mu, dm, damping in zip(self.pool_friction, self.pool_added_mass, self.pool_joint_damping):
             mm = copy.copy(self.model)
             scene.set_ground_friction(mm, float(mu))
+            mm.dof_damping[self.idx.joint_qvel_adr] = damping
             if dm != 0.0:
                 mm.body_mass[self._base_body] = self._nominal_base_mass + float(dm)
                 mujoco.mj_setConst(mm, scratch)
@@ -599,4 +617,8 @@ class Go2TrackingEnv(VecEnv):
 
     def added_mass_of(self, env: int) -> float:
         return float(self.pool_added_mass[self._model_idx[env]])
+
+    def joint_damping_of(self, env: int) -> float:
+        """The leg joints' viscous damping of env ``env``'s model, N m s/rad."""
+        return float(self.pool_joint_damping[self._model_idx[env]])
 

@@ -22,6 +22,10 @@ Protocol (what differs from training, and why)
   column only by the stack, not by the ground.  ``randomize=True`` draws one
   friction in [0.5, 1.25] per episode (and, for Baseline-DR, an added base mass
   in [-1, 3] kg), as in training.
+* Joint damping: the model's 2 N m s/rad without ``randomize`` (the bridge's default),
+  the training range with it; ``joint_damping`` fixes it (e.g. 0.1, Unitree's model).
+* LLC law and stance reference: the policy's own (metadata ``velocity_feedforward`` /
+  ``stance_reference``), as it was trained.
 * Observation noise: on, as in training (``obs_noise=False`` turns it off).  The
   real stack feeds the policy sensor data and estimates, which are not clean either.
 * Reset: as in training (joint noise +-0.1 rad, small base velocity, a 2 cm drop,
@@ -107,6 +111,7 @@ class EvaluationResult:
     fall_time_s: np.ndarray  #: sim time of the fall, s (NaN: none)
     friction: np.ndarray  #: ground friction of each episode
     added_mass_kg: np.ndarray
+    joint_damping: np.ndarray  #: leg joints' viscous damping of each episode, N m s/rad
     wall_s: float
 
     @property
@@ -134,7 +139,8 @@ class EvaluationResult:
         d.update({k: (None if isinstance(v, float) and not math.isfinite(v) else v)
                   for k, v in self.summary().items()})
         d["per_episode"] = {k: clean(getattr(self, k)) for k in
-                            ("rmse_vx", "rmse_vy", "rmse_wz", "fell", "fall_time_s", "friction", "added_mass_kg")}
+                            ("rmse_vx", "rmse_vy", "rmse_wz", "fell", "fall_time_s", "friction", "added_mass_kg",
+                             "joint_damping")}
         return d
 
 
@@ -143,7 +149,7 @@ def evaluate_in_training_env(policy_path: str | Path, method: str, *, episodes: 
                              duration_s: float = 20.0, skip_s: float = 1.0, seed: int = 0,
                              dataset: str = str(DEFAULT_DATASET), randomize: bool = False,
                              pushes: bool = False, obs_noise: bool = True, nthread: int = 2,
-                             progress=None) -> EvaluationResult:
+                             joint_damping: float | None = None, progress=None) -> EvaluationResult:
     """Evaluate one exported policy (see the module docstring).
 
     Args:
@@ -151,6 +157,9 @@ def evaluate_in_training_env(policy_path: str | Path, method: str, *, episodes: 
         method: "ours" (dataset tau_ff) or "baseline" / "baseline_dr" (tau_ff = 0).
         episodes: parallel envs, one episode each.
         dataset: reference dataset file, or "synthetic" (tests).
+        joint_damping: the leg joints' viscous damping, N m s/rad, in every env (the
+            LLC's compensation matched, as in training); None: the model's 2, or with
+            ``randomize`` the training range.
         progress: optional callable ``f(steps_done)`` called after each policy step.
     """
     if method not in METHODS:
@@ -167,6 +176,10 @@ def evaluate_in_training_env(policy_path: str | Path, method: str, *, episodes: 
         friction_range=(scene.TerrainConfig().friction,) * 2, added_mass_range=(0.0, 0.0))
     if not pushes:
         rand.max_push_vel = 0.0
+    if joint_damping is not None:
+        rand.joint_damping_range = (float(joint_damping),) * 2
+    elif not randomize:
+        rand.joint_damping_range = None
     dt = physics_dt * substeps
     steps = int(round(duration_s / dt))
     cfg = EnvConfig(method=method, num_envs=episodes, seed=seed, physics_dt=physics_dt, substeps=substeps,
@@ -174,7 +187,10 @@ def evaluate_in_training_env(policy_path: str | Path, method: str, *, episodes: 
                     # Longer than the run, so no time-out reset happens inside it.
                     episode_length_s=(steps + 10) * dt,
                     randomization=rand, noise=ObservationNoiseConfig(enabled=obs_noise),
-                    observation=policy.observation, action=policy.action)
+                    observation=policy.observation, action=policy.action,
+                    # The LLC law and reference the policy was trained with (its metadata).
+                    velocity_feedforward=bool(policy.meta.get("velocity_feedforward", False)),
+                    stance_reference=policy.meta.get("stance_reference", "dataset"))
     env = Go2TrackingEnv(cfg, load_reference(dataset))
     try:
         lin = np.zeros((steps, episodes, 3))
@@ -204,10 +220,11 @@ def evaluate_in_training_env(policy_path: str | Path, method: str, *, episodes: 
                 masked_rmse(ang[..., 2] - cmd[2], valid))
         friction = np.array([env.friction_of(i) for i in range(episodes)])
         added = np.array([env.added_mass_of(i) for i in range(episodes)])
+        damping = np.array([env.joint_damping_of(i) for i in range(episodes)])
     finally:
         env.close()
     return EvaluationResult(method=method, policy_path=str(policy_path), command=tuple(map(float, command)),
                             duration_s=steps * dt, skip_s=skip_s, seed=seed, randomize=randomize,
                             pushes=pushes, obs_noise=obs_noise, rmse_vx=rmse[0], rmse_vy=rmse[1],
                             rmse_wz=rmse[2], fell=~np.isnan(fall_t), fall_time_s=fall_t,
-                            friction=friction, added_mass_kg=added, wall_s=time.monotonic() - t0)
+                            friction=friction, added_mass_kg=added, joint_damping=damping, wall_s=time.monotonic() - t0)

@@ -240,43 +240,69 @@ def _config_dict(cfg: TrainConfig) -> dict:
     return json.loads(json.dumps(dataclasses.asdict(cfg), default=str))
 
 
-#: Settings a resumed run must share with the run it continues (they change what is learned).
+#: Settings a resumed run must share with the run it continues (they change what is learned),
+#: unless the resume names them in ``accept_changes``.
 RESUME_MUST_MATCH = ("method", "env.stance_reference", "env.velocity_feedforward",
-                     "env.randomization.sustained_force", "env.observation", "env.action", "env.rewards",
-                     "ppo.hidden_dims", "ppo.activation")
+                     "env.randomization.sustained_force", "env.randomization.joint_damping_range",
+                     "env.observation", "env.action", "env.rewards", "ppo.hidden_dims", "ppo.activation")
+#: Settings added after runs had started, with the value those runs trained with (a stored
+#: ``config.json`` that lacks the key ran with this, not with today's default).
+LEGACY_VALUES = {"env.randomization.joint_damping_range": None}
 
 
-def _check_resume_config(path: Path, cfg: TrainConfig) -> None:
-    """Refuse to resume a run whose stored ``config.json`` differs from ``cfg`` in a
-    ``RESUME_MUST_MATCH`` setting (a resume with a forgotten option would silently train
-    another policy).  Settings the stored file lacks (older runs) take their defaults."""
+def _get(tree: dict, dotted: str):
+    for key in dotted.split("."):
+        if not isinstance(tree, dict) or key not in tree:
+            return None
+        tree = tree[key]
+    return tree
+
+
+def _check_resume_config(path: Path, cfg: TrainConfig, start: int,
+                         accept_changes: tuple[str, ...] = ()) -> list[dict]:
+    """Compare a resumed run's settings with its stored ``config.json``.
+
+    Returns the run's record of changes: the stored ``changes`` plus one entry
+    ``{"iteration", "key", "from", "to"}`` per ``RESUME_MUST_MATCH`` setting that differs
+    and is named in ``accept_changes`` (a deliberate change of curriculum, e.g. joint
+    damping randomised from a given iteration on).  Raises ``ValueError`` for a differing
+    setting not named there: a resume with a forgotten option would silently train another
+    policy.  Settings the stored file lacks take their ``LEGACY_VALUES`` or defaults."""
+    unknown = [k for k in accept_changes if k not in RESUME_MUST_MATCH]
+    if unknown:
+        raise ValueError(f"accept_changes names {unknown}, which are not resume-checked settings "
+                         f"({', '.join(RESUME_MUST_MATCH)})")
     if not path.is_file():
-        return
+        return []
     stored = json.loads(path.read_text())
     fresh = _config_dict(cfg)
     defaults = _config_dict(TrainConfig(method=cfg.method))
-
-    def get(tree: dict, dotted: str):
-        for key in dotted.split("."):
-            if not isinstance(tree, dict) or key not in tree:
-                return None
-            tree = tree[key]
-        return tree
-
+    changes = list(stored.get("changes", []))
     differ = []
     for key in RESUME_MUST_MATCH:
-        old = get(stored, key)
-        old = get(defaults, key) if old is None else old
-        if old != get(fresh, key):
-            differ.append(f"{key}: run {old!r}, now {get(fresh, key)!r}")
+        old = _get(stored, key)
+        if old is None:
+            old = LEGACY_VALUES[key] if key in LEGACY_VALUES else _get(defaults, key)
+        new = _get(fresh, key)
+        if old == new:
+            continue
+        if key in accept_changes:
+            changes.append({"iteration": start, "key": key, "from": old, "to": new})
+        else:
+            differ.append(f"{key}: run {old!r}, now {new!r}")
     if differ:
         raise ValueError(f"--resume of {path.parent} with other settings than the run's ("
-                         + "; ".join(differ) + "): pass the run's options, or train into a new --out")
+                         + "; ".join(differ) + "): pass the run's options, train into a new --out, "
+                         "or accept the change on purpose (--accept-change KEY)")
+    return changes
 
 
 def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, install: bool = True,
-          quiet: bool = True) -> TrainResult:
-    """Train (or resume) one policy; see the module docstring."""
+          quiet: bool = True, accept_changes: tuple[str, ...] = ()) -> TrainResult:
+    """Train (or resume) one policy; see the module docstring.
+
+    ``accept_changes``: ``RESUME_MUST_MATCH`` settings a resume may change on purpose; the
+    change is recorded in ``config.json`` (``changes``) and on the model card."""
     out = Path(cfg.out_dir)
     out.mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(max(1, cfg.torch_threads))
@@ -284,15 +310,14 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, install
     if resume and ckpt is None:
         print(f"[train] nothing to resume in {out}: starting from scratch", file=sys.stderr)
     start = ckpt[1] + 1 if ckpt else 0
-    if ckpt is not None:
-        _check_resume_config(out / "config.json", cfg)
+    changes = _check_resume_config(out / "config.json", cfg, start, tuple(accept_changes)) if ckpt else []
     # A resumed session gets its own seed offset (new episodes, not a replay of the first ones).
     torch.manual_seed(cfg.seed + start)
     env_cfg = dataclasses.replace(cfg.env, seed=cfg.seed + start)
     reference = load_reference(cfg.dataset)
     dataset_sha = dataset_fingerprint(None if cfg.dataset == "synthetic" else cfg.dataset)
     (out / "config.json").write_text(json.dumps(
-        {**_config_dict(cfg), "dataset_sha256": dataset_sha, "resumed_at": start}, indent=2))
+        {**_config_dict(cfg), "dataset_sha256": dataset_sha, "resumed_at": start, "changes": changes}, indent=2))
 
     env = Go2TrackingEnv(env_cfg, reference)
     runner = make_runner(env, cfg.ppo, str(out), quiet=quiet)
@@ -403,7 +428,8 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, install
                        dataset=repo_relative(cfg.dataset), dataset_sha256=dataset_sha, seed=cfg.seed,
                        num_envs=cfg.num_envs, physics_dt=env_cfg.physics_dt, substeps=env_cfg.substeps,
                        velocity_feedforward=env_cfg.velocity_feedforward,
-                       stance_reference=env_cfg.stance_reference)
+                       stance_reference=env_cfg.stance_reference,
+                       joint_damping_range=env_cfg.randomization.joint_damping_range, training_changes=changes)
     result.policy_path = export_policy(runner.alg.get_policy(), out / "policy.pt", meta)
     (out / "MODEL_CARD.md").write_text(model_card(meta, rows))
     if install:
@@ -469,8 +495,24 @@ def export_checkpoint(run_dir: str | Path, out_path: str | Path, checkpoint: str
                        seed=cfg["seed"], num_envs=cfg["num_envs"], physics_dt=env["physics_dt"],
                        substeps=env["substeps"], interim=True, checkpoint=repo_relative(checkpoint),
                        velocity_feedforward=bool(env.get("velocity_feedforward", False)),
-                       stance_reference=env.get("stance_reference", "dataset"))
+                       stance_reference=env.get("stance_reference", "dataset"),
+                       joint_damping_range=env["randomization"].get(
+                           "joint_damping_range", LEGACY_VALUES["env.randomization.joint_damping_range"]),
+                       training_changes=[c for c in cfg.get("changes", []) if c["iteration"] <= iteration])
     return export_policy(actor, out_path, meta)
+
+
+def _damping_text(damping_range) -> str:
+    if damping_range is None:
+        return "the model's (2 N m s/rad)"
+    lo, hi = damping_range
+    return f"{lo:g} N m s/rad" if lo == hi else f"uniform in [{lo:g}, {hi:g}] N m s/rad per model copy"
+
+
+def _changes_text(changes: list[dict]) -> str:
+    if not changes:
+        return "none"
+    return "; ".join(f"from iteration {c['iteration']}: `{c['key']}` {c['from']!r} -> {c['to']!r}" for c in changes)
 
 
 def model_card(meta: dict, rows: list[dict]) -> str:
@@ -494,6 +536,8 @@ def model_card(meta: dict, rows: list[dict]) -> str:
 | final mean episode length | {fmt(last.get('mean_episode_length'), '.1f')} steps |
 | final mean reward per step | {fmt(last.get('mean_step_reward'), '.5f')} |
 | reward change over the last {PLATEAU_WINDOW:.0%} of iterations | {converged} |
+| joint damping | {_damping_text(meta.get('joint_damping_range'))} |
+| changes during training | {_changes_text(meta.get('training_changes') or [])} |
 | dataset | `{meta['dataset']}` |
 | dataset sha256 | `{meta['dataset_sha256']}` |
 | seed | {meta['seed']} |

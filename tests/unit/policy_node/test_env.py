@@ -141,6 +141,18 @@ def test_domain_randomisation_per_method(make_env):
     base = dr.idx.base_body_id
     assert dr.model_of(5).body_mass[base] == pytest.approx(ours.model.body_mass[base] + dr.added_mass_of(5))
     assert dr.cfg.feedforward is False and ours.cfg.feedforward is True
+    # Joint damping, all methods: 0.1 (Unitree's MJCF) to 2 (Menagerie's) on the 12 leg dofs;
+    # the free joint's 6 dofs keep the model's 0.
+    for env in (ours, dr):
+        damping = np.array([env.joint_damping_of(i) for i in range(16)])
+        assert damping.min() >= 0.1 and damping.max() <= 2.0 and np.ptp(damping) > 0.5
+        model = env.model_of(7)
+        np.testing.assert_array_equal(model.dof_damping[6:], env.joint_damping_of(7))
+        np.testing.assert_array_equal(model.dof_damping[:6], 0.0)
+    fixed = make_env(num_envs=4, randomization=RandomizationConfig(joint_damping_range=None))
+    assert all(fixed.joint_damping_of(i) == 2.0 for i in range(4))
+    with pytest.raises(ValueError, match="joint_damping_range"):
+        EnvConfig(randomization=RandomizationConfig(joint_damping_range=(1.0, 0.5)))
 
 
 def test_pushes_set_the_base_velocity(make_env):
@@ -217,16 +229,20 @@ def test_anchored_stance_references_are_the_ik_of_the_touchdown_feet(make_env, r
         EnvConfig(stance_reference="measured")
 
 
-def test_velocity_feedforward_adds_kd_plus_joint_damping_times_dq_ref():
-    """(Kd + D) dq_ref more tau_ff: Kd = 1 (the LLC's), D = 2 N m s/rad (the MJCF's joint
-    damping); stance legs with anchored references take their own joint velocity."""
-    from policy_node.env import Go2TrackingEnv
+@pytest.mark.parametrize("damping_range", [None, (0.1, 2.0)])
+def test_velocity_feedforward_adds_kd_plus_joint_damping_times_dq_ref(damping_range):
+    """(Kd + D) dq_ref more tau_ff: Kd = 1 (the LLC's), D the joints' damping of each env's
+    model (the MJCF's 2 N m s/rad, or the env's draw); stance legs with anchored
+    references take their own joint velocity."""
+    from policy_node.env import Go2TrackingEnv, RandomizationConfig
     from policy_node.reference import ReferenceTable, synthetic_reference_arrays
 
     arrays = synthetic_reference_arrays()
     arrays["dq_ref"] = np.random.default_rng(1).uniform(-3.0, 3.0, arrays["dq_ref"].shape).astype(np.float32)
     reference = ReferenceTable.from_arrays(arrays)
-    make = lambda **kw: Go2TrackingEnv(EnvConfig(method="ours", num_envs=4, seed=6, **kw), reference)  # noqa: E731
+    make = lambda **kw: Go2TrackingEnv(EnvConfig(  # noqa: E731
+        method="ours", num_envs=4, seed=6, num_models=4,
+        randomization=RandomizationConfig(joint_damping_range=damping_range), **kw), reference)
     state = None
     for rule in ("dataset", "anchored"):
         env = make(velocity_feedforward=True, stance_reference=rule)
@@ -242,7 +258,12 @@ def test_velocity_feedforward_adds_kd_plus_joint_damping_times_dq_ref():
         if rule == "anchored":
             stance = np.repeat(ref.contact > 0.5, 3, axis=1)
             dq_ref[stance] = state[:, env._jv][stance]
-        expected = np.clip(ref.tau_ff + 3.0 * dq_ref, -C.TORQUE_LIMITS, C.TORQUE_LIMITS)
+        damping = np.array([float(env.model_of(i).dof_damping[6]) for i in range(4)])
+        if damping_range is None:
+            np.testing.assert_array_equal(damping, 2.0)
+        else:
+            assert np.all((damping >= 0.1) & (damping <= 2.0)) and np.ptp(damping) > 0.1
+        expected = np.clip(ref.tau_ff + (1.0 + damping)[:, None] * dq_ref, -C.TORQUE_LIMITS, C.TORQUE_LIMITS)
         np.testing.assert_allclose(env.applied_tau_ff, expected, atol=1e-9)
         np.testing.assert_allclose(plain.applied_tau_ff, np.clip(ref.tau_ff, -C.TORQUE_LIMITS, C.TORQUE_LIMITS))
         assert np.abs(env.applied_tau_ff - plain.applied_tau_ff).max() > 1.0

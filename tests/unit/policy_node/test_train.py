@@ -195,6 +195,36 @@ def test_a_resume_with_other_settings_than_the_run_is_refused(tmp_path):
     assert train(_cfg(tmp_path, 2), resume=True, progress=False, install=False).iterations == 2
 
 
+def test_an_accepted_change_is_recorded_in_the_config_and_on_the_card(tmp_path):
+    """A run that started without damping randomisation (an older config.json, which lacks
+    the key) resumes with it only when the change is accepted; config.json and the model
+    card record the iteration it took effect and both values."""
+    import json
+
+    first = _cfg(tmp_path, 2)
+    first.env.randomization.joint_damping_range = None
+    train(first, progress=False, install=False)
+    stored = json.loads((tmp_path / "run" / "config.json").read_text())
+    del stored["env"]["randomization"]["joint_damping_range"]  # as written before the key existed
+    (tmp_path / "run" / "config.json").write_text(json.dumps(stored))
+    with pytest.raises(ValueError, match=r"joint_damping_range: run None, now \[0.1, 2.0\]"):
+        train(_cfg(tmp_path, 3), resume=True, progress=False, install=False)
+    with pytest.raises(ValueError, match="not resume-checked"):
+        train(_cfg(tmp_path, 3), resume=True, progress=False, install=False, accept_changes=("seed",))
+    key = "env.randomization.joint_damping_range"
+    done = train(_cfg(tmp_path, 4), resume=True, progress=False, install=False, accept_changes=(key,))
+    assert done.completed and done.iterations == 4
+    changes = json.loads((tmp_path / "run" / "config.json").read_text())["changes"]
+    assert changes == [{"iteration": 2, "key": key, "from": None, "to": [0.1, 2.0]}]
+    # A later resume with the same settings keeps the record and adds nothing.
+    train(_cfg(tmp_path, 5), resume=True, progress=False, install=False)
+    assert json.loads((tmp_path / "run" / "config.json").read_text())["changes"] == changes
+    card = (tmp_path / "run" / "MODEL_CARD.md").read_text()
+    assert "from iteration 2: `env.randomization.joint_damping_range` None -> [0.1, 2.0]" in card
+    assert "uniform in [0.1, 2] N m s/rad" in card
+    assert load_policy(tmp_path / "run" / "policy.pt").meta["joint_damping_range"] == [0.1, 2.0]
+
+
 def test_after_a_resume_the_episode_means_wait_for_one_episode_length(tmp_path):
     """The first ceil(episode length / steps per env) iterations after a resume report no
     mean reward (the buffers hold only early-ended episodes then); a fresh run reports at once."""
