@@ -8,6 +8,7 @@ angles), then garbage, and reads /ccmpc/output.
 from __future__ import annotations
 
 import contextlib
+import math
 import os
 import re
 import signal
@@ -19,7 +20,6 @@ import pytest
 rclpy = pytest.importorskip("rclpy", reason="needs the ROS environment (run via scripts/test.py)")
 
 from geometry_msgs.msg import Twist  # noqa: E402
-from std_msgs.msg import String  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.serialization import deserialize_message  # noqa: E402
 
@@ -27,7 +27,7 @@ from go2_common import constants as C  # noqa: E402
 from go2_common import conversions as cv  # noqa: E402
 from go2_common import leg_kinematics as lk  # noqa: E402
 from go2_common.fast_cdr import encode_estimated_state, read_mpc_output_status  # noqa: E402
-from go2_common.ros_support import COMMAND_QOS, CONTROL_QOS, LATCHED_QOS  # noqa: E402
+from go2_common.ros_support import COMMAND_QOS, CONTROL_QOS  # noqa: E402
 from go2_common.tick_node import TickNode  # noqa: E402
 from go2_common.types import (MPC_STATUS_FALLBACK_PREVIOUS, MPC_STATUS_FALLBACK_STATIC,  # noqa: E402
                               MPC_STATUS_SOLVED, MPC_STATUS_SOLVED_INACCURATE,
@@ -42,7 +42,7 @@ TOTAL_MASS = 15.206408  # kg, sum of the MJCF body masses
 HEIGHT = 0.30  # m, the MPC's desired height (CcmpcConfig.mpc.desired_height)
 
 
-def _estimate(tick: int, nan: bool = False) -> EstimatedStateData:
+def _estimate(tick: int, nan: bool = False, locomotion_since: float = math.nan) -> EstimatedStateData:
     """A robot standing still at HEIGHT with the feet under the hips (on the ground)."""
     stamp = tick * C.CONTROL_DT
     feet_base = lk.foot_positions_base(C.DEFAULT_JOINT_POSITIONS).copy()
@@ -55,7 +55,7 @@ def _estimate(tick: int, nan: bool = False) -> EstimatedStateData:
                              angular_velocity_body=np.zeros(3), angular_velocity_world=np.zeros(3),
                              foot_positions_world=feet_base + position,
                              contact_probability=np.ones(4), covariance_diagonal=np.full(18, 1e-4),
-                             joint_positions=q)
+                             joint_positions=q, locomotion_since=locomotion_since)
     return est
 
 
@@ -65,7 +65,6 @@ class MpcClient(TickNode):
         self.outputs: dict[int, MpcOutput] = {}
         self._est = self.create_publisher(EstimatedState, "/state_estimate", CONTROL_QOS)
         self._cmd = self.create_publisher(Twist, "/cmd_vel", COMMAND_QOS)
-        self._status = self.create_publisher(String, "/controller/status", LATCHED_QOS)
         self.create_tick_subscription(MpcOutput, "/ccmpc/output", self._on_output, CONTROL_QOS,
                                       raw=True)
         self.status_reads = []
@@ -80,11 +79,8 @@ class MpcClient(TickNode):
     def publish_raw(self, estimate: bytes) -> None:
         self._est.publish(estimate)
 
-    def send(self, tick: int, nan: bool = False) -> None:
-        self._est.publish(cv.estimated_state_to_msg(_estimate(tick, nan)))
-
-    def status(self, text: str) -> None:
-        self._status.publish(String(data=text))
+    def send(self, tick: int, nan: bool = False, locomotion_since: float = math.nan) -> None:
+        self._est.publish(cv.estimated_state_to_msg(_estimate(tick, nan, locomotion_since)))
 
     def command(self, vx: float, vy: float, wz: float) -> None:
         msg = Twist()
@@ -129,19 +125,24 @@ def test_outputs_per_tick_forces_and_bad_input(tmp_path):
             client.send(tick, nan=True)
             assert spin_until(client, lambda: tick in client.outputs, 10.0, executor), node.log()[-2000:]
         # A command outside the grid is clamped and flagged -- once the command ramp
-        # (go2_common.heading.CommandRamp, 1 m/s^2 from zero at the start of locomotion)
-        # passes the grid's vx 1.0 m/s: 1.0 s = 500 ticks after LOCOMOTION, by hand.
+        # (go2_common.heading.CommandRamp, 1 m/s^2 from zero at the start of locomotion,
+        # which the estimates carry from tick 260 on) passes the grid's vx 1.0 m/s:
+        # 1.0 s = 500 ticks after it, by hand.  Each output carries the ramped command.
         start_tick = 260
         client.command(3.0, 0.0, 0.0)
-        client.status(f"LOCOMOTION: test (t={start_tick * C.CONTROL_DT:.3f} s)")
-        time.sleep(1.0)  # the node reads /cmd_vel and the status between ticks, ~10 Hz wall
+        time.sleep(1.0)  # the node reads /cmd_vel between ticks, ~10 Hz wall
         tick, deadline = 209, time.monotonic() + 60.0
         while not client.outputs[tick].command_clamped:
             assert time.monotonic() < deadline, "the clamped command never reached the outputs"
             tick += 1
-            client.send(tick)
+            client.send(tick, locomotion_since=start_tick * C.CONTROL_DT if tick >= start_tick else math.nan)
             assert spin_until(client, lambda: tick in client.outputs, 10.0, executor)
-        assert (tick - start_tick) * C.CONTROL_DT == pytest.approx(1.0, abs=0.01), tick
+        # vx = 500 x 0.002 m/s = 1.0 at tick 760: the first tick above it is 760 or 761,
+        # as the sum of 500 steps of 0.002 rounds.
+        assert 500 <= tick - start_tick <= 501, tick
+        for t in (250, start_tick, start_tick + 100, start_tick + 250, tick):
+            vx = max(t - start_tick, 0) * C.CONTROL_DT * 1.0
+            np.testing.assert_allclose(client.outputs[t].command, [vx, 0.0, 0.0], atol=1e-9, err_msg=str(t))
         last_tick = tick
         assert node.proc.poll() is None, node.log()[-2000:]
 

@@ -16,13 +16,12 @@ import pytest
 
 rclpy = pytest.importorskip("rclpy", reason="needs the ROS environment (run via scripts/test.py)")
 
-from geometry_msgs.msg import Twist  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 
 from go2_common import constants as C  # noqa: E402
 from go2_common import conversions as cv  # noqa: E402
 from go2_common.fast_cdr import encode_lowstate  # noqa: E402
-from go2_common.ros_support import CONTROL_QOS, LATCHED_QOS  # noqa: E402
+from go2_common.ros_support import CONTROL_QOS  # noqa: E402
 from go2_common.tick_node import TickNode  # noqa: E402
 from go2_common.types import LowStateData, MpcOutputData  # noqa: E402
 from go2_msgs.msg import LowState, MpcOutput, PolicyAction  # noqa: E402
@@ -53,7 +52,6 @@ class Feeder(TickNode):
         self.actions: list = []
         self.pub_state = self.create_publisher(LowState, "/lowstate", CONTROL_QOS)
         self.pub_mpc = self.create_publisher(MpcOutput, "/ccmpc/output", CONTROL_QOS)
-        self.pub_cmd = self.create_publisher(Twist, "/cmd_vel", LATCHED_QOS)
         self.sub = self.create_tick_subscription(PolicyAction, "/policy/action", self.actions.append, CONTROL_QOS)
 
     def connected(self) -> bool:
@@ -100,7 +98,6 @@ def test_lockstep_one_action_per_policy_tick_waits_for_mpc_never_nan(tmp_path, r
                        tmp_path / "policy.log")
     try:
         assert _spin(feeder, executor, feeder.connected, 30.0), node.log()[-3000:]
-        feeder.pub_cmd.publish(Twist())
         # Tick 0 needs no MPC output, but it is answered only once one has reached the node
         # (its /ccmpc/output subscription is matched): not while the bridge repeats tick 0 ...
         feeder.state(0)

@@ -2,10 +2,11 @@
 
 Topics:
   subscribes /state_estimate (go2_msgs/EstimatedState, which carries the measured joint
-             positions of its tick), /cmd_vel (geometry_msgs/Twist, reliable volatile QoS;
-             clamped to the dataset grid with a warning), /controller/status
-             (std_msgs/String, for the heading hold: go2_common.command_input)
-  publishes  /ccmpc/output (go2_msgs/MpcOutput): one per estimate tick k, tagged k
+             positions of its tick and the start of LOCOMOTION, for the command ramp and
+             the heading hold: go2_common.command_input), /cmd_vel (geometry_msgs/Twist,
+             reliable volatile QoS; clamped to the dataset grid with a warning)
+  publishes  /ccmpc/output (go2_msgs/MpcOutput): one per estimate tick k, tagged k, with the
+             command it tracks (which the policy observes)
              /ccmpc/markers (visualization_msgs/MarkerArray: forces, foot references, the
              predicted CoM path; every ``markers_every_ticks``, ccmpc_node.markers)
   parameters the CcmpcConfig and CcmpcNodeConfig fields; ``LIVE_PARAMETERS`` may change while
@@ -151,11 +152,12 @@ class CcmpcNode(TickNode):
             ready = ready[-1:]
         for tick in ready:
             est = self._estimates.pop(tick)
-            command = self.input.at(est.stamp, float(est.rpy[2]))
+            command = self.input.at(est.stamp, float(est.rpy[2]), est.locomotion_since)
             out = self.controller.step(BaseState.from_estimate(est), est.joint_positions, command, est.stamp)
             self._last_solved = tick
             record = out.to_record(tick, est.stamp)
             record.solve_time_ms = 1e3 * out.cycle_time_s  # end-to-end: state in -> tau_ff out
+            record.command = command  # what the policy observes
             self._last_output = encode_mpc_output(record)
             self._pub.publish(self._last_output)
             self._cycles.add(record.solve_time_ms)

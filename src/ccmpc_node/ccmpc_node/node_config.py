@@ -19,7 +19,7 @@ class CcmpcNodeConfig:
     markers_every_ticks: int = 17
     #: Heading hold of the commanded yaw rate (go2_common.heading).
     heading: HeadingConfig = dataclasses.field(default_factory=HeadingConfig)
-    #: Slew-rate limit of the command (go2_common.heading; the same rule in the MPC and the policy).
+    #: Slew-rate limit of the command (go2_common.heading; the policy observes the result).
     command_ramp: CommandRampConfig = dataclasses.field(default_factory=CommandRampConfig)
 
     def __post_init__(self) -> None:

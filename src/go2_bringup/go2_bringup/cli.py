@@ -177,6 +177,11 @@ def build_parser() -> argparse.ArgumentParser:
                         "slope:deg=..; friction:mu=.. (join with + or repeat the option)")
     p.add_argument("--seed", type=_seed, default=0,
                    help="seed of the bridge's sensor noise (and of uneven terrain without its own)")
+    p.add_argument("--joint-damping", type=_number("non_negative"), default=None, metavar="NMS_PER_RAD",
+                   help="simulate leg joints with this viscous damping, N m s/rad, and let the LLC "
+                        "compensate it (a robot whose damping is known): 0.1 is Unitree's model, "
+                        "default the simulation model's 2. The scenario motors:damping=.. instead "
+                        "changes the robot alone, unknown to the LLC")
     p.add_argument("--sensor-noise", action="store_true",
                    help="Gaussian noise on joint encoders, gyro and accelerometer (the bridge's "
                         "*_noise_std parameters), drawn from --seed; off: exact readings")
@@ -276,7 +281,7 @@ def robot_interface(args) -> bool:
 
 #: Options that only mean something in simulation (with their default values).
 SIMULATION_ONLY = {"scenario": [], "render": None, "sensor_noise": False, "realtime_factor": 1.0, "seed": 0,
-                   "viewer": False}
+                   "viewer": False, "joint_damping": None}
 
 
 def resolve_robot_options(args) -> str | None:
@@ -351,6 +356,8 @@ def _node_specs(args, controller: str) -> list[NodeSpec]:
     if args.robot == "go2":
         # The robot's joints, not the simulation model's (go2_common.constants).
         llc["llc.mpc_pd_damping_compensation"] = ROBOT_JOINT_DAMPING
+    elif args.joint_damping is not None:
+        llc["llc.mpc_pd_damping_compensation"] = float(args.joint_damping)
     if robot_interface(args):
         llc["interface"] = "unitree"
         if args.lowstate_timeout_ms is not None:
@@ -379,8 +386,7 @@ def _node_specs(args, controller: str) -> list[NodeSpec]:
     if policy is not None:
         specs.append(NodeSpec("policy", "policy_node", "policy_node",
                               _config_file("policy_node"),
-                              {**common, "policy_path": str(policy),
-                               "cmd_vel": list(args.cmd_vel)}))
+                              {**common, "policy_path": str(policy)}))
     # The robot model and the legs' frames for RViz / Foxglove (a normal-priority observer).
     specs.append(NodeSpec("robot_state", "go2_tools", "robot_state_publisher"))
     # /diagnostics_agg: every node's status, STALE once a node stops reporting (an observer).
@@ -391,6 +397,8 @@ def _node_specs(args, controller: str) -> list[NodeSpec]:
         bridge_params = {"mode": args.mode, "duration_s": float(args.duration), "scenario": scenario_spec,
                          "seed": args.seed, "sensor_noise": bool(args.sensor_noise),
                          "realtime_factor": float(args.realtime_factor), "interface": args.bridge_interface}
+        if args.joint_damping is not None:
+            bridge_params["joint_damping"] = float(args.joint_damping)
         if args.render:
             bridge_params["render_path"] = str(Path(args.render).resolve())
         if args.viewer:

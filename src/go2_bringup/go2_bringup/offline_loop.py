@@ -15,11 +15,12 @@ builder, which the ROS pipeline provides.
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 
 from go2_common import constants as C
-from go2_common.heading import LOCOMOTION_STATE, CommandRampConfig, ControllerCommand, HeadingConfig
+from go2_common.heading import CommandRampConfig, ControllerCommand, HeadingConfig
 from go2_common.kinematics import Go2Model
 from go2_common.rotations import quaternion_to_rotation_matrix
 from go2_common.scenario import Scenario, parse_scenario
@@ -105,10 +106,12 @@ def run_offline(duration_s: float, command=(0.5, 0.0, 0.0), scenario: str | Scen
         out["tau"].append(np.zeros(12) if pending_mpc is None else np.asarray(pending_mpc.tau_ff))
         states.append(str(result.state))
         if est is not None:
-            shaped = rule.update(state.stamp, float(est.rpy[2]), command, states[-1] == LOCOMOTION_STATE)
+            # As the MPC node: in LOCOMOTION from the start the estimate carries.
+            shaped = rule.update(state.stamp, float(est.rpy[2]), command, not math.isnan(est.locomotion_since))
             mpc_out = mpc.step(BaseState.from_estimate(est), state.q, shaped, state.stamp)
             fallbacks += int(mpc_out.status.is_fallback)
             mpc_outputs[state.tick] = mpc_out.to_record(state.tick, state.stamp)
+            mpc_outputs[state.tick].command = shaped
         sim.step_tick()
     start = next((out["t"][i] for i, s in enumerate(states) if s == "LOCOMOTION"), None)
     return LoopResult(t=np.array(out["t"]), base_position=np.array(out["p"]),

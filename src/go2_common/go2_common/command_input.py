@@ -1,11 +1,13 @@
-"""The velocity command of a controller node (the MPC and the policy read it alike).
+"""The velocity command of the MPC node.
 
 ``CommandInput`` subscribes to ``/cmd_vel`` (non-finite commands are refused with a
-warning, changes are logged) and to ``/controller/status`` (the LLC's LOCOMOTION
-state, for the heading hold), and gives the command to use at a tick:
-``at(t, yaw)`` = the command, ramped from standing and with the heading-holding yaw
-rate (``go2_common.heading``).  The MPC and the policy nodes thereby apply one rule to the
-same inputs.
+warning, changes are logged) and gives the command to use at a tick:
+``at(t, yaw, locomotion_since)`` = the command, ramped from standing and with the
+heading-holding yaw rate (``go2_common.heading``).  The start of locomotion comes with
+the tick's estimate (``EstimatedState.locomotion_since``), so that the command of a tick
+depends on the ticks alone, not on when a status message was served.  The MPC sends the
+command it used with its output (``MpcOutput.command``), which the policy observes:
+one rule, applied once.
 """
 
 from __future__ import annotations
@@ -14,12 +16,11 @@ from typing import Callable
 
 import numpy as np
 from geometry_msgs.msg import Twist
-from std_msgs.msg import String
 
 from go2_common import conversions as cv
 from go2_common.heading import CommandRampConfig, ControllerCommand, HeadingConfig, LocomotionClock
-from go2_common.names import CMD_VEL, CONTROLLER_STATUS
-from go2_common.ros_support import COMMAND_QOS, STATUS_LOG_QOS
+from go2_common.names import CMD_VEL
+from go2_common.ros_support import COMMAND_QOS
 
 
 class CommandInput:
@@ -41,12 +42,9 @@ class CommandInput:
         self._node = node
         self._on_change = on_change
         node.create_subscription(Twist, CMD_VEL, self._on_cmd_vel, COMMAND_QOS)
-        node.create_subscription(String, CONTROLLER_STATUS, self._on_status, STATUS_LOG_QOS)
 
-    def _on_status(self, msg: String) -> None:
-        was = self.locomotion.since
-        self.locomotion.on_status(msg.data)
-        if self.locomotion.since is not None and was is None:
+    def _note_locomotion(self, since: float) -> None:
+        if self.locomotion.set(since) and self.locomotion.since is not None:
             ramp = self.rule.ramp.config
             how = (f"ramps to {self.command.tolist()} at {ramp.linear_accel:g} m/s^2, {ramp.yaw_accel:g} rad/s^2"
                    if ramp.enabled else f"is {self.command.tolist()} (no ramp)")
@@ -63,8 +61,10 @@ class CommandInput:
         if self._on_change is not None:
             self._on_change(command)
 
-    def at(self, t: float, yaw: float) -> np.ndarray:
-        """(3,) the command for the state at sim time ``t`` s with base yaw ``yaw`` rad."""
+    def at(self, t: float, yaw: float, locomotion_since: float) -> np.ndarray:
+        """(3,) the command for the state at sim time ``t`` s with base yaw ``yaw`` rad;
+        ``locomotion_since``: the estimate's start of LOCOMOTION, s (NaN: not in it)."""
+        self._note_locomotion(locomotion_since)
         return self.rule.update(t, yaw, self.command, self.locomotion(t))
 
     def reset(self) -> None:

@@ -183,6 +183,7 @@ def mpc_output_to_msg(data: MpcOutputData, msg: MpcOutput | None = None) -> MpcO
     lin = np.zeros(3) if data.base_linear_velocity_ref is None else data.base_linear_velocity_ref
     ang = np.zeros(3) if data.base_angular_velocity_ref is None else data.base_angular_velocity_ref
     msg.base_twist_ref = Twist(linear=vector3_to_msg(lin), angular=vector3_to_msg(ang))
+    msg.command = np.asarray(np.zeros(3) if data.command is None else data.command, float).reshape(3)
     msg.solve_time_ms = float(data.solve_time_ms)
     msg.iterations = int(data.iterations)
     msg.status = int(data.status)
@@ -206,6 +207,7 @@ def mpc_output_from_msg(msg: MpcOutput) -> MpcOutputData:
         base_rpy_ref=quaternion_to_rpy(quaternion_msg_to_wxyz(msg.base_pose_ref.orientation)),
         base_linear_velocity_ref=vector3_msg_to_array(msg.base_twist_ref.linear),
         base_angular_velocity_ref=vector3_msg_to_array(msg.base_twist_ref.angular),
+        command=np.array(msg.command, dtype=float),
         solve_time_ms=float(msg.solve_time_ms),
         iterations=int(msg.iterations),
         status=int(msg.status),
@@ -249,6 +251,7 @@ def estimated_state_to_msg(data: EstimatedStateData,
     msg.contact_probability = np.asarray(data.contact_probability, float).reshape(4)
     msg.covariance_diagonal = np.asarray(data.covariance_diagonal, float).reshape(18)
     msg.joint_positions = np.asarray(data.joint_positions, float).reshape(12)
+    msg.locomotion_since = float(data.locomotion_since)
     return msg
 
 
@@ -268,6 +271,7 @@ def estimated_state_from_msg(msg: EstimatedState) -> EstimatedStateData:
         contact_probability=np.array(msg.contact_probability, dtype=float),
         covariance_diagonal=np.array(msg.covariance_diagonal, dtype=float),
         joint_positions=np.array(msg.joint_positions, dtype=float),
+        locomotion_since=float(msg.locomotion_since),
     )
 
 

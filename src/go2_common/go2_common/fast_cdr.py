@@ -191,18 +191,18 @@ def _message(stamp: float, frame_id: str, tick: int, floats: np.ndarray, tail: b
 
 #: float64 of MpcOutput after its tick: grf, tau_ff, q_ref, dq_ref (4 x 12), contact,
 #: phase_time_left (2 x 4), foot_position_ref 12, base_pose_ref 7, base_twist_ref 6,
-#: solve_time_ms 1; then uint32 iterations, uint8 status, bool command_clamped.
-_MPC_FLOATS = 4 * 12 + 2 * 4 + 12 + 7 + 6 + 1
+#: command 3, solve_time_ms 1; then uint32 iterations, uint8 status, bool command_clamped.
+_MPC_FLOATS = 4 * 12 + 2 * 4 + 12 + 7 + 6 + 3 + 1
 _MPC_TAIL = struct.Struct("<IBB")
 _MPC_GRF, _MPC_TAU, _MPC_QREF, _MPC_DQREF = (slice(12 * i, 12 * i + 12) for i in range(4))
 _MPC_CONTACT, _MPC_PHASE, _MPC_FOOT = slice(48, 52), slice(52, 56), slice(56, 68)
 _MPC_POS, _MPC_QUAT_XYZW = slice(68, 71), slice(71, 75)
-_MPC_LIN, _MPC_ANG, _MPC_SOLVE = slice(75, 78), slice(78, 81), 81
+_MPC_LIN, _MPC_ANG, _MPC_COMMAND, _MPC_SOLVE = slice(75, 78), slice(78, 81), slice(81, 84), 84
 #: w, x, y, z of a geometry_msgs quaternion stored x, y, z, w from index 0.
 _WXYZ_FROM_XYZW = np.array([3, 0, 1, 2])
 #: Bytes of go2_msgs/MpcOutput after its header: tick, the float64, uint32, uint8, bool.
 _MPC_OUTPUT_BODY_BYTES = 8 + 8 * _MPC_FLOATS + _MPC_TAIL.size
-assert _MPC_OUTPUT_BODY_BYTES == 8 + 4 * 96 + 2 * 32 + 96 + 56 + 48 + 8 + 4 + 1 + 1
+assert _MPC_OUTPUT_BODY_BYTES == 8 + 4 * 96 + 2 * 32 + 96 + 56 + 48 + 24 + 8 + 4 + 1 + 1
 
 
 def _rpy_or_nan(quat_wxyz: np.ndarray) -> np.ndarray:
@@ -229,7 +229,7 @@ def decode_mpc_output(buf: bytes) -> MpcOutputData:
         foot_position_ref=f[_MPC_FOOT].reshape(4, 3), base_position_ref=f[_MPC_POS],
         base_rpy_ref=_rpy_or_nan(f[_MPC_QUAT_XYZW][_WXYZ_FROM_XYZW]),
         base_linear_velocity_ref=f[_MPC_LIN], base_angular_velocity_ref=f[_MPC_ANG],
-        solve_time_ms=float(f[_MPC_SOLVE]), iterations=int(iterations), status=int(status),
+        command=f[_MPC_COMMAND], solve_time_ms=float(f[_MPC_SOLVE]), iterations=int(iterations), status=int(status),
         command_clamped=bool(clamped))
 
 
@@ -257,6 +257,8 @@ def encode_mpc_output(data: MpcOutputData, frame_id: str = ODOM_FRAME) -> bytes:
         f[_MPC_LIN] = _f64(data.base_linear_velocity_ref, 3)
     if data.base_angular_velocity_ref is not None:
         f[_MPC_ANG] = _f64(data.base_angular_velocity_ref, 3)
+    if data.command is not None:
+        f[_MPC_COMMAND] = _f64(data.command, 3)
     f[_MPC_SOLVE] = float(data.solve_time_ms)
     try:
         tail = _MPC_TAIL.pack(int(data.iterations), int(data.status), bool(data.command_clamped))
@@ -269,12 +271,14 @@ def encode_mpc_output(data: MpcOutputData, frame_id: str = ODOM_FRAME) -> bytes:
 
 #: float64 of EstimatedState after its tick: pose 7 (position, orientation x, y, z, w),
 #: rpy 3, four Vector3 (linear world, linear body, angular body, angular world),
-#: foot_positions 12, contact_probability 4, covariance_diagonal 18, joint_positions 12.
-_EST_FLOATS = 7 + 3 + 4 * 3 + 12 + 4 + 18 + 12
+#: foot_positions 12, contact_probability 4, covariance_diagonal 18, joint_positions 12,
+#: locomotion_since 1.
+_EST_FLOATS = 7 + 3 + 4 * 3 + 12 + 4 + 18 + 12 + 1
 _EST_BODY_BYTES = 8 + 8 * _EST_FLOATS
 _EST_POS, _EST_QUAT_XYZW, _EST_RPY = slice(0, 3), slice(3, 7), slice(7, 10)
 _EST_V_WORLD, _EST_V_BODY, _EST_W_BODY, _EST_W_WORLD = (slice(10 + 3 * i, 13 + 3 * i) for i in range(4))
 _EST_FEET, _EST_CONTACT, _EST_COV, _EST_Q = slice(22, 34), slice(34, 38), slice(38, 56), slice(56, 68)
+_EST_LOCOMOTION_SINCE = 68
 
 
 def decode_estimated_state(buf: bytes) -> EstimatedStateData:
@@ -289,7 +293,8 @@ def decode_estimated_state(buf: bytes) -> EstimatedStateData:
         linear_velocity_world=f[_EST_V_WORLD], linear_velocity_body=f[_EST_V_BODY],
         angular_velocity_body=f[_EST_W_BODY], angular_velocity_world=f[_EST_W_WORLD],
         foot_positions_world=f[_EST_FEET].reshape(4, 3), contact_probability=f[_EST_CONTACT],
-        covariance_diagonal=f[_EST_COV], joint_positions=f[_EST_Q])
+        covariance_diagonal=f[_EST_COV], joint_positions=f[_EST_Q],
+        locomotion_since=float(f[_EST_LOCOMOTION_SINCE]))
 
 
 def encode_estimated_state(data: EstimatedStateData, frame_id: str = ODOM_FRAME) -> bytes:
@@ -307,6 +312,7 @@ def encode_estimated_state(data: EstimatedStateData, frame_id: str = ODOM_FRAME)
     f[_EST_CONTACT] = _f64(data.contact_probability, 4)
     f[_EST_COV] = _f64(data.covariance_diagonal, 18)
     f[_EST_Q] = _f64(data.joint_positions, 12)
+    f[_EST_LOCOMOTION_SINCE] = float(data.locomotion_since)
     return _message(data.stamp, frame_id, data.tick, f)
 
 

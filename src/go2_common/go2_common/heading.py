@@ -10,9 +10,10 @@ from the commanded rate, and the yaw rate passed on to the controllers is::
 
 from ``t_0``, the first tick of locomotion (before it, ``wz_eff = wz`` and the
 target follows the measured yaw, so standing up never winds the target up).  The
-MPC node and the policy node each run one, from the same inputs (the sim time,
-the command, the measured yaw and the LLC's LOCOMOTION state), so that the MPC's
-reference and the policy's command observation agree.
+MPC node runs it, from the tick's inputs (the sim time, the command, the estimated yaw
+and the start of LOCOMOTION that the estimate carries), and sends the result with its
+output (``MpcOutput.command``): the policy observes that command, so the MPC's reference
+and the policy's command observation agree by construction.
 
 Units: rad, rad/s, s.  Yaw is the Z-Y-X yaw of the base in the world (odom) frame.
 
@@ -69,15 +70,18 @@ def _status_time(text: str) -> float | None:
 
 
 class LocomotionClock:
-    """Whether a tick at sim time ``t`` is in LOCOMOTION, from the ``/controller/status``
-    transitions seen so far (a transition without a stamp counts from the next tick)."""
+    """Whether a tick at sim time ``t`` is in LOCOMOTION, from the start of LOCOMOTION the
+    tick's estimate carries (``EstimatedState.locomotion_since``)."""
 
     def __init__(self) -> None:
         self.since: float | None = None
 
-    def on_status(self, text: str) -> None:
-        state, t = parse_controller_status(text)
-        self.since = (t if t is not None else -math.inf) if state == LOCOMOTION_STATE else None
+    def set(self, since: float) -> bool:
+        """The estimate's start of LOCOMOTION, s (NaN: not in LOCOMOTION); whether it changed."""
+        new = None if math.isnan(since) else float(since)
+        changed = new != self.since
+        self.since = new
+        return changed
 
     def __call__(self, t: float) -> bool:
         return self.since is not None and t >= self.since - 1e-9
@@ -155,18 +159,13 @@ class HeadingHold:
 @dataclasses.dataclass
 class CommandRampConfig:
     """Slew-rate limit of the velocity command (``command_ramp.*`` parameters of the MPC
-    and policy nodes).  A start from standing is then a ramp, not a step: with the step,
-    the MPC asked for ~9 m/s^2 at the first tick of locomotion, its two stance feet at the
-    friction cone (docs/robot.md, Unitree's simulator).
-
-    Off by default for now: the ramp starts when the node learns of LOCOMOTION from
-    /controller/status, which its executor serves on the wall clock (measured 0.02 to
-    1.5 s after the transition in lockstep runs). Lockstep runs would then depend on
-    the machine's timing and no longer be deterministic. It becomes the default once the
-    start of locomotion reaches the MPC and the policy on the tick path (issue 17)."""
+    node).  A start from standing is then a ramp, not a step: with the step, the MPC
+    asked for ~9 m/s^2 at the first tick of locomotion, its two stance feet at the
+    friction cone (docs/robot.md, Unitree's simulator).  The ramp starts at the
+    estimate's ``locomotion_since``, so lockstep runs stay deterministic."""
 
     #: Ramp the command (False: pass it through unchanged).
-    enabled: bool = False
+    enabled: bool = True
     #: Largest rate of change of the commanded vx and vy, m/s^2 (0.5 m/s takes 0.5 s).
     linear_accel: float = 1.0
     #: Largest rate of change of the commanded yaw rate, rad/s^2.

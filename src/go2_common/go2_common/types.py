@@ -16,6 +16,7 @@ may hold malformed arrays); each consumer validates what it reads.
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Any
 
 import numpy as np
@@ -113,6 +114,9 @@ class MpcOutputData:
     base_rpy_ref: Any = None  #: (3,) reference base roll, pitch, yaw, rad
     base_linear_velocity_ref: Any = None  #: (3,) world frame, m/s
     base_angular_velocity_ref: Any = None  #: (3,) world frame, rad/s
+    #: (3,) the command this output tracks: vx, vy m/s, wz rad/s, body frame (after the
+    #: ramp and the heading hold); None: zeros
+    command: Any = None
     solve_time_ms: float = 0.0
     iterations: int = 0
     status: int = MPC_STATUS_SOLVED  #: ``MPC_STATUS_*``; NOT_READY outputs are not to be used
@@ -146,6 +150,9 @@ class EstimatedStateData:
     contact_probability: np.ndarray  #: (4,) 0..1
     covariance_diagonal: np.ndarray  #: (18,) KF covariance diagonal (p 3, v 3, feet 12)
     joint_positions: np.ndarray  #: (12,) measured motor q of the LowState used, rad, motor order
+    #: Sim time the LLC entered LOCOMOTION, s (its state as of the previous tick); NaN while
+    #: not in LOCOMOTION.  Keyword-only, so that subclasses may add required fields.
+    locomotion_since: float = dataclasses.field(default=math.nan, kw_only=True)
 
 
 @dataclasses.dataclass

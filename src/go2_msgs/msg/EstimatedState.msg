@@ -15,3 +15,6 @@ float64[18] covariance_diagonal          # KF covariance diagonal: position (3),
 float64[12] joint_positions              # measured motor q of the LowState used, rad, motor order
                                          # FR, FL, RR, RL (hip, thigh, calf): the CCMPC needs the
                                          # joint angles of the same tick and so reads one topic, not two
+float64 locomotion_since                 # sim time the LLC entered LOCOMOTION, s (its state as of the
+                                         # previous tick); NaN while not in LOCOMOTION: the controllers
+                                         # start the command ramp and the heading hold from it, on the tick path

@@ -18,6 +18,8 @@ float64[4] phase_time_left     # time left in each leg's current stance or swing
 float64[12] foot_position_ref  # reference foot positions, world frame, m
 geometry_msgs/Pose base_pose_ref    # reference base pose (odom frame) at the first horizon step
 geometry_msgs/Twist base_twist_ref  # reference base twist: linear in world frame, angular in world frame
+float64[3] command             # the command this output tracks, body frame: vx, vy (m/s), wz (rad/s),
+                               # after the ramp and the heading hold (go2_common.heading); the policy observes it
 float64 solve_time_ms          # end-to-end computation time of this output, ms
 uint32 iterations              # OSQP iterations
 uint8 status                   # STATUS_*

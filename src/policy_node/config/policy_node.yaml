@@ -3,4 +3,3 @@
 /**/policy:
   ros__parameters:
     mode: lockstep
-    cmd_vel: [0.0, 0.0, 0.0]

@@ -1,15 +1,16 @@
 """ROS-free core of the policy node: inputs -> observation -> network -> target joint positions.
 
-``PolicyInference.step(lowstate, mpc_output, command)`` builds the observation
+``PolicyInference.step(lowstate, mpc_output)`` builds the observation
 with THE builder of training (``observation.build_observation``, scales from the
 policy's metadata), runs the TorchScript actor and maps its raw output to the
 target joint positions with THE mapping of training (``action.py``).
 
 Reference inputs come from the MPC output of the previous tick (``q_ref``,
-``contact``, ``phase_time_left``).  Where there is none to use (tick 0, or an
+``contact``, ``phase_time_left``), and so does the command (``command``: the MPC's,
+after its ramp and heading hold).  Where there is none to use (tick 0, or an
 output that is NOT_READY or holds NaN/inf) the reference is the default pose with
-zero contacts and zero phase time left (``default_reference``): the robot is
-standing up then and the LLC is not in locomotion yet.
+zero contacts and zero phase time left (``default_reference``) and the command is
+zero: the robot is standing up then and the LLC is not in locomotion yet.
 
 Never NaN out: a LowState with non-finite or malformed fields gives no
 observation (``step`` reports why and returns the last good target), and a
@@ -106,7 +107,7 @@ class PolicyInference:
         c = np.asarray(command, dtype=np.float64).reshape(3)
         return np.clip(c, self.command_low, self.command_high)
 
-    def step(self, state: LowStateData, mpc: MpcOutputData | None, command) -> StepResult:
+    def step(self, state: LowStateData, mpc: MpcOutputData | None) -> StepResult:
         t0 = time.perf_counter()
         self.stats["steps"] += 1
         problem = lowstate_problem(state)
@@ -117,10 +118,12 @@ class PolicyInference:
         used_mpc = not mpc_reference_problem(mpc)
         if used_mpc:
             q_ref, contact, ptl = mpc.q_ref, mpc.contact, mpc.phase_time_left
+            command = np.zeros(3) if mpc.command is None else np.asarray(mpc.command, dtype=np.float64)
         else:
             q_ref, contact, ptl = default_reference()
+            command = np.zeros(3)
             self.stats["default_references"] += 1
-        command = np.nan_to_num(np.asarray(command, dtype=np.float64), nan=0.0, posinf=0.0, neginf=0.0)
+        command = np.nan_to_num(command, nan=0.0, posinf=0.0, neginf=0.0)
         obs = build_observation(state.gyroscope, state.quaternion, self.clip_command(command), state.q,
                                 state.dq, self.previous_raw, q_ref, contact, ptl, config=self.obs_config)
         raw = self.policy(obs)

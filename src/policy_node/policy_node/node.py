@@ -4,10 +4,9 @@ Topics:
   subscribes /policy/input/lowstate (go2_msgs/LowState, raw CDR) and /policy/input/ccmpc_output
              (go2_msgs/MpcOutput): the LLC's relay of the LowStates of the policy ticks and of
              the MPC outputs the policy may use (``lowstate_topic``/``mpc_output_topic``;
-             "/lowstate" and "/ccmpc/output" take them at 500 Hz from their sources),
-             /cmd_vel (geometry_msgs/Twist, reliable volatile QoS (matches latched and plain publishers); the ``cmd_vel`` parameter is the
-             command until one arrives), /controller/status (std_msgs/String, for the heading
-             hold, the same rule as the MPC's: go2_common.command_input)
+             "/lowstate" and "/ccmpc/output" take them at 500 Hz from their sources).
+             The velocity command is the MPC's (``MpcOutput.command``: /cmd_vel after the
+             MPC's ramp and heading hold), so the two controllers track one command.
   publishes  /policy/action (go2_msgs/PolicyAction): tick k, target joint positions a,
              inference time
              /diagnostics (status "policy": the counters of ``stats`` and the sim-time
@@ -15,8 +14,8 @@ Topics:
 
 Every ``policy_period_ticks`` (10) LowState ticks, at ticks k with k % 10 == 0,
 the node builds the observation (``policy_node.observation``, the builder of
-training) from the LowState of tick k, the command and the MPC output of tick
-``k - mpc_latency_ticks`` (q_ref, contact, phase_time_left), runs the TorchScript
+training) from the LowState of tick k and the MPC output of tick
+``k - mpc_latency_ticks`` (q_ref, contact, phase_time_left, command), runs the TorchScript
 actor (one torch thread) and publishes the action tagged k; the LLC uses it from
 tick k + 1 (``state_estimator_node`` TimingConfig ``policy_latency_ticks``).
 
@@ -61,8 +60,6 @@ import torch
 
 from go2_common.fast_cdr import (decode_lowstate, decode_mpc_output, encode_policy_action,
                                  read_lowstate_tick, read_mpc_output_tick)
-from go2_common.command_input import CommandInput
-from go2_common.heading import yaw_of_quaternion
 from go2_common.diagnostics import CounterWatch, StampWindow
 from go2_common.timing import TimingPolicy, is_restart
 from go2_common.ros_support import CONTROL_QOS, declare_config, run_tick_node
@@ -104,7 +101,6 @@ class PolicyNode(TickNode):
         self.core = PolicyInference(policy)
         for _ in range(3):  # TorchScript optimises on the first calls: not on a control tick
             policy(np.zeros(OBS_DIM, dtype=np.float32))
-        self.input = CommandInput(self, self.cfg.cmd_vel, self.cfg.heading, self.cfg.command_ramp)
         self._pub = self.create_publisher(PolicyAction, POLICY_ACTION, CONTROL_QOS)
         # Decoded only on policy ticks (see _on_lowstate).
         self.create_decoded_subscription(LowState, self.cfg.lowstate_topic, _peek_lowstate, self._on_lowstate,
@@ -134,7 +130,7 @@ class PolicyNode(TickNode):
         self.get_logger().info(
             f"{self.cfg.mode} policy {meta.get('method', '?')} from {path} "
             f"({meta.get('iterations', '?')} iterations, {meta.get('env_steps', '?')} env steps); "
-            f"command {self.input.command.tolist()}")
+            f"the command is the MPC's")
 
     # ------------------------------------------------------------------ inputs
 
@@ -215,8 +211,7 @@ class PolicyNode(TickNode):
         self._process(state, mpc)
 
     def _process(self, state, mpc: MpcOutputData | None) -> None:
-        command = self.input.at(state.stamp, yaw_of_quaternion(*state.quaternion))
-        result = self.core.step(state, mpc, command)
+        result = self.core.step(state, mpc)
         if not result.ok:
             self.stats["fallbacks"] += 1
             self.get_logger().warn(f"tick {state.tick}: {result.reason}; publishing the last good action",

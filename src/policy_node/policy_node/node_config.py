@@ -5,7 +5,6 @@ from __future__ import annotations
 import dataclasses
 from typing import Literal
 
-from go2_common.heading import CommandRampConfig, HeadingConfig
 from go2_common.names import POLICY_INPUT_LOWSTATE, POLICY_INPUT_MPC_OUTPUT
 
 
@@ -29,8 +28,6 @@ class PolicyNodeConfig:
     first_tick_timeout_s: float = 60.0
     #: Realtime: the newest MPC output may be at most this many ticks older than the due one.
     max_mpc_age_ticks: int = 10
-    #: Initial velocity command (vx m/s, vy m/s, wz rad/s, body frame) until /cmd_vel arrives.
-    cmd_vel: tuple[float, float, float] = (0.0, 0.0, 0.0)
     #: Log the inference time statistics every this many wall seconds (0: never).
     timing_log_period_s: float = 10.0
     #: Where the LowStates of the policy ticks come from: by default the LLC's relay of them
@@ -39,10 +36,6 @@ class PolicyNodeConfig:
     lowstate_topic: str = POLICY_INPUT_LOWSTATE
     #: ... and the MPC outputs: the relay, or "/ccmpc/output" (500 Hz).
     mpc_output_topic: str = POLICY_INPUT_MPC_OUTPUT
-    #: Heading hold of the commanded yaw rate (go2_common.heading; the same rule as the MPC's).
-    heading: HeadingConfig = dataclasses.field(default_factory=HeadingConfig)
-    #: Slew-rate limit of the command (go2_common.heading; the same rule in the MPC and the policy).
-    command_ramp: CommandRampConfig = dataclasses.field(default_factory=CommandRampConfig)
 
     def __post_init__(self) -> None:
         if self.policy_period_ticks < 1 or self.mpc_latency_ticks < 1:

@@ -78,6 +78,9 @@ class ControlCore:
             self.safety.report_fault("estimator diverged (non-finite state); re-initialising")
             return True, None
         self.safety.on_estimate(est)
+        # The controllers learn of the start of locomotion with the estimate they solve for
+        # (as of the state machine's last tick), not from /controller/status on the wall clock.
+        est.locomotion_since = self.safety.locomotion_since
         return True, est
 
     def on_mpc_output(self, msg: MpcOutputData) -> bool:

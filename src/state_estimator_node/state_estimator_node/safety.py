@@ -263,6 +263,13 @@ class SafetyStateMachine:
         return self.llc.uses_mpc or self.config.mpc_required_for_baseline
 
     @property
+    def locomotion_since(self) -> float:
+        """Sim time of the transition into LOCOMOTION, s; NaN in any other state."""
+        if self.state is SafetyState.LOCOMOTION and self._state_since is not None:
+            return float(self._state_since)
+        return math.nan
+
+    @property
     def current_tick(self) -> int | None:
         return None if self.lowstate is None else self.lowstate.tick
 

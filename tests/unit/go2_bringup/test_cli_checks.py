@@ -314,3 +314,20 @@ def test_on_a_robot_the_llc_compensates_the_robots_joint_damping_not_the_models(
     # Simulation, also behind the Go2's interface: the model's damping (2), the LLC's default.
     for argv in ([], ["--bridge-interface", "unitree"]):
         assert "llc.mpc_pd_damping_compensation" not in estimator_params(argv)
+
+
+def test_joint_damping_sets_the_simulated_robot_and_the_llcs_compensation_alike():
+    from go2_bringup import cli
+
+    args = cli.parse_args(["--controller", "mpc_pd", "--joint-damping", "0.1"])
+    args.sched = "none"
+    specs = {s.name: s for s in cli._node_specs(args, "mpc_pd")}
+    assert specs["bridge"].params["joint_damping"] == 0.1
+    assert specs["estimator"].params["llc.mpc_pd_damping_compensation"] == 0.1
+    default = cli.parse_args(["--controller", "mpc_pd"])
+    default.sched = "none"
+    assert "joint_damping" not in {s.name: s for s in cli._node_specs(default, "mpc_pd")}["bridge"].params
+    # Simulation only: a real robot has the damping it has.
+    with pytest.raises(cli.OptionError, match="--joint-damping: simulation only"):
+        cli.parse_args(["--controller", "mpc_pd", "--robot", "go2", "--network-interface", "lo",
+                        "--joint-damping", "0.1"])

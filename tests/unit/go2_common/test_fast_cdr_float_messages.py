@@ -9,6 +9,7 @@ such a message raise ``CdrLayoutError`` and nothing else.
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
@@ -39,20 +40,34 @@ def _mpc(tick=2**33 + 5, stamp=7.318, **overrides) -> MpcOutputData:
         contact=RNG.integers(0, 2, 4).astype(float), phase_time_left=RNG.uniform(0, 0.2, 4),
         foot_position_ref=RNG.normal(size=(4, 3)), base_position_ref=RNG.normal(size=3),
         base_rpy_ref=RNG.uniform(-1, 1, 3), base_linear_velocity_ref=RNG.normal(size=3),
-        base_angular_velocity_ref=RNG.normal(size=3), solve_time_ms=float(RNG.uniform(0, 5)),
+        base_angular_velocity_ref=RNG.normal(size=3), command=RNG.normal(size=3),
+        solve_time_ms=float(RNG.uniform(0, 5)),
         iterations=int(RNG.integers(0, 2**32)), status=int(RNG.integers(0, 5)),
         command_clamped=bool(RNG.integers(0, 2)))
     return dataclasses.replace(data, **overrides)
 
 
-def _estimate(tick=424242, stamp=3.002) -> EstimatedStateData:
+def _estimate(tick=424242, stamp=3.002, locomotion_since=2.5) -> EstimatedStateData:
     return EstimatedStateData(
         tick=tick, stamp=stamp, position=RNG.normal(size=3),
         quaternion=rpy_to_quaternion(RNG.normal(size=3)), rpy=RNG.normal(size=3),
         linear_velocity_world=RNG.normal(size=3), linear_velocity_body=RNG.normal(size=3),
         angular_velocity_body=RNG.normal(size=3), angular_velocity_world=RNG.normal(size=3),
         foot_positions_world=RNG.normal(size=(4, 3)), contact_probability=RNG.uniform(0, 1, 4),
-        covariance_diagonal=RNG.uniform(0, 1e-2, 18), joint_positions=RNG.normal(size=12))
+        covariance_diagonal=RNG.uniform(0, 1e-2, 18), joint_positions=RNG.normal(size=12),
+        locomotion_since=locomotion_since)
+
+
+def test_not_in_locomotion_travels_as_nan():
+    """NaN (not in LOCOMOTION) survives both encoders, and rclpy reads it as NaN."""
+    data = _estimate(locomotion_since=math.nan)
+    for raw in (encode_estimated_state(data), serialize_message(cv.estimated_state_to_msg(data))):
+        assert math.isnan(decode_estimated_state(raw).locomotion_since)
+        assert math.isnan(deserialize_message(raw, EstimatedState).locomotion_since)
+    assert math.isnan(EstimatedStateData(**{f: getattr(data, f) for f in (
+        "tick", "stamp", "position", "quaternion", "rpy", "linear_velocity_world", "linear_velocity_body",
+        "angular_velocity_body", "angular_velocity_world", "foot_positions_world", "contact_probability",
+        "covariance_diagonal", "joint_positions")}).locomotion_since)  # the default
 
 
 def _policy(tick=1230, stamp=2.46) -> PolicyActionData:

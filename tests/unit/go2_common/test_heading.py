@@ -62,12 +62,10 @@ def test_status_parsing_and_the_locomotion_clock():
         "policy action stale: age 26 ticks > 25"
     clock = LocomotionClock()
     assert not clock(10.0)
-    clock.on_status("LOCOMOTION: stand-up done (t=2.500 s)")
+    assert clock.set(2.5) and not clock.set(2.5)  # changed once, then the same start
     assert not clock(2.498) and clock(2.5) and clock(3.0)
-    clock.on_status("DAMPING: fall detected (t=5.000 s)")
-    assert not clock(6.0)
-    clock.on_status("LOCOMOTION: re-armed")  # no stamp: from now on
-    assert clock(0.0)
+    assert clock.set(math.nan)  # DAMPING: not in LOCOMOTION
+    assert not clock(6.0) and clock.since is None
 
 
 def test_yaw_and_wrap():
@@ -107,7 +105,7 @@ def test_a_later_command_change_is_ramped_too_and_disabled_passes_through():
         ramp.update(t, (0.5, 0.0, 0.0), True)
     after = [ramp.update(1.0 + k * 0.002, (-0.5, 0.0, 0.0), True)[0] for k in range(1, 6)]
     np.testing.assert_allclose(after, [0.498, 0.496, 0.494, 0.492, 0.490], atol=1e-12)
-    off = CommandRamp()  # the default: off
+    off = CommandRamp(CommandRampConfig(enabled=False))
     assert off.update(0.0, (0.5, 0.1, 0.2), False).tolist() == [0.5, 0.1, 0.2]
 
 

@@ -45,8 +45,8 @@ def _mpc(tick=9, **kw):
 def test_step_uses_the_training_observation_and_action_mapping(policy_file):
     pol = load_policy(policy_file)
     core = PolicyInference(pol)
-    state, mpc = _lowstate(), _mpc()
-    res = core.step(state, mpc, [0.5, 0.0, 0.2])
+    state, mpc = _lowstate(), _mpc(command=np.array([0.5, 0.0, 0.2]))
+    res = core.step(state, mpc)  # the command is the MPC's
     expected_obs = build_observation(state.gyroscope, state.quaternion, [0.5, 0.0, 0.2], state.q, state.dq,
                                      np.zeros(12), mpc.q_ref, mpc.contact, mpc.phase_time_left)
     np.testing.assert_array_equal(res.observation, expected_obs)
@@ -54,33 +54,39 @@ def test_step_uses_the_training_observation_and_action_mapping(policy_file):
     np.testing.assert_allclose(res.target, action_to_joint_targets(raw), atol=1e-12)
     assert res.ok and res.used_mpc_reference and res.inference_time_ms > 0
     # The next observation carries this raw action as the previous action.
-    res2 = core.step(_lowstate(20), _mpc(19), [0.5, 0.0, 0.2])
+    res2 = core.step(_lowstate(20), _mpc(19, command=np.array([0.5, 0.0, 0.2])))
     np.testing.assert_allclose(res2.observation[OBS_SLICES["previous_action"]], raw, atol=1e-6)
     assert set(core.timing_summary()) == {"median_ms", "p99_ms", "max_ms"}
 
 
 def test_default_reference_and_command_clip(policy_file):
     core = PolicyInference(load_policy(policy_file))
-    for mpc in (None, _mpc(status=MPC_STATUS_NOT_READY), _mpc(q_ref=np.full(12, np.nan))):
-        res = core.step(_lowstate(0), mpc, [3.0, -2.0, 0.0])
+    far = np.array([3.0, -2.0, 0.0])
+    for mpc in (None, _mpc(status=MPC_STATUS_NOT_READY, command=far), _mpc(q_ref=np.full(12, np.nan), command=far)):
+        res = core.step(_lowstate(0), mpc)
         assert res.ok and not res.used_mpc_reference
         obs = res.observation
         np.testing.assert_allclose(obs[OBS_SLICES["ref_joint_pos"]], 0.0)
         np.testing.assert_allclose(obs[OBS_SLICES["ref_contact"]], 0.0)
         np.testing.assert_allclose(obs[OBS_SLICES["phase_time_left"]], 0.0)
-        np.testing.assert_allclose(obs[OBS_SLICES["command"]], [2.0 * 1.0, 2.0 * -0.5, 0.0])
+        np.testing.assert_allclose(obs[OBS_SLICES["command"]], 0.0)  # no usable output: standing
+    # A usable output's command, clipped to the policy's command range (scales 2, 2, 0.25).
+    res = core.step(_lowstate(10), _mpc(command=far))
+    np.testing.assert_allclose(res.observation[OBS_SLICES["command"]], [2.0 * 1.0, 2.0 * -0.5, 0.0])
+    res = core.step(_lowstate(20), _mpc(19, command=np.array([np.nan, 0.2, 0.4])))
+    np.testing.assert_allclose(res.observation[OBS_SLICES["command"]], [0.0, 2.0 * 0.2, 0.25 * 0.4])
 
 
 @pytest.mark.filterwarnings("ignore::DeprecationWarning")
 def test_never_nan(policy_file, tmp_path):
     core = PolicyInference(load_policy(policy_file))
-    bad = core.step(_lowstate(q=np.full(12, np.nan)), _mpc(), [0, 0, 0])
+    bad = core.step(_lowstate(q=np.full(12, np.nan)), _mpc())
     assert not bad.ok and "q" in bad.reason
     np.testing.assert_array_equal(bad.target, C.DEFAULT_JOINT_POSITIONS)  # no good action yet
-    good = core.step(_lowstate(), _mpc(), [0, 0, 0])
-    bad = core.step(_lowstate(quaternion=np.zeros(4)), _mpc(), [0, 0, 0])
+    good = core.step(_lowstate(), _mpc())
+    bad = core.step(_lowstate(quaternion=np.zeros(4)), _mpc())
     assert not bad.ok and np.array_equal(bad.target, good.target)
-    bad = core.step(_lowstate(gyroscope=np.array([1.0, 2.0])), _mpc(), [np.nan, 0, 0])
+    bad = core.step(_lowstate(gyroscope=np.array([1.0, 2.0])), _mpc(command=np.array([np.nan, 0, 0])))
     assert not bad.ok and np.all(np.isfinite(bad.target))
 
     # A network that outputs NaN: the last good target, and stats say so.
@@ -92,7 +98,7 @@ def test_never_nan(policy_file, tmp_path):
     meta = policy_meta("ours", EnvConfig().observation, EnvConfig().action, RANGE)
     torch.jit.save(torch.jit.script(NanNet()), str(path), _extra_files={META_FILE: json.dumps(meta)})
     nan_core = PolicyInference(load_policy(path))
-    res = nan_core.step(_lowstate(), _mpc(), [0, 0, 0])
+    res = nan_core.step(_lowstate(), _mpc())
     assert not res.ok and np.array_equal(res.target, C.DEFAULT_JOINT_POSITIONS)
     assert nan_core.stats["nan_outputs"] == 1
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import textwrap
 
 import numpy as np
@@ -76,6 +78,27 @@ def test_sequence_to_locomotion_and_command():
     # scheduled-swing feet get 0.5 * 0 + 0.5 * 1; stance feet 0.5 * ramp(phase) + 0.5.
     assert est.contact_probability[1] == pytest.approx(0.5) and est.contact_probability[2] == pytest.approx(0.5)
     assert est.contact_probability[0] == pytest.approx(1.0) and est.contact_probability[3] == pytest.approx(1.0)
+
+
+def test_the_estimate_carries_the_start_of_locomotion_from_the_next_tick():
+    """NaN before LOCOMOTION; from the tick after the transition (tick k, t = k x 2 ms) on,
+    the estimate says k x 2 ms; after a damp, NaN again."""
+    core, k = core_in_locomotion()
+    assert core.safety.transitions[-1].time == pytest.approx(k * CONTROL_DT)
+    for j in (1, 2, 50):
+        est = core.control_tick(low(k + j)).estimate
+        assert est.locomotion_since == pytest.approx(k * CONTROL_DT), j
+    fresh, _ = core_in_locomotion()
+    fresh.safety.request_damping("test")
+    fresh.control_tick(low(k + 1))
+    assert math.isnan(fresh.control_tick(low(k + 2)).estimate.locomotion_since)
+
+
+def test_the_estimates_before_locomotion_say_nan():
+    core = ControlCore(StateEstimatorConfig(safety=SafetyConfig(passive_duration_s=0.02)))
+    for k in range(30):
+        est = core.control_tick(low(k, LYING_JOINT_POSITIONS)).estimate
+        assert est is not None and math.isnan(est.locomotion_since), (k, core.state)
 
 
 def test_rejected_lowstate_still_answers_its_tick_and_damps():
