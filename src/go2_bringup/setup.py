@@ -1,22 +1,3 @@
-from glob import glob
+from setuptools import setup
 
-from setuptools import find_packages, setup
-
-PACKAGE = "go2_bringup"
-
-setup(
-    name=PACKAGE,
-    version="0.1.0",
-    packages=find_packages(exclude=["test"]),
-    data_files=[
-        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
-        (f"share/{PACKAGE}", ["package.xml"]),
-        (f"share/{PACKAGE}/config", glob("config/*.yaml")),
-    ],
-    install_requires=["setuptools"],
-    zip_safe=False,
-    maintainer="Go2 decoupled locomotion maintainers",
-    maintainer_email="maintainers@go2-decoupled.dev",
-    description="Bringup of the Go2 decoupled locomotion stack.",
-    license="BSD-3-Clause",
-)
+setup()  # declared in setup.cfg (ament_python reads both)
