@@ -1,9 +1,12 @@
-"""The one place where ROS messages and the project's records meet.
+"""ROS message objects <-> the project's records: the reference codec (test oracle).
 
-Every node converts ``go2_msgs`` / ``nav_msgs`` messages to the records of
-``go2_common.types`` (and back) with these functions, so the algorithm cores
-never see a ROS type.  Importing this module needs the ROS environment
-(rclpy messages); nothing else in go2_common does.
+The nodes' hot messages travel as bytes through ``go2_common.fast_cdr``, whose layouts
+are read from the generated message classes.  The functions here build and read rclpy
+message *objects* field by field, the slow and obvious way: the tests hold every fast
+encoder and decoder against them (and against rclpy's own serializer).  Production uses
+the small helpers alone: ``twist_to_command`` (/cmd_vel), ``seconds_to_time``,
+``estimate_to_tf`` and ``lowstate_to_joint_states`` (/tf, /joint_states at 50 Hz).  Importing
+this module needs the ROS environment (rclpy messages).
 
 Quaternion conventions at this boundary: ``LowState.imu_state.quaternion`` is
 w, x, y, z (Unitree); ``geometry_msgs/Quaternion`` has x, y, z, w *fields*;

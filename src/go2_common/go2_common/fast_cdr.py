@@ -27,6 +27,7 @@ callers treat that as an invalid message (counted and logged), never a crash.
 
 from __future__ import annotations
 
+import importlib
 import struct
 
 import numpy as np
@@ -36,6 +37,7 @@ from go2_common.names import BASE_FRAME, GROUND_TRUTH_BASE_FRAME, ODOM_FRAME, WO
 from go2_common.rotations import quaternion_to_rotation_matrix, quaternion_to_rpy, rpy_to_quaternion
 from go2_common.types import (EstimatedStateData, GroundTruthData, LowStateData, MotorCommand,
                               MpcOutputData, PolicyActionData)
+from go2_msgs.msg import EstimatedState, MpcOutput, PolicyAction
 
 _ENCAPSULATION_LE = b"\x00\x01\x00\x00"
 
@@ -170,6 +172,67 @@ def encode_lowstate(data: LowStateData, frame_id: str = BASE_FRAME) -> bytes:
 # linear + angular Vector3; Vector3 = x, y, z: all float64, no padding between them), and
 # for MpcOutput a uint32, a uint8 and a bool at the end.  The tick sits at an offset that
 # is a multiple of 8 after the encapsulation header, so no padding follows it either.
+#
+# Where each field sits in that run is read from the generated message classes (the .msg
+# files are the one home of the layout), not written down here: ``FloatRun``.
+
+#: Struct codes of the fixed-size fields that may follow the float64 run.
+_TAIL_CODES = {"uint32": "I", "uint8": "B", "boolean": "?", "int32": "i"}
+
+
+def _float_count(type_name: str) -> int | None:
+    """float64 in a field of ``type_name`` ('double', 'double[12]', 'geometry_msgs/Pose');
+    None where the field is not made of float64 alone."""
+    if type_name == "double":
+        return 1
+    if type_name.startswith("double[") and type_name.endswith("]"):
+        return int(type_name[7:-1])
+    if "/" in type_name and "<" not in type_name and "[" not in type_name:
+        package, name = type_name.split("/")
+        cls = getattr(importlib.import_module(f"{package}.msg"), name)
+        counts = [_float_count(t) for t in cls.get_fields_and_field_types().values()]
+        return None if any(c is None for c in counts) else sum(counts)
+    return None
+
+
+class FloatRun:
+    """Layout of a message that is a header, a uint64 ``tick``, a run of float64 fields and
+    a few fixed-size fields (``tail``), from its generated class: ``self[name]`` is the
+    slice of field ``name`` in the float64 run, ``floats`` its length, ``tail`` the
+    ``struct.Struct`` of the fields after it, ``body_bytes`` tick to the end."""
+
+    def __init__(self, msg_class) -> None:
+        fields = list(msg_class.get_fields_and_field_types().items())
+        if [f[0] for f in fields[:2]] != ["header", "tick"] or fields[1][1] != "uint64":
+            raise CdrLayoutError(f"{msg_class.__name__} does not start with header, uint64 tick")
+        self.slices: dict[str, slice] = {}
+        offset, rest = 0, fields[2:]
+        while rest and (count := _float_count(rest[0][1])) is not None:
+            self.slices[rest[0][0]] = slice(offset, offset + count)
+            offset += count
+            rest = rest[1:]
+        try:
+            codes = "".join(_TAIL_CODES[t] for _, t in rest)
+        except KeyError as exc:
+            raise CdrLayoutError(f"{msg_class.__name__}: no fixed layout for field type {exc}") from None
+        # Fields in decreasing size need no padding after the 8-aligned run.
+        sizes = [struct.calcsize(c) for c in codes]
+        if sizes != sorted(sizes, reverse=True):
+            raise CdrLayoutError(f"{msg_class.__name__}: tail {codes!r} would need padding")
+        self.tail_fields = tuple(name for name, _ in rest)
+        self.tail = struct.Struct("<" + codes)
+        self.floats = offset
+        self.body_bytes = 8 + 8 * offset + self.tail.size
+
+    def __getitem__(self, name: str) -> slice:
+        return self.slices[name]
+
+    def sub(self, name: str, start: int, stop: int) -> slice:
+        """Part ``[start, stop)`` of field ``name`` (e.g. a Pose's orientation: 3, 7)."""
+        whole = self.slices[name]
+        if not 0 <= start < stop <= whole.stop - whole.start:
+            raise IndexError(f"{name}[{start}:{stop}]")
+        return slice(whole.start + start, whole.start + stop)
 
 
 def _f64(value, size: int) -> np.ndarray:
@@ -189,20 +252,18 @@ def _message(stamp: float, frame_id: str, tick: int, floats: np.ndarray, tail: b
 
 # ----------------------------------------------------------------------------- MpcOutput
 
-#: float64 of MpcOutput after its tick: grf, tau_ff, q_ref, dq_ref (4 x 12), contact,
-#: phase_time_left (2 x 4), foot_position_ref 12, base_pose_ref 7, base_twist_ref 6,
-#: command 3, solve_time_ms 1; then uint32 iterations, uint8 status, bool command_clamped.
-_MPC_FLOATS = 4 * 12 + 2 * 4 + 12 + 7 + 6 + 3 + 1
-_MPC_TAIL = struct.Struct("<IBB")
-_MPC_GRF, _MPC_TAU, _MPC_QREF, _MPC_DQREF = (slice(12 * i, 12 * i + 12) for i in range(4))
-_MPC_CONTACT, _MPC_PHASE, _MPC_FOOT = slice(48, 52), slice(52, 56), slice(56, 68)
-_MPC_POS, _MPC_QUAT_XYZW = slice(68, 71), slice(71, 75)
-_MPC_LIN, _MPC_ANG, _MPC_COMMAND, _MPC_SOLVE = slice(75, 78), slice(78, 81), slice(81, 84), 84
+_MPC = FloatRun(MpcOutput)
+_MPC_TAIL = _MPC.tail
+_MPC_FLOATS = _MPC.floats
+_MPC_GRF, _MPC_TAU, _MPC_QREF, _MPC_DQREF = _MPC["grf"], _MPC["tau_ff"], _MPC["q_ref"], _MPC["dq_ref"]
+_MPC_CONTACT, _MPC_PHASE, _MPC_FOOT = _MPC["contact"], _MPC["phase_time_left"], _MPC["foot_position_ref"]
+_MPC_POS, _MPC_QUAT_XYZW = _MPC.sub("base_pose_ref", 0, 3), _MPC.sub("base_pose_ref", 3, 7)
+_MPC_LIN, _MPC_ANG = _MPC.sub("base_twist_ref", 0, 3), _MPC.sub("base_twist_ref", 3, 6)
+_MPC_COMMAND, _MPC_SOLVE = _MPC["command"], _MPC["solve_time_ms"].start
 #: w, x, y, z of a geometry_msgs quaternion stored x, y, z, w from index 0.
 _WXYZ_FROM_XYZW = np.array([3, 0, 1, 2])
 #: Bytes of go2_msgs/MpcOutput after its header: tick, the float64, uint32, uint8, bool.
-_MPC_OUTPUT_BODY_BYTES = 8 + 8 * _MPC_FLOATS + _MPC_TAIL.size
-assert _MPC_OUTPUT_BODY_BYTES == 8 + 4 * 96 + 2 * 32 + 96 + 56 + 48 + 24 + 8 + 4 + 1 + 1
+_MPC_OUTPUT_BODY_BYTES = _MPC.body_bytes
 
 
 def _rpy_or_nan(quat_wxyz: np.ndarray) -> np.ndarray:
@@ -269,16 +330,15 @@ def encode_mpc_output(data: MpcOutputData, frame_id: str = ODOM_FRAME) -> bytes:
 
 # ----------------------------------------------------------------------------- EstimatedState
 
-#: float64 of EstimatedState after its tick: pose 7 (position, orientation x, y, z, w),
-#: rpy 3, four Vector3 (linear world, linear body, angular body, angular world),
-#: foot_positions 12, contact_probability 4, covariance_diagonal 18, joint_positions 12,
-#: locomotion_since 1.
-_EST_FLOATS = 7 + 3 + 4 * 3 + 12 + 4 + 18 + 12 + 1
-_EST_BODY_BYTES = 8 + 8 * _EST_FLOATS
-_EST_POS, _EST_QUAT_XYZW, _EST_RPY = slice(0, 3), slice(3, 7), slice(7, 10)
-_EST_V_WORLD, _EST_V_BODY, _EST_W_BODY, _EST_W_WORLD = (slice(10 + 3 * i, 13 + 3 * i) for i in range(4))
-_EST_FEET, _EST_CONTACT, _EST_COV, _EST_Q = slice(22, 34), slice(34, 38), slice(38, 56), slice(56, 68)
-_EST_LOCOMOTION_SINCE = 68
+_EST = FloatRun(EstimatedState)
+_EST_FLOATS = _EST.floats
+_EST_BODY_BYTES = _EST.body_bytes
+_EST_POS, _EST_QUAT_XYZW, _EST_RPY = _EST.sub("pose", 0, 3), _EST.sub("pose", 3, 7), _EST["rpy"]
+_EST_V_WORLD, _EST_V_BODY = _EST["linear_velocity_world"], _EST["linear_velocity_body"]
+_EST_W_BODY, _EST_W_WORLD = _EST["angular_velocity_body"], _EST["angular_velocity_world"]
+_EST_FEET, _EST_CONTACT = _EST["foot_positions"], _EST["contact_probability"]
+_EST_COV, _EST_Q = _EST["covariance_diagonal"], _EST["joint_positions"]
+_EST_LOCOMOTION_SINCE = _EST["locomotion_since"].start
 
 
 def decode_estimated_state(buf: bytes) -> EstimatedStateData:
@@ -318,9 +378,10 @@ def encode_estimated_state(data: EstimatedStateData, frame_id: str = ODOM_FRAME)
 
 # ----------------------------------------------------------------------------- PolicyAction
 
-#: float64 of PolicyAction after its tick: action 12, inference_time_ms 1.
-_POLICY_FLOATS = 12 + 1
-_POLICY_BODY_BYTES = 8 + 8 * _POLICY_FLOATS
+_POLICY = FloatRun(PolicyAction)
+_POLICY_FLOATS = _POLICY.floats
+_POLICY_BODY_BYTES = _POLICY.body_bytes
+_POLICY_ACTION, _POLICY_TIME = _POLICY["action"], _POLICY["inference_time_ms"].start
 
 
 def decode_policy_action(buf: bytes) -> PolicyActionData:
@@ -328,14 +389,15 @@ def decode_policy_action(buf: bytes) -> PolicyActionData:
     stamp, start = _body_start(buf, _POLICY_BODY_BYTES, "PolicyAction")
     (tick,) = struct.unpack_from("<Q", buf, start)
     f = _floats(buf, start, _POLICY_FLOATS)
-    return PolicyActionData(tick=int(tick), stamp=stamp, action=f[:12], inference_time_ms=float(f[12]))
+    return PolicyActionData(tick=int(tick), stamp=stamp, action=f[_POLICY_ACTION],
+                            inference_time_ms=float(f[_POLICY_TIME]))
 
 
 def encode_policy_action(data: PolicyActionData, frame_id: str = BASE_FRAME) -> bytes:
     """PolicyActionData -> serialized go2_msgs/PolicyAction, as ``conversions.policy_action_to_msg``."""
     f = np.empty(_POLICY_FLOATS)
-    f[:12] = _f64(data.action, 12)
-    f[12] = float(data.inference_time_ms)
+    f[_POLICY_ACTION] = _f64(data.action, 12)
+    f[_POLICY_TIME] = float(data.inference_time_ms)
     return _message(data.stamp, frame_id, data.tick, f)
 
 
@@ -445,15 +507,13 @@ def read_mpc_output_status(buf: bytes) -> tuple[int, float, int, int, bool]:
     go2_msgs/MpcOutput, without decoding the rest.
 
     After the header everything in MpcOutput has a fixed size (``_MPC_OUTPUT_BODY_BYTES``,
-    tick to command_clamped); it ends with ``float64 solve_time_ms, uint32 iterations,
-    uint8 status, bool command_clamped``, the last 14 of those bytes.  The middleware
-    may pad a sample to a multiple of 4 bytes, so the end is computed, not taken from
-    the buffer length.
+    tick to command_clamped); the offsets come from the layout, not from the buffer
+    length, since the middleware may pad a sample to a multiple of 4 bytes.
     """
     _, start = _body_start(buf, _MPC_OUTPUT_BODY_BYTES, "MpcOutput")
     (tick,) = struct.unpack_from("<Q", buf, start)
-    solve_ms, iterations, status, clamped = struct.unpack_from(
-        "<dIBB", buf, start + _MPC_OUTPUT_BODY_BYTES - 14)
+    (solve_ms,) = struct.unpack_from("<d", buf, start + 8 + 8 * _MPC_SOLVE)
+    iterations, status, clamped = _MPC_TAIL.unpack_from(buf, start + 8 + 8 * _MPC_FLOATS)
     return int(tick), solve_ms, int(iterations), int(status), bool(clamped)
 
 

@@ -254,3 +254,24 @@ def test_encoders_refuse_wrong_shapes_and_out_of_range_integers():
         encode_estimated_state(est)
     with pytest.raises(ValueError):
         encode_policy_action(PolicyActionData(tick=0, stamp=0.0, action=np.zeros(13)))
+
+
+def test_the_float_runs_are_read_from_the_message_definitions():
+    """Layouts from the generated classes, against counts by hand from the .msg files:
+    MpcOutput 4 x 12 + 2 x 4 + 12 + Pose 7 + Twist 6 + 3 + 1 = 85 float64, then uint32,
+    uint8, bool; EstimatedState 7 + 3 + 4 x 3 + 12 + 4 + 18 + 12 + 1 = 69."""
+    from go2_common.fast_cdr import FloatRun
+    from go2_msgs.msg import LowState
+
+    mpc = FloatRun(MpcOutput)
+    assert mpc.floats == 85 and mpc.body_bytes == 8 + 8 * 85 + 4 + 1 + 1
+    assert mpc["grf"] == slice(0, 12) and mpc["command"] == slice(81, 84) and mpc["solve_time_ms"] == slice(84, 85)
+    assert mpc.sub("base_pose_ref", 3, 7) == slice(71, 75) and mpc.tail_fields == ("iterations", "status",
+                                                                                   "command_clamped")
+    est = FloatRun(EstimatedState)
+    assert est.floats == 69 and est["locomotion_since"] == slice(68, 69) and est.tail.size == 0
+    assert FloatRun(PolicyAction).floats == 13
+    with pytest.raises(CdrLayoutError, match="no fixed layout"):
+        FloatRun(LowState)  # nested MotorState structs: a dtype of its own, not a float run
+    with pytest.raises(IndexError):
+        mpc.sub("command", 2, 4)
