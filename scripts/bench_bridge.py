@@ -8,7 +8,7 @@ Prints one JSON line with
     which answers every /lowstate with a /lowcmd and does nothing else), i.e. the
     real-time factor of the bridge alone;
   * ``realtime``: overrun and late-command counts of a realtime run of the same pair.
-Target (issue 3): lockstep real-time factor >= 3 on the 2-core reference machine.
+Target: lockstep real-time factor >= 3 on the 2-core reference machine.
 """
 
 from __future__ import annotations

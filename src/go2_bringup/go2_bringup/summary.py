@@ -247,7 +247,7 @@ def summarize(record: RunRecord, *, controller: str, mode: str, command: tuple[f
     }
 
 
-#: Realtime: the share of LLC or MPC deadlines a run may miss before bringup says so (issue 6).
+#: Realtime: the share of LLC or MPC deadlines a run may miss before bringup says so.
 REALTIME_MISS_TARGET_PCT = 1.0
 
 

@@ -1,4 +1,4 @@
-"""Velocity tracking of an exported policy in its training environment (sim-to-real table, issue 7).
+"""Velocity tracking of an exported policy in its training environment (the sim-to-real table).
 
 ``evaluate_in_training_env`` runs ``episodes`` episodes of one policy as parallel
 envs of one ``Go2TrackingEnv`` (the MuJoCo env it was trained in: training model,
