@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Velocity tracking of the exported policies in the training environment (sim-to-real table, issue 7).
+"""Velocity tracking of the exported policies in the training environment (the sim-to-real table).
 
 For each method of ``--methods`` whose ``src/policy_node/policies/<method>/policy.pt``
 exists (missing ones are skipped with a note), runs ``--episodes`` parallel

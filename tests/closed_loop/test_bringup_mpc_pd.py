@@ -89,8 +89,8 @@ def test_summary_carries_rmse_and_rates(trot_summary):
     assert s["mpc_rate_hz"] == pytest.approx(500.0, rel=0.02)
     assert s["llc_rate_hz"] == pytest.approx(500.0, rel=0.02)
     assert s["mpc_fallbacks"] == 0
-    # Issue 5 asks forward-velocity RMSE <= 0.10 m/s (measured 0.025-0.026 m/s over 10 and
-    # 20 s) and issue 4 estimator velocity RMSE <= 0.05 m/s (measured 0.016 m/s).
+    # The stack's targets: forward-velocity RMSE <= 0.10 m/s (measured 0.025-0.026 m/s over
+    # 10 and 20 s) and estimator velocity RMSE <= 0.05 m/s (measured 0.016 m/s).
     assert s["rmse_vx"] <= 0.10
     assert s["estimator_vel_rmse"] <= 0.05
 

@@ -7,7 +7,7 @@ simulator's ground truth from 1 s after locomotion starts (as the bringup
 summary does) and asserted with margins over what this stack gives:
 
 =====================================  ==========  ============  ==============
-figure                                  measured    asserted      issue 4/5 ask
+figure                                  measured    asserted      target
 =====================================  ==========  ============  ==============
 forward velocity RMSE (body vx)         0.026 m/s   < 0.06        <= 0.10
 mean forward velocity                   0.491 m/s   0.5 +- 0.04   "close"

@@ -192,7 +192,7 @@ def safety_stop(states: list, after_s: float | None) -> dict | None:
 def summarize(record: RunRecord, *, controller: str, mode: str, command: tuple[float, float, float],
               sim_duration_s: float, wall_s: float, bridge_stats: dict, bag: str | None,
               estimator_stats: dict | None = None) -> dict:
-    """The JSON summary of issue 6 (keys fixed; None where a figure is not available)."""
+    """The JSON summary of a run (keys fixed; None where a figure is not available)."""
     t = np.asarray(record.truth_t)
     start = record.locomotion_start_s
     stop = safety_stop(record.controller_states, start)

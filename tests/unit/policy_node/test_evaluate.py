@@ -1,4 +1,4 @@
-"""Training-environment evaluation (issue 7): the RMSE helpers, the env's evaluation hooks, a short run."""
+"""Training-environment evaluation: the RMSE helpers, the env's evaluation hooks, a short run."""
 
 from __future__ import annotations
 
