@@ -34,6 +34,20 @@ _WHY = (
 )
 
 
+_BOUNDS: dict[float, tuple[np.ndarray, np.ndarray]] = {}
+
+
+def _bounds(q_margin_rad: float) -> tuple[np.ndarray, np.ndarray]:
+    """(lower, upper) bounds of the stacked rows with the joint range widened by the margin."""
+    found = _BOUNDS.get(q_margin_rad)
+    if found is None:
+        lower, upper = _LOWER.copy(), _UPPER.copy()
+        lower[0] -= q_margin_rad
+        upper[0] += q_margin_rad
+        found = _BOUNDS[q_margin_rad] = (lower, upper)
+    return found
+
+
 def validate_motor_command(cmd: MotorCommand, q_margin_rad: float = 0.1) -> tuple[bool, str]:
     """Check a command before a motor driver may use it.
 
@@ -59,13 +73,18 @@ def validate_motor_command(cmd: MotorCommand, q_margin_rad: float = 0.1) -> tupl
             if arr.shape != (C.NUM_JOINTS,):
                 return False, f"{name}: shape {arr.shape}, expected ({C.NUM_JOINTS},)"
         return False, "malformed command"
+    lower, upper = _bounds(q_margin_rad)
+    # The usual case, a valid command, in a few vector operations; any failure is
+    # diagnosed field by field below (NaN compares False, so it fails here too).
+    inside = (rows >= lower) & (rows <= upper)
+    inside[0] |= rows[2] <= 0.0  # kp = 0: the position target is unused
+    if inside.all() and np.isfinite(rows).all() and (rows[5] == np.rint(rows[5])).all():
+        return True, ""
     finite = np.isfinite(rows)
     if not finite.all():
         r, i = np.argwhere(~finite)[0]
         return False, f"{_FIELDS[r]}: NaN or inf at motor {i}"
-    lower, upper = _LOWER.copy(), _UPPER.copy()
-    lower[0] -= q_margin_rad
-    upper[0] += q_margin_rad
+    lower, upper = lower.copy(), upper.copy()
     unused_q = rows[2] <= 0.0
     lower[0, unused_q], upper[0, unused_q] = -np.inf, np.inf
     bad = (rows < lower) | (rows > upper)

@@ -226,6 +226,21 @@ def test_validator_accepts_damping_with_q_outside_the_range():
     assert validate_motor_command(MotorCommand.damping(5.0)) == (True, "")
 
 
+def test_validator_names_the_field_also_where_the_target_is_unused():
+    damping = MotorCommand.damping(5.0)
+    nan_unused_q = dataclasses.replace(damping, q=np.where(np.arange(12) == 2, np.nan, damping.q))
+    assert validate_motor_command(nan_unused_q) == (False, "q: NaN or inf at motor 2")
+    half_mode = dataclasses.replace(damping, mode=np.where(np.arange(12) == 7, 0.5, damping.mode))
+    assert validate_motor_command(half_mode) == (False, "mode[7] = 0.5: not 0 or 1")
+    good = MotorCommand.hold(C.DEFAULT_JOINT_POSITIONS, kp=40.0, kd=1.0)
+    edge = dataclasses.replace(good, q=good.q + np.r_[np.zeros(11), 0.0])
+    edge.q[11] = C.JOINT_UPPER_LIMITS[11] + 0.1  # on the widened bound: accepted
+    assert validate_motor_command(edge) == (True, "")
+    edge.q[11] += 1e-9
+    ok, reason = validate_motor_command(edge)
+    assert not ok and reason.startswith("q[11] = ")
+
+
 def test_motor_law_is_pd_plus_feedforward_clamped_per_physics_step():
     sim = Go2Simulator()
     sim.reset(initial="standing")
