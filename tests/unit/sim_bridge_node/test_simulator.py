@@ -25,52 +25,17 @@ from sim_bridge_node.simulator import (
     validate_motor_command,
 )
 
+from sim_test_helpers import gravity_compensation, run, scripted_trajectory, stand_command, stand_heights
+
 TICKS_PER_S = int(round(1.0 / C.CONTROL_DT))
 G = C.GRAVITY
-
-
-def gravity_compensation(total_mass: float) -> np.ndarray:
-    """Feed-forward torques (12,) holding the robot at the default pose, by hand.
-
-    Each foot carries a quarter of the weight, F = m g / 4, vertically.  In a leg's
-    sagittal plane the foot sits at x = -L sin(t) - L sin(t + c), z = -L cos(t) -
-    L cos(t + c) from the thigh joint, so the torques balancing an upward ground force
-    F on the foot are tau_thigh = -F L (sin t + sin(t + c)), tau_calf = -F L sin(t + c).
-    The foot is (side * 0.0955) m outboard of the hip (abduction, x) axis, so
-    tau_hip = -side * 0.0955 F.  Leg masses and the CoM's fore-aft offset are left to
-    the PD loop.
-    """
-    force = total_mass * G / 4.0
-    t, c = C.DEFAULT_JOINT_POSITIONS[1], C.DEFAULT_JOINT_POSITIONS[2]
-    tau = np.zeros(12)
-    for leg in range(4):
-        tau[3 * leg] = -C.LEG_SIDE_SIGN[leg] * C.THIGH_OFFSET_Y * force
-        tau[3 * leg + 1] = -force * (C.THIGH_LENGTH * math.sin(t) + C.CALF_LENGTH * math.sin(t + c))
-        tau[3 * leg + 2] = -force * C.CALF_LENGTH * math.sin(t + c)
-    return tau
-
-
-def stand_command(total_mass: float) -> MotorCommand:
-    return MotorCommand.hold(C.DEFAULT_JOINT_POSITIONS, kp=50.0, kd=1.5, tau=gravity_compensation(total_mass))
-
-
-def run(sim: Go2Simulator, ticks: int, record=lambda s: s.ground_truth()[0][2]) -> np.ndarray:
-    out = []
-    for _ in range(ticks):
-        sim.step_tick()
-        out.append(record(sim))
-    return np.array(out)
 
 
 @pytest.fixture(scope="module")
 def standing_run():
     """Stand 2 s to settle, then 10 s of sim; returns heights and the final state."""
     sim = Go2Simulator()
-    sim.reset(seed=0, initial="standing")
-    assert sim.set_motor_command(stand_command(sim.total_mass))[0]
-    run(sim, 2 * TICKS_PER_S)
-    heights = run(sim, 10 * TICKS_PER_S)
-    return sim, heights
+    return sim, stand_heights(sim, 2.0, 10.0)
 
 
 def test_gravity_compensation_by_hand_is_close_to_calf_torque_at_rest(standing_run):
@@ -285,31 +250,16 @@ def test_one_millisecond_physics_runs_two_steps_per_tick_and_stands():
     assert abs(heights[-1] - standing_base_height()) < 0.01
 
 
-def _trajectory(sim: Go2Simulator, seed: int) -> np.ndarray:
-    sim.reset(seed=seed, initial="standing")
-    rows = []
-    for k in range(300):
-        q = C.DEFAULT_JOINT_POSITIONS + 0.2 * math.sin(0.05 * k) * np.tile([0.0, 1.0, -1.0], 4)
-        sim.set_motor_command(MotorCommand.hold(q, kp=40.0, kd=1.0, tau=gravity_compensation(sim.total_mass)))
-        if k == 100:
-            sim.apply_push([30.0, -10.0, 0.0], [0.0, 0.0, 2.0], duration_s=0.1)
-        sim.step_tick()
-        s = sim.read_state()
-        rows.append(np.concatenate([*sim.ground_truth(), s.q, s.dq, s.ddq, s.tau_est, s.quaternion,
-                                    s.gyroscope, s.accelerometer, s.foot_force]))
-    return np.array(rows)
-
-
 def test_same_seed_and_commands_give_bit_identical_trajectories():
     noise = NoiseConfig(joint_pos_std=0.01, joint_vel_std=0.1, joint_torque_std=0.1, gyro_std=0.01,
                         gyro_bias_std=0.01, acc_std=0.1, acc_bias_std=0.05, orientation_std=0.01,
                         foot_force_std=1.0)
     cfg = SimulatorConfig(noise=noise, scene=SceneConfig(terrain=TerrainConfig(kind="uneven")))
     sim_a, sim_b = Go2Simulator(cfg), Go2Simulator(cfg)
-    a = _trajectory(sim_a, seed=11)
-    assert np.array_equal(a, _trajectory(sim_b, seed=11))
-    assert np.array_equal(a, _trajectory(sim_a, seed=11))  # reset restores everything
-    assert not np.array_equal(a, _trajectory(sim_b, seed=12))  # the seed drives the noise
+    a = scripted_trajectory(sim_a, seed=11)
+    assert np.array_equal(a, scripted_trajectory(sim_b, seed=11))
+    assert np.array_equal(a, scripted_trajectory(sim_a, seed=11))  # reset restores everything
+    assert not np.array_equal(a, scripted_trajectory(sim_b, seed=12))  # the seed drives the noise
 
 
 def test_friction_setter_decides_whether_the_robot_slides_down_a_slope():
