@@ -197,7 +197,7 @@ def generate_heightfield(terrain: TerrainConfig) -> tuple[np.ndarray, float]:
 # ----------------------------------------------------------------------------------
 
 
-def _box_inertia(mass: float, half_size: np.ndarray) -> np.ndarray:
+def box_inertia(mass: float, half_size: np.ndarray) -> np.ndarray:
     """Principal inertia (3,) of a solid box of ``mass`` kg and half extents (a, b, c) m."""
     a2, b2, c2 = np.square(half_size)
     return mass / 3.0 * np.array([b2 + c2, a2 + c2, a2 + b2])
@@ -244,7 +244,7 @@ def _add_payload(spec: mujoco.MjSpec, config: SceneConfig) -> None:
     body = spec.body("base").add_body(name=PAYLOAD_BODY_NAME, pos=list(config.payload_offset_base))
     body.explicitinertial = True
     body.mass = config.payload_mass_kg
-    body.inertia = _box_inertia(config.payload_mass_kg, np.array(config.payload_half_size_m)).tolist()
+    body.inertia = box_inertia(config.payload_mass_kg, np.array(config.payload_half_size_m)).tolist()
     body.add_geom(
         name=PAYLOAD_GEOM_NAME, type=mujoco.mjtGeom.mjGEOM_BOX,
         size=list(config.payload_half_size_m), contype=0, conaffinity=0, group=1,
@@ -326,7 +326,7 @@ def set_payload(
     geom = model.geom(PAYLOAD_GEOM_NAME).id
     half = np.asarray(half_size_m if half_size_m is not None else model.geom_size[geom], dtype=float)
     model.body_mass[body] = mass_kg
-    model.body_inertia[body] = _box_inertia(mass_kg, half)
+    model.body_inertia[body] = box_inertia(mass_kg, half)
     model.body_pos[body] = offset
     model.geom_size[geom] = half
     model.geom_rgba[geom, 3] = 1.0 if mass_kg > 0 else 0.0  # hide an empty payload
