@@ -3,7 +3,7 @@
 <package format="3">
   <name>sim_bridge_node</name>
   <version>0.1.0</version>
-  <description>MuJoCo hardware-in-the-loop bridge emulating the Go2 low-level motor interface (/lowcmd -> /lowstate).</description>
+  <description>Simulation bridge (MuJoCo or PyBullet) emulating the Go2 low-level motor interface (/lowcmd -> /lowstate).</description>
   <maintainer email="maintainers@go2-decoupled.dev">Go2 decoupled locomotion maintainers</maintainer>
   <license>BSD-3-Clause</license>
 

@@ -2,7 +2,9 @@
 
 Checks lockstep behaviour (waits for the tick's command, deterministic), the
 stand hold through the ROS interface, rejection of garbage commands, the
-command timeout -> damping, and the push / payload services.
+command timeout -> damping, and the push / payload services; the lockstep contract
+(one /lowstate per tick, the command of tick k over the step k -> k + 1, a damped fall
+once the commands stop) for every physics engine.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ from go2_common.tick_node import TickNode  # noqa: E402
 from go2_common.types import MotorCommand  # noqa: E402
 from go2_msgs.msg import LowCmd, LowState  # noqa: E402
 from go2_msgs.srv import ApplyPush, SetPayload  # noqa: E402
+from sim_bridge_node.engines import ENGINES  # noqa: E402
 
 from harness import NodeProcess, set_parameters, spin_until  # noqa: E402
 
@@ -106,6 +109,54 @@ def test_lockstep_waits_for_the_command_of_each_tick(tmp_path, ros_context):
     client, _ = _run(tmp_path, lambda s: None, {"initial_pose": "standing"},
                      until=lambda c: time.monotonic() > deadline and bool(c.states), timeout=10.0)
     assert [s.tick for s in client.states] == [0]
+
+
+def _tick_code(tick: int) -> float:
+    """A feed-forward torque that tells tick k from k - 1 and k + 1 (N m, in [-0.5, 0.48])."""
+    return 0.02 * (tick % 50 - 25)
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_the_lockstep_contract_holds_for_every_engine(engine, tmp_path, ros_context):
+    """Standing, every tick k answered: up to ``last`` the FR hip gets kp = kd = 0 and the
+    feed-forward ``_tick_code(k)`` (the other motors hold the pose), so LowState k + 1's
+    tau_est[0] is that torque exactly (float32 both ways) if and only if the command of tick k
+    drove the step k -> k + 1.  From ``last`` on every answer is invalid (NaN), so the last
+    valid command goes stale: the bridge holds it until command_timeout_s (0.1 s) has passed
+    since it came, i.e. over the steps of ticks last .. last + 48, then damps (kp 0, tau 0),
+    and the robot folds to the ground."""
+    last, end = 400, 1500
+
+    def policy(state):
+        cmd = stand_command()
+        cmd.kp[0] = cmd.kd[0] = 0.0
+        cmd.tau[0] = _tick_code(state.tick) if state.tick < last else np.nan
+        return cmd
+
+    params = {"engine": engine, "initial_pose": "standing", "duration_s": end * C.CONTROL_DT,
+              "command_timeout_s": 0.1}
+    client, bridge = _run(tmp_path, policy, params, timeout=180.0, name=engine,
+                          until=lambda c: bool(c.states) and c.states[-1].tick >= end and bool(c.truth)
+                          and c.truth[-1].stamp >= end * C.CONTROL_DT - 1e-9 and c.diagnostics.get("tick") == str(end))
+    assert f"lockstep bridge ({engine})" in bridge.log()
+    diag = client.diagnostics
+    assert diag["engine"] == engine
+    # One /lowstate per tick, none skipped or repeated (the test keeps the first tick 0),
+    # and no tick stepped without its answer.
+    assert [s.tick for s in client.states] == list(range(end + 1))
+    assert diag["lockstep_timeouts"] == "0" and int(diag["rejected_commands"]) == end - last
+    held = np.float32(_tick_code(last - 1))
+    for k in range(end):
+        applied = client.states[k + 1].tau_est[0]
+        if k < last:
+            assert applied == np.float32(_tick_code(k)), (k, applied)
+        elif k < last + 49:
+            assert applied == held, (k, applied)  # the last valid command, held until the timeout
+    assert client.states[last + 50].tau_est[0] != held  # damping from the step of tick last + 49
+    assert diag["command_timeouts"] == "1" and diag["damping"] == "1"
+    heights = {round(t.stamp / C.CONTROL_DT): t.position[2] for t in client.truth}
+    assert heights[last] > 0.3  # standing while commanded
+    assert heights[end] < 0.2, heights[end]  # folded, damped, on the ground
 
 
 def test_a_repeated_answer_is_a_duplicate_not_a_stale_command(tmp_path, ros_context):

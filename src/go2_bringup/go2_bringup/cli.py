@@ -35,6 +35,7 @@ from go2_bringup.monitor import RunMonitor
 from go2_bringup.summary import describe, fall_time, summarize
 from go2_tools.dds_teardown import TEARDOWN_TIMEOUT_S, finish_within
 from go2_tools.foxglove_bridge import DEFAULT_PORT as FOXGLOVE_DEFAULT_PORT
+from sim_bridge_node.engines import ENGINES, PYBULLET_CANNOT
 
 #: Node name (as in ``ros2 node list``) of each process, for the start-up wait.
 NODE_NAMES = {"bridge": "sim_bridge", "estimator": "state_estimator", "ccmpc": "ccmpc",
@@ -175,6 +176,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scenario", action="append", default=[], metavar="SPEC",
                    help="flat; push:fx=..,fy=..,t=..,dur=..; payload:kg=..,y=..; uneven:h=..,seed=..; "
                         "slope:deg=..; friction:mu=.. (join with + or repeat the option)")
+    p.add_argument("--engine", choices=ENGINES, default=ENGINES[0],
+                   help="the bridge's physics engine: mujoco (the MJCF) or pybullet (the URDF "
+                        "generated from it; no --viewer, --render: docs/pybullet.md)")
     p.add_argument("--seed", type=_seed, default=0,
                    help="seed of the bridge's sensor noise (and of uneven terrain without its own)")
     p.add_argument("--joint-damping", type=_number("non_negative"), default=None, metavar="NMS_PER_RAD",
@@ -281,7 +285,7 @@ def robot_interface(args) -> bool:
 
 #: Options that only mean something in simulation (with their default values).
 SIMULATION_ONLY = {"scenario": [], "render": None, "sensor_noise": False, "realtime_factor": 1.0, "seed": 0,
-                   "viewer": False, "joint_damping": None}
+                   "viewer": False, "joint_damping": None, "engine": ENGINES[0]}
 
 
 def resolve_robot_options(args) -> str | None:
@@ -312,6 +316,11 @@ def resolve_robot_options(args) -> str | None:
     elif args.network_interface is not None or args.lowstate_timeout_ms is not None:
         return ("--network-interface, --lowstate-timeout-ms: only with --robot go2 or "
                 "--bridge-interface unitree")
+    if args.engine == "pybullet":
+        given = {"--render": args.render, "--viewer": args.viewer}
+        used = [f"{option} ({needs})" for _, option, needs in PYBULLET_CANNOT if given[option]]
+        if used:
+            return f"--engine pybullet cannot do {', '.join(used)}: use --engine mujoco"
     args.mode = args.mode or "lockstep"
     if args.autostart is None:
         args.autostart = not on_robot
@@ -394,8 +403,8 @@ def _node_specs(args, controller: str) -> list[NodeSpec]:
     if args.foxglove:
         specs.append(NodeSpec("foxglove", "go2_tools", "foxglove_bridge", params={"port": args.foxglove}))
     if args.robot == "sim":
-        bridge_params = {"mode": args.mode, "duration_s": float(args.duration), "scenario": scenario_spec,
-                         "seed": args.seed, "sensor_noise": bool(args.sensor_noise),
+        bridge_params = {"engine": args.engine, "mode": args.mode, "duration_s": float(args.duration),
+                         "scenario": scenario_spec, "seed": args.seed, "sensor_noise": bool(args.sensor_noise),
                          "realtime_factor": float(args.realtime_factor), "interface": args.bridge_interface}
         if args.joint_damping is not None:
             bridge_params["joint_damping"] = float(args.joint_damping)
@@ -675,7 +684,8 @@ def _bringup(argv: list[str], stop: "_StopRequest") -> int:
         if problem:
             print(f"bringup: --render: {problem}", file=sys.stderr)
             return 2
-    print(f"bringup: controller {controller}, {args.mode} (scheduling {args.sched}), {args.duration:g} s, "
+    print(f"bringup: controller {controller}, {args.mode} (scheduling {args.sched}), "
+          + ("" if args.robot == "go2" else f"engine {args.engine}, ") + f"{args.duration:g} s, "
           f"cmd_vel {tuple(args.cmd_vel)}, {scenario.describe()}"
           + (f", CCMPC parameters {args.ccmpc_params}" if args.ccmpc_params else "")
           + (f", policy {args.policy}" if args.policy else "")

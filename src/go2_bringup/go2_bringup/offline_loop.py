@@ -27,8 +27,8 @@ from go2_common.scenario import Scenario, parse_scenario
 from go2_common.types import LowStateData
 from ccmpc_node.config import CcmpcConfig
 from ccmpc_node.controller import BaseState, CcmpcController
+from sim_bridge_node.backend import create_simulator, scenario_events
 from sim_bridge_node.config import BridgeConfig, simulator_config
-from sim_bridge_node.simulator import Go2Simulator, scenario_events
 from state_estimator_node.config import StateEstimatorConfig, TimingConfig
 from state_estimator_node.core import ControlCore
 
@@ -62,12 +62,13 @@ def _float32(state: LowStateData) -> LowStateData:
 def run_offline(duration_s: float, command=(0.5, 0.0, 0.0), scenario: str | Scenario = "flat",
                 ccmpc: CcmpcConfig | None = None, estimator: StateEstimatorConfig | None = None,
                 seed: int = 0, heading: HeadingConfig | None = None,
-                ramp: CommandRampConfig | None = None) -> LoopResult:
+                ramp: CommandRampConfig | None = None, engine: str = "mujoco") -> LoopResult:
     """Run ``mpc_pd`` from lying for ``duration_s`` of sim time; return the series.
-    ``heading``, ``ramp``: the MPC node's heading hold and command ramp (defaults as the node)."""
+    ``heading``, ``ramp``: the MPC node's heading hold and command ramp (defaults as the node);
+    ``engine``: the bridge's physics engine (``BridgeConfig.engine``)."""
     spec = scenario if isinstance(scenario, str) else None
-    bridge_cfg = BridgeConfig(scenario=spec or "flat", seed=seed, initial_pose="lying")
-    sim = Go2Simulator(simulator_config(bridge_cfg))
+    bridge_cfg = BridgeConfig(scenario=spec or "flat", seed=seed, initial_pose="lying", engine=engine)
+    sim = create_simulator(engine, simulator_config(bridge_cfg))
     sim.reset(seed, initial="lying")
     scen = parse_scenario(spec) if spec is not None else scenario
     events = scenario_events(sim, scen)
@@ -113,6 +114,7 @@ def run_offline(duration_s: float, command=(0.5, 0.0, 0.0), scenario: str | Scen
             mpc_outputs[state.tick] = mpc_out.to_record(state.tick, state.stamp)
             mpc_outputs[state.tick].command = shaped
         sim.step_tick()
+    sim.close()
     start = next((out["t"][i] for i, s in enumerate(states) if s == "LOCOMOTION"), None)
     return LoopResult(t=np.array(out["t"]), base_position=np.array(out["p"]),
                       base_velocity_body=np.array(out["vb"]),

@@ -1,4 +1,4 @@
-# Parameters of the MuJoCo bridge: only what differs from the defaults of
+# Parameters of the sim bridge (MuJoCo or PyBullet): only what differs from the defaults of
 # sim_bridge_node/config.py (BridgeConfig), where every key is documented.
 /**/sim_bridge:
   ros__parameters:

@@ -14,7 +14,8 @@ from typing import Literal
 from go2_common.constants import JOINT_DAMPING
 from go2_common.scenario import ScenarioError, parse_scenario
 from go2_common.scene import SceneConfig, TerrainConfig
-from sim_bridge_node.simulator import NoiseConfig, SimulatorConfig
+from sim_bridge_node.backend import NoiseConfig, SimulatorConfig
+from sim_bridge_node.engines import ENGINE_PHYSICS_DT, ENGINES, PYBULLET_CANNOT
 
 
 @dataclasses.dataclass
@@ -28,8 +29,15 @@ class BridgeConfig:
     #: Unitree's simulator speak them: CRC-checked commands, realtime only, no /clock;
     #: go2_common.unitree_interface).
     interface: Literal["go2", "unitree"] = "go2"
-    #: Physics step, s (0.002 or 0.001); the motor PD law is recomputed every step.
-    physics_dt: float = 0.002
+    #: The physics engine behind the interface (``backend.SimBackend``): ``mujoco`` (the
+    #: project's MJCF, ``go2_common/model/go2.xml``) or ``pybullet`` (the URDF generated from
+    #: it, ``go2.urdf``; what differs and what it cannot do -- ``render_path``, ``viewer``:
+    #: docs/pybullet.md).  Same messages, lockstep / realtime behaviour and motor law.
+    engine: Literal["mujoco", "pybullet"] = "mujoco"
+    #: Physics step, s (0.002 or 0.001; 0: the engine's, ``ENGINE_PHYSICS_DT``: MuJoCo
+    #: 0.002, PyBullet 0.001, the only one it runs at); the motor PD law is recomputed
+    #: every step.
+    physics_dt: float = 0.0
     #: Initial pose: ``lying`` (the robot stands up from the ground), ``standing`` or ``dropped``.
     initial_pose: Literal["lying", "standing", "dropped"] = "lying"
     #: Scenario in the bringup grammar (go2_common.scenario), e.g.
@@ -95,8 +103,17 @@ class BridgeConfig:
     viewer_fps: float = 30.0
 
     def __post_init__(self) -> None:
-        if self.physics_dt not in (0.001, 0.002):
-            raise ValueError(f"physics_dt must be 0.001 or 0.002, got {self.physics_dt}")
+        if self.engine not in ENGINES:
+            raise ValueError(f"engine must be one of {', '.join(ENGINES)}, got {self.engine!r}")
+        if self.physics_dt not in (0.0, 0.001, 0.002):
+            raise ValueError(f"physics_dt must be 0.001 or 0.002 (0: the engine's), got {self.physics_dt}")
+        if self.engine == "pybullet":
+            if self.physics_dt not in (0.0, ENGINE_PHYSICS_DT["pybullet"]):
+                raise ValueError(f"engine pybullet runs at physics_dt {ENGINE_PHYSICS_DT['pybullet']} s only "
+                                 "(no joint armature: damping oscillates at 0.002 s; docs/pybullet.md)")
+            used = [f"{name} ({needs})" for name, _, needs in PYBULLET_CANNOT if getattr(self, name)]
+            if used:
+                raise ValueError(f"engine pybullet cannot do {', '.join(used)}: use engine mujoco")
         for name in ("friction", "lockstep_timeout_s", "startup_republish_s", "realtime_factor",
                      "render_fps", "viewer_fps"):
             if not getattr(self, name) > 0:
@@ -123,6 +140,11 @@ class BridgeConfig:
             raise ValueError(f"scenario: {exc}") from None
 
 
+def physics_step_s(cfg: BridgeConfig) -> float:
+    """The physics step ``cfg`` runs at, s (``physics_dt``, or the engine's where it is 0)."""
+    return cfg.physics_dt or ENGINE_PHYSICS_DT[cfg.engine]
+
+
 def simulator_config(cfg: BridgeConfig) -> SimulatorConfig:
     """The simulator configuration of a bridge configuration (terrain from the scenario)."""
     scenario = parse_scenario(cfg.scenario)
@@ -139,7 +161,7 @@ def simulator_config(cfg: BridgeConfig) -> SimulatorConfig:
                             gyro_std=cfg.gyro_noise_std, acc_std=cfg.acc_noise_std,
                             gyro_bias_std=cfg.gyro_bias_std, acc_bias_std=cfg.acc_bias_std)
     return SimulatorConfig(
-        scene=SceneConfig(terrain=terrain, physics_dt=cfg.physics_dt,
+        scene=SceneConfig(terrain=terrain, physics_dt=physics_step_s(cfg),
                           joint_damping=(scenario.joint_damping if scenario.joint_damping is not None
                                          else cfg.joint_damping)),
         damping_kd=cfg.damping_kd,

@@ -1,4 +1,8 @@
-"""ROS 2 node of the MuJoCo bridge: the Go2 low-level motor interface in simulation.
+"""ROS 2 node of the sim bridge: the Go2 low-level motor interface in simulation.
+
+The physics engine is the ``engine`` parameter (MuJoCo, the default, or PyBullet): the
+node talks to it only through ``backend.SimBackend``, so topics, services and timing
+below are the same for both.
 
 Topics:
   publishes  /lowstate (go2_msgs/LowState, every tick), /clock (rosgraph_msgs/Clock),
@@ -50,8 +54,8 @@ from go2_common.names import (CLOCK, DIAGNOSTICS, GROUND_TRUTH, LOWCMD, LOWSTATE
 from go2_msgs.msg import LowCmd, LowState
 from go2_msgs.srv import ApplyPush, SetFriction, SetPayload
 from nav_msgs.msg import Odometry
-from sim_bridge_node.config import BridgeConfig, simulator_config
-from sim_bridge_node.simulator import Go2Simulator, scenario_events
+from sim_bridge_node.backend import create_simulator, scenario_events
+from sim_bridge_node.config import BridgeConfig, physics_step_s, simulator_config
 
 #: Exit code of a lockstep run given up because the stack stopped answering.
 STALLED_EXIT_CODE = 3
@@ -89,7 +93,7 @@ class SimBridgeNode(TickNode):
         self.cfg: BridgeConfig = declare_config(self, BridgeConfig(), live=LIVE_PARAMETERS)
         self.rules = TimingPolicy(self.cfg.mode)
         self.scenario = parse_scenario(self.cfg.scenario)
-        self.sim = Go2Simulator(simulator_config(self.cfg))
+        self.sim = create_simulator(self.cfg.engine, simulator_config(self.cfg))
         self.sim.reset(self.cfg.seed, initial=self.cfg.initial_pose)
         accept_live_changes(self, self.cfg, LIVE_PARAMETERS, self._apply_live_config)
         self._events = scenario_events(self.sim, self.scenario)
@@ -143,7 +147,8 @@ class SimBridgeNode(TickNode):
             from sim_bridge_node.viewer import LiveViewer  # noqa: PLC0415 (needs GLFW, a display)
             self._viewer = LiveViewer(self.sim, self.cfg.viewer_fps)
         self.get_logger().info(
-            f"{self.cfg.mode} bridge: {self.scenario.describe()}, physics dt {self.cfg.physics_dt} s, "
+            f"{self.cfg.mode} bridge ({self.cfg.engine}): {self.scenario.describe()}, physics dt "
+            f"{physics_step_s(self.cfg)} s, "
             f"start pose {self.cfg.initial_pose}, total mass {self.sim.total_mass:.3f} kg")
 
     def _apply_live_config(self, cfg: BridgeConfig) -> None:
@@ -250,7 +255,7 @@ class SimBridgeNode(TickNode):
         sim_time = self.sim.tick * C.CONTROL_DT
         position = self.sim.ground_truth()[0]
         return {
-            "tick": self.sim.tick, "sim_time_s": round(sim_time, 6),
+            "engine": self.cfg.engine, "tick": self.sim.tick, "sim_time_s": round(sim_time, 6),
             # Where the robot is (world, m): evaluation of a run whose stack has no ground truth.
             "base_x_m": round(float(position[0]), 4), "base_y_m": round(float(position[1]), 4),
             "base_z_m": round(float(position[2]), 4),
@@ -324,6 +329,10 @@ class SimBridgeNode(TickNode):
                                    + (" (window closed by the user)" if self._viewer.closed_by_user else ""))
             self._viewer.close()
         self.get_logger().info(f"bridge stopped: {self.diagnostics(time.monotonic() - start)}")
+
+    def destroy_node(self) -> None:
+        self.sim.close()  # the engine's resources (PyBullet: its physics connection)
+        super().destroy_node()
 
     def _wait_for_first_command(self, executor) -> None:
         """Republish tick 0 until a controller answers (discovery can take a while)."""

@@ -113,6 +113,16 @@ def test_realtime_factor_reaches_the_bridge_and_is_checked():
         assert "outside" in cli._realtime_factor_problem(parse("--mode", "realtime", "--realtime-factor", bad))
 
 
+def test_the_engine_reaches_the_bridge():
+    from go2_bringup import cli
+
+    for argv, engine in (([], "mujoco"), (["--engine", "pybullet"], "pybullet")):
+        args = cli.parse_args(["--controller", "mpc_pd", *argv])
+        args.sched = "none"
+        bridge = next(s for s in cli._node_specs(args, "mpc_pd") if s.name == "bridge")
+        assert bridge.params["engine"] == engine
+
+
 def test_bad_realtime_factor_exits_2_before_anything_starts(capsys):
     from go2_bringup import cli
 
@@ -163,6 +173,11 @@ def test_a_cmd_vel_beyond_the_robot_is_refused(cmd_vel, fragment):
     (["--scenario", "push:fx=nan"], "bad --scenario"),
     (["--viewer"], "--viewer needs a display (DISPLAY is not set)"),
     (["--namespace", "/go-2"], "--namespace: invalid ROS namespace"),
+    (["--engine", "pybullet", "--viewer"], "--engine pybullet cannot do --viewer (MuJoCo's live viewer)"),
+    (["--engine", "pybullet", "--render", "x.mp4"],
+     "--engine pybullet cannot do --render (MuJoCo's offscreen renderer): use --engine mujoco"),
+    (["--engine", "bullet"], "argument --engine: invalid choice: 'bullet'"),
+    (["--robot", "go2", "--network-interface", "lo", "--engine", "pybullet"], "--engine: simulation only"),
 ])
 def test_bringup_main_exits_2_before_starting_anything(argv, fragment, capsys, monkeypatch):
     from go2_bringup.cli import main
