@@ -22,8 +22,9 @@ bodies).  What it does, and where it differs from MuJoCo (docs/pybullet.md):
   semi-implicit Euler step gives for them too); tau_est is the torque applied; the IMU
   quaternion and gyroscope come from the base state; a foot's force is the sum of the
   normal forces of its calf's contacts within ``FOOT_TOUCH_RADIUS_M`` of the foot centre
-  (MuJoCo's touch site).  After a reset, before any step, the foot forces read 0 (PyBullet
-  computes contact forces only in a step) and the accelerometer reads rest.
+  (MuJoCo's touch site).  After a reset or a payload change, before the next step, the
+  foot forces read 0 (PyBullet computes contact forces only in a step); after a reset the
+  accelerometer reads rest.
 * PyBullet's base pose and velocity are those of the base's centre of mass and inertial
   frame; every reading and ``ground_truth`` is converted to the base link frame.
 
@@ -136,7 +137,6 @@ class PyBulletGo2Simulator(SimBackend):
         links = {pb.getJointInfo(robot, j, physicsClientId=c)[12].decode(): j
                  for j in range(pb.getNumJoints(robot, physicsClientId=c))}
         links[BASE_LINK] = -1
-        self._link_index = links
         self._joint_ids = [links[name.removesuffix("_joint")] for name in C.JOINT_NAMES]
         self._calf_ids = [links[f"{leg}_calf"] for leg in C.LEG_NAMES]
         self._foot_offsets = [self._frames[f"{leg}_foot"].offset for leg in C.LEG_NAMES]
