@@ -1041,7 +1041,10 @@ def _run(monitor: RunMonitor, executor, group: ProcessGroup, stop: _StopRequest,
         if wall_duration_s is not None and time.monotonic() - started >= wall_duration_s:
             return 0
         if "bridge" in group.procs and group.exited("bridge"):
-            return 0 if group.procs["bridge"].returncode == 0 else 1
+            code = group.procs["bridge"].returncode
+            if code != 0:
+                print(f"bringup: the bridge ended its run but exited with code {code}", file=sys.stderr)
+            return 0 if code == 0 else 1
         rec = monitor.record
         if rec.truth_t and fall_seen is None:
             fall_seen = fall_time(rec.truth_t[-1:], rec.truth_height[-1:], rec.truth_tilt[-1:],

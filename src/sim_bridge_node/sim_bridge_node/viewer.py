@@ -9,9 +9,13 @@ the window ends the view, not the simulation.
 
 from __future__ import annotations
 
+import threading
 import time
 
 import mujoco
+
+#: Wall time ``close`` waits for the viewer's thread to tear its window down, s.
+CLOSE_TIMEOUT_S = 5.0
 
 
 class ViewerError(RuntimeError):
@@ -26,12 +30,15 @@ class LiveViewer:
 
         self._period = 1.0 / fps
         self._next = 0.0
+        before = set(threading.enumerate())
         try:
             self._handle = mujoco.viewer.launch_passive(sim.model, sim.data, show_left_ui=False,
                                                         show_right_ui=False)
         except Exception as exc:  # noqa: BLE001 - GLFW reports a missing display in many ways
             raise ViewerError(f"MuJoCo's viewer could not open ({exc}); it needs a display "
                               "(DISPLAY; without one: xvfb-run -a)") from None
+        # launch_passive renders in a daemon thread of its own and returns no handle to it.
+        self._threads = [t for t in threading.enumerate() if t not in before]
         with self._handle.lock():
             camera = self._handle.cam
             camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
@@ -53,4 +60,10 @@ class LiveViewer:
         self.frames += 1
 
     def close(self) -> None:
+        """Close the window and wait for the viewer's thread to end: a daemon thread still
+        swapping buffers while the process exits makes Xlib abort it (GLXBadDrawable), so
+        the bridge would exit 1 or hang after a clean run."""
         self._handle.close()
+        deadline = time.monotonic() + CLOSE_TIMEOUT_S
+        for thread in self._threads:
+            thread.join(timeout=max(0.0, deadline - time.monotonic()))
