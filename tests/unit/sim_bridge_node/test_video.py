@@ -5,7 +5,6 @@ from __future__ import annotations
 import os
 
 import imageio.v2 as imageio
-import numpy as np
 import pytest
 
 from go2_common import constants as C
