@@ -15,12 +15,11 @@ builder, which the ROS pipeline provides.
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import numpy as np
 
 from go2_common import constants as C
-from go2_common.heading import CommandRampConfig, ControllerCommand, HeadingConfig
+from go2_common.heading import CommandRampConfig, ControllerCommand, HeadingConfig, LocomotionClock
 from go2_common.kinematics import Go2Model
 from go2_common.rotations import quaternion_to_rotation_matrix
 from go2_common.scenario import Scenario, parse_scenario
@@ -79,6 +78,7 @@ def run_offline(duration_s: float, command=(0.5, 0.0, 0.0), scenario: str | Scen
     mpc = CcmpcController.from_model(ccmpc or CcmpcConfig(), Go2Model())
     command = np.asarray(command, dtype=float)
     rule = ControllerCommand(heading, ramp)
+    locomotion = LocomotionClock()
 
     n = int(round(duration_s / C.CONTROL_DT))
     out = {k: [] for k in ("t", "p", "vb", "wb", "ve", "pe", "vw", "tau", "yaw")}
@@ -108,7 +108,8 @@ def run_offline(duration_s: float, command=(0.5, 0.0, 0.0), scenario: str | Scen
         states.append(str(result.state))
         if est is not None:
             # As the MPC node: in LOCOMOTION from the start the estimate carries.
-            shaped = rule.update(state.stamp, float(est.rpy[2]), command, not math.isnan(est.locomotion_since))
+            locomotion.set(est.locomotion_since)
+            shaped = rule.update(state.stamp, float(est.rpy[2]), command, locomotion(state.stamp))
             mpc_out = mpc.step(BaseState.from_estimate(est), state.q, shaped, state.stamp)
             fallbacks += int(mpc_out.status.is_fallback)
             mpc_outputs[state.tick] = mpc_out.to_record(state.tick, state.stamp)

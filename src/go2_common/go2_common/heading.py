@@ -213,8 +213,8 @@ class CommandRamp:
 class ControllerCommand:
     """The command a controller follows at a tick: the command ramped from standing
     (``CommandRamp``), then with the heading-holding yaw rate (``HeadingHold``). The MPC
-    node, the policy node (``command_input.CommandInput``) and the offline loop each run
-    one, so that they apply the same rule."""
+    node (``command_input.CommandInput``) and the offline loop each run one; the policy
+    observes the result (``MpcOutput.command``)."""
 
     def __init__(self, heading: HeadingConfig | None = None, ramp: CommandRampConfig | None = None) -> None:
         self.ramp = CommandRamp(ramp)
