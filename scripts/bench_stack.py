@@ -22,6 +22,10 @@ over the runs of a configuration:
   both CPUs at once, with no steal time reported: in its slow phases everything the
   stack runs takes ~1.7x as long, and realtime deadlines are missed.
 
+A configuration is ``MODE:SCHED`` or ``MODE:SCHED:GROUPS``, GROUPS being bringup's
+``--compose`` value with ``/`` between groups (e.g. ``realtime:fifo:bridge+estimator``); a composed process's
+shared threads (DDS, its main thread) count among the four nodes' cores.
+
 Targets: the four nodes together <= 1.0 core at 500 Hz (aim <= 0.7); lockstep real-time
 factor >= 1.5; realtime MPC and
 LLC misses <= 1 % over a 20 s run.  Each run's summary JSON is kept under
@@ -66,13 +70,15 @@ def _steal_pct(before: tuple[int, int] | None, after: tuple[int, int] | None) ->
     return round(100.0 * (after[0] - before[0]) / (after[1] - before[1]), 2)
 
 
-def _run(root: Path, out: Path, mode: str, sched: str, index: int, args) -> dict:
-    summary = out / f"{mode}_{sched}_{index}.json"
+def _run(root: Path, out: Path, config: str, index: int, args) -> dict:
+    mode, sched, compose = _parse_config(config)
+    stem = config.replace(":", "_").replace("+", "-").replace("/", "_")
+    summary = out / f"{stem}_{index}.json"
     summary.unlink(missing_ok=True)
     cmd = [sys.executable, str(root / "scripts" / "bringup.py"), "--controller", args.controller,
            "--mode", mode, "--sched", sched, "--duration", f"{args.duration:g}",
-           "--summary", str(summary)]
-    log = out / f"{mode}_{sched}_{index}.log"
+           "--compose", compose.replace("/", ",") or "none", "--summary", str(summary)]
+    log = out / f"{stem}_{index}.log"
     from go2_common.realtime import speed_probe_ms  # noqa: PLC0415  (after the set-up)
 
     probe_ms = speed_probe_ms()
@@ -89,12 +95,24 @@ def _run(root: Path, out: Path, mode: str, sched: str, index: int, args) -> dict
     if llc_ticks and "policy_late" in detail:
         detail["policy_late_pct"] = round(100.0 * detail["policy_late"] / llc_ticks, 3)
     cores = data.get("node_cpu_cores") or {}
-    nodes = {name: cores[name] for name in NODES if name in cores}
+    # The four nodes, and a composed process's shared threads ("bridge+estimator").
+    nodes = {name: cores[name] for name in cores
+             if name in NODES or (set(name.split("+")) <= set(NODES) and "+" in name)}
     return {"fell": data.get("fell"), "rmse_vx": data.get("rmse_vx"), "rtf": data.get("rtf"),
             "cpu_s_total": round(sum((data.get("cpu_s") or {}).values()), 1),
             "node_cpu_cores": nodes, "cores_total": round(sum(nodes.values()), 3) if nodes else None,
             "node_cpu_detail": {name: (data.get("node_cpu_detail") or {}).get(name) for name in nodes},
             "steal_pct": steal, "probe_ms": probe_ms, **detail}
+
+
+def _parse_config(config: str) -> tuple[str, str, str]:
+    """``MODE:SCHED[:GROUPS]`` -> (mode, sched, groups or ""); ValueError if malformed."""
+    mode, _, rest = config.partition(":")
+    sched, _, compose = rest.partition(":")
+    if mode not in ("lockstep", "realtime") or sched not in ("none", "nice", "fifo"):
+        raise ValueError(f"bad configuration {config!r}: MODE lockstep|realtime, SCHED none|nice|fifo, "
+                         "then optionally :GROUPS (bringup's --compose, e.g. bridge+estimator)")
+    return mode, sched, compose
 
 
 def _fmt(value) -> str:
@@ -109,25 +127,28 @@ def main() -> int:
     parser.add_argument("--duration", type=float, default=20.0, help="sim seconds per run")
     parser.add_argument("--controller", default="ours")
     parser.add_argument("--configs", default=",".join(CONFIGS),
-                        help=f"comma-separated MODE:SCHED items (default {','.join(CONFIGS)})")
+                        help=f"comma-separated MODE:SCHED[:GROUPS] items, GROUPS as bringup's --compose "
+                             f"with / between groups (default {','.join(CONFIGS)})")
     parser.add_argument("--out", default=None, help="folder for the summaries and logs")
     args = parser.parse_args()
     project_env.ensure_environment()
     configs = [c.strip() for c in args.configs.split(",") if c.strip()]
     for config in configs:
-        mode, _, sched = config.partition(":")
-        if mode not in ("lockstep", "realtime") or sched not in ("none", "nice", "fifo"):
-            parser.error(f"bad configuration {config!r}: MODE lockstep|realtime, SCHED none|nice|fifo")
+        try:
+            _parse_config(config)
+        except ValueError as exc:
+            parser.error(str(exc))
     if args.runs < 1 or args.duration <= 0:
         parser.error("--runs must be >= 1 and --duration > 0")
     root = Path(__file__).resolve().parent.parent
     out = Path(args.out) if args.out else root / "runs" / "bench_stack"
     out.mkdir(parents=True, exist_ok=True)
     results: dict[str, list[dict]] = {}
-    for config in configs:
-        mode, _, sched = config.partition(":")
-        for index in range(args.runs):
-            result = _run(root, out, mode, sched, index, args)
+    # Alternate the configurations run by run: the VM's speed drifts over minutes, so
+    # only runs close in time compare.
+    for index in range(args.runs):
+        for config in configs:
+            result = _run(root, out, config, index, args)
             results.setdefault(config, []).append(result)
             print(json.dumps({"config": config, "run": index, **result}), flush=True)
     print(f"\n{args.controller}, {args.duration:g} s per run, {args.runs} runs: median / max")
@@ -145,7 +166,7 @@ def main() -> int:
     print("\nCPU per node: cores p50 / p99 over 0.5 s windows, ms of CPU per 2 ms tick p50 / p99 "
           "(medians over the runs)")
     for config, runs in results.items():
-        for name in NODES:
+        for name in sorted({n for r in runs for n in (r.get("node_cpu_detail") or {})}):
             details = [d for r in runs if (d := (r.get("node_cpu_detail") or {}).get(name))]
             if not details:
                 continue

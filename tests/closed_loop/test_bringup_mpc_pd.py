@@ -196,3 +196,15 @@ def test_realtime_mode_runs_to_the_wall_clock_and_reports_deadline_misses(tmp_pa
     # Paced to the wall clock: never faster than real time (a loaded machine runs slower).
     assert 0.3 < s["rtf"] <= 1.05, s
     assert s["llc_rate_hz"] > 200 and s["mpc_rate_hz"] > 100, (s, output[0][-3000:])
+
+
+def test_the_bridge_and_the_llc_composed_in_one_process_give_the_same_run(trot_summary, tmp_path):
+    """``--compose bridge+estimator``: the two nodes as threads of a node container. Lockstep
+    runs are deterministic, so the run must be the one of separate processes, to the bit."""
+    composed = _bringup(tmp_path, "--controller", "mpc_pd", "--duration", "10", "--compose", "bridge+estimator")
+    for key in ("rmse_vx", "rmse_vy", "rmse_wz", "progress_m", "heading_drift_deg", "estimator_vel_rmse"):
+        assert composed[key] == trot_summary[key], key
+    assert composed["bridge"]["tick"] == trot_summary["bridge"]["tick"] == 5000
+    # Each node's thread and the container's shared threads have their own CPU entry.
+    assert {"bridge", "estimator", "bridge+estimator", "ccmpc"} <= set(composed["node_cpu_cores"])
+    assert composed["node_cpu_cores"]["bridge+estimator"] < composed["node_cpu_cores"]["estimator"]

@@ -35,7 +35,6 @@ The controller itself never raises: failures give fallback outputs with their st
 from __future__ import annotations
 
 import numpy as np
-import rclpy
 
 from go2_common.fast_cdr import decode_estimated_state, encode_mpc_output
 from go2_common.kinematics import Go2Model
@@ -180,7 +179,7 @@ class CcmpcNode(TickNode):
                 **self._outputs.items()}
 
     def run(self, executor) -> None:
-        while rclpy.ok():
+        while self.running():
             taken = self.spin_ticks(0.05, executor)
             if taken and self.rules.newest_only:
                 self._solve_ready()  # after the whole queue was taken: the newest tick only

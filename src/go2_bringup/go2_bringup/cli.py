@@ -64,6 +64,8 @@ MONITOR_NICE = 5
 #: the same either way (deterministic), only faster: the critical path bridge ->
 #: estimator -> bridge does not wait behind the MPC and the monitor (real-time
 #: factor 1.21 against 0.87 without FIFO, 20 s, ours, on the 2-core development VM).
+#: The nodes ``--compose`` can put together in a process (go2_bringup.container.NODE_CLASSES).
+COMPOSABLE = ("bridge", "estimator", "ccmpc", "policy")
 FIFO_PRIORITY = {"bridge": 80, "estimator": 70, "ccmpc": 60, "policy": 50}
 #: Realtime: the bag recorder runs below them all but above normal processes (as a
 #: normal process it fell behind); the monitor stays a normal process, as every FIFO
@@ -210,6 +212,10 @@ def build_parser() -> argparse.ArgumentParser:
                         "the estimator/LLC to another (the policy to a third where there is one; "
                         "needs 2 CPUs, else nothing is pinned); none leaves placement to the "
                         "kernel. Lockstep never pins. Default: auto")
+    p.add_argument("--compose", metavar="GROUPS", type=compose_groups, default=(),
+                   help="run nodes as threads of one process (a node container), e.g. "
+                        "bridge+estimator; several groups comma-separated. Composable: "
+                        + ", ".join(COMPOSABLE) + ". Default: none (a process per node)")
     p.add_argument("--ccmpc-params", metavar="FILE.yaml", default=None,
                    help="CCMPC parameters over its defaults (ros__parameters of node ccmpc), e.g. "
                         "src/ccmpc_node/config/ablations/original_ccmpc.yaml; the policies were "
@@ -429,6 +435,44 @@ def _node_specs(args, controller: str) -> list[NodeSpec]:
             spec.rt_priority = FIFO_PRIORITY.get(spec.name)
         spec.cpus = placement.get(spec.name)
     return specs
+
+
+def compose_groups(text: str) -> tuple[tuple[str, ...], ...]:
+    """``--compose``'s value: "bridge+estimator,ccmpc+policy" -> the groups; "none" or "" -> ().
+    Each group has two or more COMPOSABLE names, and a name is in one group at most."""
+    if text.strip() in ("", "none"):
+        return ()
+    groups, seen = [], set()
+    for part in text.split(","):
+        members = tuple(m.strip() for m in part.split("+"))
+        unknown = [m for m in members if m not in COMPOSABLE]
+        if unknown:
+            raise argparse.ArgumentTypeError(f"cannot compose {', '.join(unknown)} (composable: "
+                                             f"{', '.join(COMPOSABLE)})")
+        if len(members) < 2:
+            raise argparse.ArgumentTypeError(f"a group needs two nodes or more, e.g. bridge+estimator: {part!r}")
+        twice = (seen & set(members)) | {m for m in members if members.count(m) > 1}
+        if twice:
+            raise argparse.ArgumentTypeError(f"{', '.join(sorted(twice))} in more than one group")
+        seen |= set(members)
+        groups.append(members)
+    return tuple(groups)
+
+
+def launch_units(specs: list[NodeSpec], groups: tuple[tuple[str, ...], ...]) -> list[list[NodeSpec]]:
+    """The processes to start: a list of specs per process, in the order of ``specs``
+    (a group at the place of its first node); a group's node that this run does not have
+    (the policy of ``mpc_pd``, the bridge on a robot) is left out of it."""
+    by_name = {spec.name: spec for spec in specs}
+    group_of = {name: group for group in groups for name in group}
+    units, placed = [], set()
+    for spec in specs:
+        if spec.name in placed:
+            continue
+        members = [by_name[n] for n in group_of.get(spec.name, (spec.name,)) if n in by_name]
+        placed |= {m.name for m in members}
+        units.append(members)
+    return units
 
 
 def remaps_of(args, process: str) -> dict[str, str]:
@@ -835,13 +879,18 @@ def _start_nodes(args, specs: list[NodeSpec], env: dict, monitor: RunMonitor, ex
     controller nodes are up (their set-up would otherwise eat into the run, and under
     SCHED_FIFO the running bridge would slow that set-up down).  Lockstep: all at
     once; the stack waits at tick 0 until every node answered."""
-    waves = ([[s for s in specs if s.name != "bridge"], [s for s in specs if s.name == "bridge"]]
-             if TimingPolicy(args.mode).paced_by_wall_clock else [specs])
+    units = launch_units(specs, args.compose)
+    with_bridge = [u for u in units if any(s.name == "bridge" for s in u)]
+    waves = ([[u for u in units if u not in with_bridge], with_bridge]
+             if TimingPolicy(args.mode).paced_by_wall_clock else [units])
     for wave in waves:
-        for spec in wave:
+        for unit in wave:
             stop.check()
-            group.start(spec, env=env)
-        _wait_for_nodes(monitor, executor, {s.name: ready_topic(args, s.name) for s in wave},
+            if len(unit) == 1:
+                group.start(unit[0], env=env)
+            else:
+                group.start_composed(unit, env=env)
+        _wait_for_nodes(monitor, executor, {s.name: ready_topic(args, s.name) for u in wave for s in u},
                         args.namespace, group, args.start_timeout, stop)
     if args.sched == "fifo" and TimingPolicy(args.mode).waits_for_inputs:
         _monitor_fifo()

@@ -20,6 +20,9 @@ from typing import TextIO
 
 from go2_common.realtime import CPU_AFFINITY_ENV, RT_PRIORITY_ENV, set_fifo_process
 
+#: The node container's thread-name prefix (go2_bringup.container.THREAD_NAME_PREFIX).
+_NODE_THREAD_PREFIX = "go2:"
+
 
 class LaunchError(RuntimeError):
     """A node could not be started (missing executable, bad parameter file)."""
@@ -123,6 +126,9 @@ class ProcessGroup:
         self._threads: list[threading.Thread] = []
         self.expected_exit: set[str] = set()
         self._cpu_seen: dict[str, float] = {}
+        #: Composed processes: process name ("bridge+estimator") -> its nodes' names.
+        self.composed: dict[str, tuple[str, ...]] = {}
+        self._thread_ticks_seen: dict[str, dict[str, int]] = {}
 
     def start(self, spec: NodeSpec, env: dict | None = None) -> None:
         env = dict(os.environ if env is None else env)
@@ -133,6 +139,27 @@ class ProcessGroup:
         if spec.cpus:
             env[CPU_AFFINITY_ENV] = ",".join(str(c) for c in spec.cpus)
         self.start_command(spec.name, node_command(spec), env, nice=spec.nice)
+
+    def start_composed(self, specs: list[NodeSpec], env: dict | None = None) -> str:
+        """Run ``specs`` as threads of one node container (``go2_bringup.container``); return
+        the process's name (the nodes' joined by "+", its log prefix).  Each node's name
+        maps to that process in ``procs``; ``cpu_seconds`` tells their threads apart."""
+        import json  # noqa: PLC0415
+
+        env = dict(os.environ if env is None else env)
+        env.pop(RT_PRIORITY_ENV, None)
+        env.pop(CPU_AFFINITY_ENV, None)
+        entries = [{"name": spec.name, "package": spec.package, "ros_args": node_command(spec)[1:],
+                    "rt_priority": spec.rt_priority, "cpus": list(spec.cpus) if spec.cpus else None}
+                   for spec in specs]
+        name = "+".join(spec.name for spec in specs)
+        cmd = [str(find_executable("go2_bringup", "node_container")), json.dumps(entries)]
+        self.start_command(name, cmd, env, nice=min(spec.nice for spec in specs))
+        proc = self.procs.pop(name)
+        for spec in specs:
+            self.procs[spec.name] = proc
+        self.composed[name] = tuple(spec.name for spec in specs)
+        return name
 
     def start_command(self, name: str, cmd: list[str], env: dict | None = None, nice: int = 0,
                       rt_priority: int | None = None) -> None:
@@ -186,23 +213,53 @@ class ProcessGroup:
 
     def crashed(self) -> list[tuple[str, int]]:
         """Nodes that exited although they were not expected to: (name, return code)."""
+        expected = [self.procs[name] for name in self.expected_exit if name in self.procs]
+        # A node composed with one expected to exit (the bridge) ends with it, cleanly.
         return [(name, proc.returncode) for name, proc in self.procs.items()
-                if proc.poll() is not None and name not in self.expected_exit]
+                if proc.poll() is not None and name not in self.expected_exit
+                and not (proc.returncode == 0 and any(proc is e for e in expected))]
 
     def cpu_seconds(self) -> dict[str, float]:
         """User + system CPU time used by each node process, s (Linux /proc).
 
-        A process that has exited keeps the last value sampled while it ran, so
-        call this now and then during the run (``_cpu_seen``).
+        A node of a composed process counts its own thread (``go2:<name>``); the
+        process's other threads (DDS, the main one) count under the process's name
+        ("bridge+estimator").  A process that has exited keeps the last value sampled
+        while it ran, so call this now and then during the run (``_cpu_seen``).
         """
         ticks_per_s = os.sysconf("SC_CLK_TCK")
         usage = self._cpu_seen
+        members = {m for names in self.composed.values() for m in names}
         for name, proc in self.procs.items():
+            if name in members:
+                continue
             try:
-                fields = Path(f"/proc/{proc.pid}/stat").read_text().rsplit(")", 1)[1].split()
+                usage[name] = _cpu_ticks(Path(f"/proc/{proc.pid}/stat")) / ticks_per_s
             except OSError:
                 continue
-            usage[name] = (int(fields[11]) + int(fields[12])) / ticks_per_s  # utime + stime
+        for name, names in self.composed.items():
+            pid = self.procs[names[0]].pid
+            try:
+                total = _cpu_ticks(Path(f"/proc/{pid}/stat"))
+                threads = {}
+                for task in Path(f"/proc/{pid}/task").iterdir():
+                    try:
+                        comm = (task / "comm").read_text().strip()
+                        if comm.startswith(_NODE_THREAD_PREFIX):
+                            threads[comm[len(_NODE_THREAD_PREFIX):]] = _cpu_ticks(task / "stat")
+                    except OSError:
+                        continue  # a thread that ended meanwhile
+            except OSError:
+                continue
+            # A node thread that has ended keeps its last value (its CPU moved into the
+            # process's total and must not count as the shared threads').
+            # One that has not started yet has used nothing.
+            seen = self._thread_ticks_seen.setdefault(name, dict.fromkeys(names, 0))
+            seen.update(threads)
+            for member in names:
+                if member in seen:
+                    usage[member] = seen[member] / ticks_per_s
+            usage[name] = max(0, total - sum(seen.values())) / ticks_per_s
         return dict(usage)
 
     def exited(self, name: str) -> bool:
@@ -216,7 +273,7 @@ class ProcessGroup:
         its modules would print a KeyboardInterrupt traceback for SIGINT, while Python's
         default SIGTERM ends it quietly (it has nothing to save yet)."""
         for sig, wait_s in ((signal.SIGTERM, grace_s), (signal.SIGTERM, 3.0), (signal.SIGKILL, 3.0)):
-            alive = [p for p in self.procs.values() if p.poll() is None]
+            alive = list({p.pid: p for p in self.procs.values() if p.poll() is None}.values())
             if not alive:
                 break
             for proc in alive:
@@ -232,3 +289,9 @@ class ProcessGroup:
                     pass
         for thread in self._threads:
             thread.join(timeout=2.0)
+
+
+def _cpu_ticks(stat: Path) -> int:
+    """utime + stime of a /proc ``stat`` file (a process's or a thread's), clock ticks."""
+    fields = stat.read_text().rsplit(")", 1)[1].split()
+    return int(fields[11]) + int(fields[12])

@@ -148,6 +148,23 @@ def _init_with_interrupt_signals(args) -> None:
     signal.signal(signal.SIGTERM, _interrupt)
 
 
+def finish_tick_node(node) -> None:
+    """A stopped node's final words, then its destruction: ``final_report()`` where it
+    has one, else its ``stats``, in the log, and the last /diagnostics (the run monitor's
+    final counts) while the context is still valid."""
+    report = getattr(node, "final_report", None)
+    stats = report() if report is not None else getattr(node, "stats", None)
+    if stats is not None:
+        node.get_logger().info(f"stopped: {stats}")
+    final_report = getattr(node, "publish_diagnostics", None)
+    if final_report is not None and node.context.ok():
+        try:  # the final counts, for the run monitor; the shutdown goes on regardless
+            final_report()
+        except Exception as exc:  # noqa: BLE001
+            print(f"final diagnostics not published: {exc}", flush=True)
+    node.destroy_node()
+
+
 def _ignore_stop_signals() -> None:
     """No second KeyboardInterrupt while the node shuts down."""
     import signal  # noqa: PLC0415
@@ -231,17 +248,6 @@ def run_tick_node(node_factory, args=None) -> None:
                 print(f"GO2_PROFILE_DIR: cannot write the profile: {exc}", flush=True)
         _ignore_stop_signals()
         if node is not None:
-            # A node's final words: ``final_report()`` where it has one, else its counters.
-            report = getattr(node, "final_report", None)
-            stats = report() if report is not None else getattr(node, "stats", None)
-            if stats is not None:
-                node.get_logger().info(f"stopped: {stats}")
-            final_report = getattr(node, "publish_diagnostics", None)
-            if final_report is not None and rclpy.ok():
-                try:  # the final counts, for the run monitor; the shutdown goes on regardless
-                    final_report()
-                except Exception as exc:  # noqa: BLE001
-                    print(f"final diagnostics not published: {exc}", flush=True)
-            node.destroy_node()
+            finish_tick_node(node)
         if rclpy.ok():
             rclpy.shutdown()

@@ -62,6 +62,17 @@ class TickNode(Node):
         self.undecodable: collections.Counter = collections.Counter()
         self._diagnostics = None  # (publisher, status name, values callable) once enabled
         self._last_diagnostics = 0.0
+        self._stop_requested = False
+
+    def running(self) -> bool:
+        """Whether the node's loop goes on: its context is up and no stop was requested
+        (``request_stop``: a node container stopping the nodes of its threads, whose loops
+        a KeyboardInterrupt of the main thread does not reach)."""
+        return not self._stop_requested and self.context.ok()
+
+    def request_stop(self) -> None:
+        """Make ``running`` false: the loop returns at its next wake-up (<= its wait timeout)."""
+        self._stop_requested = True
 
     def report_diagnostics(self, name: str, values: Callable[[], dict],
                            level: Callable[[dict], tuple[bytes, str]] | None = None) -> None:

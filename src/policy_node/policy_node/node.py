@@ -55,7 +55,6 @@ from __future__ import annotations
 import time
 
 import numpy as np
-import rclpy
 import torch
 
 from go2_common.fast_cdr import (decode_lowstate, decode_mpc_output, encode_policy_action,
@@ -242,7 +241,7 @@ class PolicyNode(TickNode):
                 f"{self.stats}")
 
     def run(self, executor) -> None:
-        while rclpy.ok():
+        while self.running():
             self.spin_ticks(0.05, executor)
             self.spin_others(executor)
             first = self._last_tick < 0

@@ -301,7 +301,7 @@ class SimBridgeNode(TickNode):
             self._wait_for_first_command(executor)
             start = time.monotonic()
         next_deadline = start
-        while rclpy.ok() and not self._done():
+        while self.running() and not self._done():
             if self.rules.waits_for_inputs:
                 self._lockstep_wait(executor)
                 cmd = self._commands.pop(self.sim.tick, None)
@@ -339,7 +339,7 @@ class SimBridgeNode(TickNode):
         waited_since = time.monotonic()
         last_publish = waited_since
         last_log = waited_since
-        while rclpy.ok() and 0 not in self._commands:
+        while self.running() and 0 not in self._commands:
             self.spin_ticks(0.05, executor)
             self.spin_others(executor)
             now = time.monotonic()
@@ -354,7 +354,7 @@ class SimBridgeNode(TickNode):
     def _lockstep_wait(self, executor) -> None:
         tick = self.sim.tick
         deadline = time.monotonic() + self.cfg.lockstep_timeout_s
-        while tick not in self._commands and rclpy.ok():
+        while tick not in self._commands and self.running():
             remaining = deadline - time.monotonic()
             if remaining <= 0:
                 self.stats["lockstep_timeouts"] += 1

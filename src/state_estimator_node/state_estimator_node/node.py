@@ -35,7 +35,6 @@ from __future__ import annotations
 
 import time
 
-import rclpy
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 from tf2_msgs.msg import TFMessage
@@ -466,7 +465,7 @@ class StateEstimatorNode(TickNode):
     def run(self, executor) -> None:
         # unitree: wake at least twice per watchdog period.
         wait_s = min(0.05, 0.5 * self.robot.lowstate_watchdog_s) if self._unitree else 0.05
-        while rclpy.ok():
+        while self.running():
             self.spin_ticks(wait_s, executor)
             if self._unitree:
                 self._watchdog()
