@@ -23,7 +23,8 @@ over the runs of a configuration:
   stack runs takes ~1.7x as long, and realtime deadlines are missed.
 
 A configuration is ``MODE:SCHED`` or ``MODE:SCHED:GROUPS``, GROUPS being bringup's
-``--compose`` value with ``/`` between groups (e.g. ``realtime:fifo:bridge+estimator``); a composed process's
+``--compose`` value with ``/`` between groups (e.g. ``realtime:fifo:none`` for a process per
+node; without GROUPS, bringup's default); a composed process's
 shared threads (DDS, its main thread) count among the four nodes' cores.
 
 Targets: the four nodes together <= 1.0 core at 500 Hz (aim <= 0.7); lockstep real-time
@@ -77,7 +78,7 @@ def _run(root: Path, out: Path, config: str, index: int, args) -> dict:
     summary.unlink(missing_ok=True)
     cmd = [sys.executable, str(root / "scripts" / "bringup.py"), "--controller", args.controller,
            "--mode", mode, "--sched", sched, "--duration", f"{args.duration:g}",
-           "--compose", compose.replace("/", ",") or "none", "--summary", str(summary)]
+           "--summary", str(summary)] + (["--compose", compose.replace("/", ",")] if compose else [])
     log = out / f"{stem}_{index}.log"
     from go2_common.realtime import speed_probe_ms  # noqa: PLC0415  (after the set-up)
 

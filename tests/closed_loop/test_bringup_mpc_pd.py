@@ -171,7 +171,9 @@ def test_realtime_mode_runs_to_the_wall_clock_and_reports_deadline_misses(tmp_pa
         assert s["cpu_affinity"] == {"bridge": [cpus[0]], "estimator": [cpus[0]], "ccmpc": [cpus[1]]}, s
         for name, node, cpu in (("bridge", "sim_bridge", cpus[0]), ("estimator", "state_estimator", cpus[0]),
                                 ("ccmpc", "ccmpc", cpus[1])):
-            assert re.search(rf"\[{name}\] .*\[go2\.{node}\]: pinned to CPU\(s\) \[{cpu}\]", output[0]), name
+            # (the log prefix is the process: "[bridge+estimator]" where they are composed)
+            assert re.search(rf"\[(?:\w+\+)*{name}(?:\+\w+)*\] .*\[go2\.{node}\]: (?:thread )?pinned to CPU\(s\) "
+                             rf"\[{cpu}\]", output[0]), name
     else:
         assert s["cpu_affinity"] == {}
     d = s["deadline_misses_detail"]
@@ -198,13 +200,15 @@ def test_realtime_mode_runs_to_the_wall_clock_and_reports_deadline_misses(tmp_pa
     assert s["llc_rate_hz"] > 200 and s["mpc_rate_hz"] > 100, (s, output[0][-3000:])
 
 
-def test_the_bridge_and_the_llc_composed_in_one_process_give_the_same_run(trot_summary, tmp_path):
-    """``--compose bridge+estimator``: the two nodes as threads of a node container. Lockstep
-    runs are deterministic, so the run must be the one of separate processes, to the bit."""
-    composed = _bringup(tmp_path, "--controller", "mpc_pd", "--duration", "10", "--compose", "bridge+estimator")
+def test_the_composed_default_and_a_process_per_node_give_the_same_run(trot_summary, tmp_path):
+    """The default composes the bridge and the LLC (threads of one node container); with
+    ``--compose none`` each node is a process. Lockstep runs are deterministic, so the
+    two runs must be the same, to the bit."""
+    separate = _bringup(tmp_path, "--controller", "mpc_pd", "--duration", "10", "--compose", "none")
     for key in ("rmse_vx", "rmse_vy", "rmse_wz", "progress_m", "heading_drift_deg", "estimator_vel_rmse"):
-        assert composed[key] == trot_summary[key], key
-    assert composed["bridge"]["tick"] == trot_summary["bridge"]["tick"] == 5000
-    # Each node's thread and the container's shared threads have their own CPU entry.
-    assert {"bridge", "estimator", "bridge+estimator", "ccmpc"} <= set(composed["node_cpu_cores"])
-    assert composed["node_cpu_cores"]["bridge+estimator"] < composed["node_cpu_cores"]["estimator"]
+        assert separate[key] == trot_summary[key], key
+    assert separate["bridge"]["tick"] == trot_summary["bridge"]["tick"] == 5000
+    # Composed, each node's thread and the container's shared threads have their own CPU entry.
+    assert {"bridge", "estimator", "bridge+estimator", "ccmpc"} <= set(trot_summary["node_cpu_cores"])
+    assert trot_summary["node_cpu_cores"]["bridge+estimator"] < trot_summary["node_cpu_cores"]["estimator"]
+    assert "bridge+estimator" not in separate["node_cpu_cores"]

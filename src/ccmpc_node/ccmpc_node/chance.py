@@ -136,9 +136,31 @@ def finite_horizon_lqr(B: np.ndarray, Q: np.ndarray, R: np.ndarray) -> np.ndarra
     return K
 
 
-def dare_gain(B: np.ndarray, Q: np.ndarray, R: np.ndarray, tol: float = 1e-9,
-              max_iter: int = 100_000) -> np.ndarray:
+def dare_gain(B: np.ndarray, Q: np.ndarray, R: np.ndarray) -> np.ndarray:
     """Stationary LQR gain ``K`` (m, n) of ``y+ = y + B u`` with costs ``Q``, ``R``.
+
+    From scipy's direct DARE solver (``solve_discrete_are``, ~20 ms) where the DARE has a
+    stabilising solution; else (an uncontrollable mode, e.g. feet that cannot push on a
+    state) from the value iteration ``dare_gain_iterative``, whose gain converges where
+    ``S`` need not.  The iteration needs ~5e4 steps (~1 s) for the Go2's default
+    weights, which in the first MPC tick cost a second of realtime control."""
+    import scipy.linalg  # noqa: PLC0415
+
+    if not np.any(B):
+        return np.zeros((B.shape[1], B.shape[0]))
+    try:
+        S = scipy.linalg.solve_discrete_are(np.eye(B.shape[0]), B, Q, R)
+        K = np.linalg.solve(R + B.T @ S @ B, B.T @ S)
+    except (np.linalg.LinAlgError, ValueError):
+        K = None
+    if K is None or not np.all(np.isfinite(K)):
+        return dare_gain_iterative(B, Q, R)
+    return K
+
+
+def dare_gain_iterative(B: np.ndarray, Q: np.ndarray, R: np.ndarray, tol: float = 1e-9,
+                        max_iter: int = 100_000) -> np.ndarray:
+    """``dare_gain`` by value iteration (also the tests' independent reference).
 
     Iterates ``S <- Q + A_cl^T S A_cl + K^T R K`` (``A = I``) until ``K`` changes
     by less than ``tol`` (max-abs, relative to ``|K|``); see the module docstring
@@ -231,6 +253,8 @@ class ChanceTightener:
         self._T = np.eye(SUB_DIM)
         if not np.allclose(st[4:].reshape(NUM_LEGS, 3), self._var_r):
             raise ValueError("foot-position variances must be the same for every leg")
+        if cfg.feedback_gain == "dare":
+            self._dare_gain()  # now, not in the first control cycle that needs it
 
     # ------------------------------------------------------------------ gains
     def gains_yaw_frame(self, contact_seq: np.ndarray) -> np.ndarray:

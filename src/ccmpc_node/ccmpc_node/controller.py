@@ -66,6 +66,8 @@ from .constraints import project_forces
 from .disturbance import ExternalForceObserver
 from .footholds import FootholdPlanner, swing_trajectory
 from .gait import GaitScheduler, GaitState
+from . import joint_reference_kernel
+from .joint_reference_kernel import JointReferenceKernel
 from .qp import NX, MpcQp, QpStatus
 from .srbd import HorizonModel
 
@@ -302,6 +304,10 @@ class CcmpcController:
                                if config.external_force.enabled else None)
         #: Sum of the ground reaction forces of the last output, world, N (the observer's input).
         self._applied_grf_sum: np.ndarray | None = None
+        #: The joint references compiled (joint_reference_kernel), where numba is there.
+        self._joint_kernel = JointReferenceKernel() if joint_reference_kernel.AVAILABLE else None
+        if self._joint_kernel is not None:
+            self._joint_kernel.warm_up()
 
     # ---------------------------------------------------------------- helpers
     @classmethod
@@ -312,6 +318,27 @@ class CcmpcController:
 
             model = Go2Model()
         return cls(config or CcmpcConfig(), RobotParams.from_model(model), model)
+
+    def warm_up(self, cycles: int = 3) -> float:
+        """Run ``cycles`` steps on the nominal standing state at 500 Hz, then ``reset``;
+        return the first step's time, s.
+
+        A node calls it before it answers its first estimate: the first step computes the
+        DARE gain, loads the compiled tightening and fills pinocchio's and OSQP's buffers,
+        which in the first tick of a realtime run made ~1 s of MPC outputs late."""
+        from go2_common.constants import CONTROL_DT  # noqa: PLC0415
+
+        from .rollout import SrbdRollout  # noqa: PLC0415  (rollout imports this module)
+
+        rollout = SrbdRollout(self, np.zeros(3))
+        first_s = 0.0
+        for index in range(max(1, int(cycles))):
+            out = rollout.control()
+            if index == 0:
+                first_s = out.cycle_time_s
+            rollout.advance(out, CONTROL_DT)
+        self.reset()
+        return first_s
 
     def reset(self) -> None:
         """Forget the foot memory and the previous solution; cold-start OSQP."""
@@ -572,6 +599,15 @@ class CcmpcController:
         velocities relative to the measured base ``p``, ``v``, ``R``, ``w``, with the
         leg Jacobians at the measured ``q``; both clipped to the joint position /
         velocity limits (``constants``)."""
+        if self._joint_kernel is not None:
+            fast = self._joint_kernel(foot_ref, foot_vel, p, v, R, w, J_meas, p_ik, R_ik)
+            if fast is not None:
+                return fast
+        return self._joint_references_numpy(p, v, R, w, foot_ref, foot_vel, J_meas, p_ik, R_ik)
+
+    def _joint_references_numpy(self, p, v, R, w, foot_ref, foot_vel, J_meas, p_ik, R_ik
+                                ) -> tuple[np.ndarray, np.ndarray]:
+        """``_joint_references`` in NumPy: every case (the compiled kernel's reference)."""
         rel_b = (foot_ref - p_ik).dot(R_ik)  # rows R_ik^T (foot - p_ik)
         rel_w = foot_ref - p
         try:

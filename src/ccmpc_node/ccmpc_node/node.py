@@ -70,6 +70,7 @@ class CcmpcNode(TickNode):
         self.rules = TimingPolicy(self.node_cfg.mode)
         self.controller = CcmpcController.from_model(declare_config(self, CcmpcConfig(), live=LIVE_PARAMETERS),
                                                      Go2Model())
+        warm_up_s = self.controller.warm_up()  # not in the first control tick (see warm_up)
         accept_live_changes(self, self.controller.cfg, LIVE_PARAMETERS, self._apply_live_config)
         self.input = CommandInput(self, self.node_cfg.cmd_vel, self.node_cfg.heading,
                                   self.node_cfg.command_ramp, on_change=self._check_command_clamp)
@@ -96,7 +97,7 @@ class CcmpcNode(TickNode):
         self.get_logger().info(
             f"{self.node_cfg.mode} CCMPC: {'chance-constrained' if self.controller.cfg.chance.chance_constrained else 'nominal'}, "
             f"horizon {self.controller.cfg.mpc.horizon} x {self.controller.cfg.mpc.dt} s, "
-            f"command {self.input.command.tolist()}")
+            f"command {self.input.command.tolist()}; warm-up's first cycle {1e3 * warm_up_s:.0f} ms")
 
     # ------------------------------------------------------------------ inputs
 

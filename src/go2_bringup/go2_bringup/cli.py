@@ -212,10 +212,11 @@ def build_parser() -> argparse.ArgumentParser:
                         "the estimator/LLC to another (the policy to a third where there is one; "
                         "needs 2 CPUs, else nothing is pinned); none leaves placement to the "
                         "kernel. Lockstep never pins. Default: auto")
-    p.add_argument("--compose", metavar="GROUPS", type=compose_groups, default=(),
+    p.add_argument("--compose", metavar="GROUPS", type=compose_groups, default=None,
                    help="run nodes as threads of one process (a node container), e.g. "
-                        "bridge+estimator; several groups comma-separated. Composable: "
-                        + ", ".join(COMPOSABLE) + ". Default: none (a process per node)")
+                        "bridge+estimator; several groups comma-separated; none: a process per "
+                        "node. Composable: " + ", ".join(COMPOSABLE) + ". Default: bridge+estimator "
+                        "in simulation with the ROS interface, else none")
     p.add_argument("--ccmpc-params", metavar="FILE.yaml", default=None,
                    help="CCMPC parameters over its defaults (ros__parameters of node ccmpc), e.g. "
                         "src/ccmpc_node/config/ablations/original_ccmpc.yaml; the policies were "
@@ -281,7 +282,19 @@ def parse_args(argv: list[str]):
     problem = resolve_robot_options(args)
     if problem:
         raise OptionError(problem)
+    if args.compose is None:
+        args.compose = default_compose(args)
     return args
+
+
+def default_compose(args) -> tuple[tuple[str, ...], ...]:
+    """``--compose``'s default: the bridge and the estimator/LLC in one process in simulation
+    with the ROS interface (their chain runs one node after the other anyway, and a message
+    within a process costs a fraction of one between processes: docs/realtime.md); else none
+    (a robot has no bridge; in unitree mode the bridge plays the robot on its own DDS)."""
+    if args.robot == "sim" and not robot_interface(args):
+        return (("bridge", "estimator"),)
+    return ()
 
 
 def robot_interface(args) -> bool:

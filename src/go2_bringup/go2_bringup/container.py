@@ -189,6 +189,8 @@ def run_container(entries: list[dict]) -> int:
         for thread in threads:
             thread.node.request_stop()
         for thread in threads:
+            if thread.ident is None:
+                continue  # stopped while the nodes were being built: it never started
             thread.join(timeout=10.0)
             if thread.is_alive():
                 print(f"[container] {thread.name} did not stop within 10 s", flush=True)

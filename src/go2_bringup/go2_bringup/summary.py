@@ -315,7 +315,9 @@ def describe(summary: dict) -> str:
     cores = summary.get("node_cpu_cores") or {}
     if cores:
         detail = summary.get("node_cpu_detail") or {}
-        parts = [f"{name} {value:.2f}" + (f" ({ms:.2f} ms/tick)" if (ms := detail.get(name, {})
+        # A composed process's own key ("bridge+estimator") holds its shared threads (DDS, main).
+        parts = [f"{name}{' shared threads' if '+' in name else ''} {value:.2f}"
+                 + (f" ({ms:.2f} ms/tick)" if (ms := detail.get(name, {})
                                                                        .get("ms_per_tick_mean")) is not None else "")
                  for name, value in cores.items()]
         lines.append(f"CPU while running, in cores: {', '.join(parts)}; {sum(cores.values()):.2f} in all.")

@@ -159,7 +159,7 @@ def test_dare_gain_matches_scipy_where_the_dare_has_a_solution():
     """Four stance feet: (I, B) is controllable, so scipy's DARE solver gives the gain."""
     import scipy.linalg
 
-    from ccmpc_node.chance import dare_gain
+    from ccmpc_node.chance import dare_gain, dare_gain_iterative
 
     rng = np.random.default_rng(3)
     feet = np.array([[0.19, -0.14, -0.3], [0.19, 0.14, -0.3], [-0.19, -0.14, -0.3], [-0.19, 0.14, -0.3]])
@@ -172,7 +172,27 @@ def test_dare_gain_matches_scipy_where_the_dare_has_a_solution():
     Q, R = np.diag([1e-2, 1e-2, 1e-2, 10.0, 1.0, 1.0]), 1e-3 * np.eye(12)
     S = scipy.linalg.solve_discrete_are(np.eye(6), B, Q, R)
     K_scipy = np.linalg.solve(R + B.T @ S @ B, B.T @ S)
-    np.testing.assert_allclose(dare_gain(B, Q, R), K_scipy, rtol=1e-5, atol=1e-8)
+    np.testing.assert_allclose(dare_gain_iterative(B, Q, R), K_scipy, rtol=1e-5, atol=1e-8)
+    np.testing.assert_allclose(dare_gain(B, Q, R), K_scipy, rtol=1e-12, atol=1e-12)
+
+
+def test_the_default_dare_gain_is_the_value_iteration_s_also_with_a_state_no_foot_moves():
+    """The default config's nominal gain from scipy equals the value iteration's (an
+    independent algorithm, to its convergence tolerance), also with a state no force
+    moves (its gain column is then zero)."""
+    from ccmpc_node.chance import dare_gain, dare_gain_iterative
+    from ccmpc_node.config import CcmpcConfig
+    from ccmpc_node.controller import CcmpcController
+
+    tightener = CcmpcController.from_model(CcmpcConfig()).chance
+    B, Q, R = tightener._B_nominal, tightener.Q_lqr, tightener.R_lqr
+    K = dare_gain(B, Q, R)
+    np.testing.assert_allclose(K, dare_gain_iterative(B, Q, R), rtol=0, atol=1e-4 * np.abs(K).max())
+    B_stuck = B.copy()
+    B_stuck[5] = 0.0  # no force moves the vertical velocity
+    K_stuck = dare_gain(B_stuck, Q, R)
+    np.testing.assert_allclose(K_stuck, dare_gain_iterative(B_stuck, Q, R), rtol=0, atol=1e-4 * np.abs(K).max())
+    assert np.abs(K_stuck[:, 5]).max() < 1e-6 * np.abs(K).max()
 
 
 def test_the_ablation_yamls_are_the_overrides_and_the_default_margins():
