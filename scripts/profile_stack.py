@@ -157,7 +157,9 @@ def main() -> int:
     duration = 4.0 * (args.settle + args.seconds) + 10.0
     log_path = out / "bringup.log"
     cmd = [sys.executable, str(root / "scripts" / "bringup.py"), "--controller", args.controller,
-           "--mode", args.mode, "--duration", f"{duration:g}", "--summary", str(out / "summary.json")]
+           "--mode", args.mode, "--duration", f"{duration:g}", "--summary", str(out / "summary.json"),
+           # A process per node: py-spy samples processes (the default composes bridge and LLC).
+           "--compose", "none"]
     with open(log_path, "w") as log:
         bringup = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT)
         try:

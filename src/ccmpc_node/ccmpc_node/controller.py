@@ -40,6 +40,7 @@ from typing import Any
 
 import numpy as np
 
+from go2_common import leg_kernel
 from go2_common import leg_kinematics as lk
 from go2_common.constants import (
     DEFAULT_JOINT_POSITIONS,
@@ -214,6 +215,23 @@ class _AnalyticKinematics:
         return -np.matmul(f_base[:, None, :], J).reshape(NUM_JOINTS)
 
 
+class _CompiledKinematics:
+    """Foot kinematics and ``-J^T f`` of the analytic legs, compiled (``go2_common.leg_kernel``):
+    the numbers of ``_PinocchioKinematics`` to ~1e-15, without its per-call overhead."""
+
+    def __init__(self) -> None:
+        leg_kernel.warm_up()
+
+    @staticmethod
+    def feet(p: np.ndarray, R: np.ndarray, quat: np.ndarray, q: np.ndarray):
+        feet_b, J = leg_kernel.feet_and_jacobians(q)
+        return leg_kernel.feet_world(feet_b, p, R), J, None
+
+    @staticmethod
+    def torques(handle: Any, J: np.ndarray, R: np.ndarray, grf: np.ndarray) -> np.ndarray:
+        return leg_kernel.torques(J, R, grf)
+
+
 class _PinocchioKinematics:
     """Foot kinematics and ``-J^T f`` from a ``go2_common.kinematics.Go2Model``."""
 
@@ -244,15 +262,19 @@ class CcmpcController:
     Args:
         config: ``CcmpcConfig``.
         robot: single-rigid-body parameters (``RobotParams.from_model(model)``).
-        model: ``go2_common.kinematics.Go2Model`` for foot kinematics and
-            ``tau_ff = -J^T f``; None uses the analytic ``leg_kinematics``
-            (same quantities, no pinocchio).
+        model: ``go2_common.kinematics.Go2Model``; with it the foot kinematics and
+            ``tau_ff = -J^T f`` of each cycle come from the compiled analytic legs
+            (``go2_common.leg_kernel``, the same numbers as pinocchio's to ~1e-15),
+            or from pinocchio where numba is missing or ``pinocchio_kinematics``;
+            None uses the analytic ``leg_kinematics`` in NumPy.
+        pinocchio_kinematics: the foot kinematics from ``model`` (pinocchio) every cycle.
 
     Raises:
         CcmpcConfigError / RobotModelError / QpSetupError at construction.
     """
 
-    def __init__(self, config: CcmpcConfig, robot: RobotParams, model: Any = None):
+    def __init__(self, config: CcmpcConfig, robot: RobotParams, model: Any = None,
+                 pinocchio_kinematics: bool = False):
         self.cfg = config
         self.robot = robot
         mpc = config.mpc
@@ -262,7 +284,12 @@ class CcmpcController:
         self.mass = robot.mass
         self.f_max = mpc.f_max_newton(robot.mass)
         self.com_b = np.asarray(robot.com_offset_base, dtype=float)
-        self._kin = _PinocchioKinematics(model) if model is not None else _AnalyticKinematics()
+        if model is None:
+            self._kin = _AnalyticKinematics()
+        elif leg_kernel.AVAILABLE and not pinocchio_kinematics:
+            self._kin = _CompiledKinematics()
+        else:
+            self._kin = _PinocchioKinematics(model)
         self.gait = GaitScheduler(config.gait, self.N, self.dt)
         self.planner = FootholdPlanner(config.footholds, config.gait.stance_time, mpc.desired_height, self.g)
         self.model = HorizonModel(robot.mass, robot.inertia_body, self.dt, mpc.discretization)
@@ -311,13 +338,15 @@ class CcmpcController:
 
     # ---------------------------------------------------------------- helpers
     @classmethod
-    def from_model(cls, config: CcmpcConfig | None = None, model: Any = None) -> "CcmpcController":
-        """Controller with the pinocchio model (built from the packaged MJCF if None)."""
+    def from_model(cls, config: CcmpcConfig | None = None, model: Any = None,
+                   pinocchio_kinematics: bool = False) -> "CcmpcController":
+        """Controller with the pinocchio model (built from the packaged MJCF if None); see the
+        class docstring for ``pinocchio_kinematics``."""
         if model is None:
             from go2_common.kinematics import Go2Model
 
             model = Go2Model()
-        return cls(config or CcmpcConfig(), RobotParams.from_model(model), model)
+        return cls(config or CcmpcConfig(), RobotParams.from_model(model), model, pinocchio_kinematics)
 
     def warm_up(self, cycles: int = 3) -> float:
         """Run ``cycles`` steps on the nominal standing state at 500 Hz, then ``reset``;

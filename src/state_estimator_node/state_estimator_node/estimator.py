@@ -32,6 +32,7 @@ import dataclasses
 
 import numpy as np
 
+from go2_common import leg_kernel
 from go2_common.constants import NUM_LEGS
 from go2_common.leg_kinematics import calf_angular_velocities_base, foot_positions_base, foot_velocities_base
 from go2_common.rotations import rotation_and_unit_quaternion, rotation_matrix_to_rpy, skew
@@ -61,9 +62,12 @@ class EstimatorOutput(EstimatedStateData):
 def foot_kinematics_base(q, dq) -> tuple[np.ndarray, np.ndarray]:
     """Foot centres (4, 3) and their velocities (4, 3) relative to the base, base frame.
 
-    Thin wrapper over ``go2_common.leg_kinematics`` (``foot_positions_base``,
-    ``foot_velocities_base = J(q) dq``); q, dq (12,) in motor order.
+    ``go2_common.leg_kinematics``' ``foot_positions_base`` and ``foot_velocities_base =
+    J(q) dq``, compiled where numba is there (``go2_common.leg_kernel``, the same numbers
+    to 1e-13); q, dq (12,) in motor order.
     """
+    if leg_kernel.AVAILABLE:
+        return leg_kernel.feet_and_velocities(q, dq)
     return foot_positions_base(q), foot_velocities_base(q, dq)
 
 
@@ -74,6 +78,8 @@ class StateEstimator:
         self.kalman_config = kalman if kalman is not None else KalmanConfig()
         self.contact_config = contact if contact is not None else ContactConfig()
         self.filter = PositionVelocityKF(self.kalman_config)
+        if leg_kernel.AVAILABLE:
+            leg_kernel.warm_up()  # compiled now, not in the first tick
         self._last_tick: int | None = None
         self._needs_reset = False
         #: True once the last result was non-finite (the filter re-initialises next tick).

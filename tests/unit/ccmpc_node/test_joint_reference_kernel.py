@@ -71,3 +71,18 @@ def test_a_foot_out_of_reach_and_a_singular_leg_fall_back_to_numpy(controller):
     for bad in (far, singular):
         np.testing.assert_array_equal(controller._joint_references(**bad)[0],
                                       controller._joint_references_numpy(**bad)[0])
+
+
+def test_the_compiled_kinematics_give_the_pinocchio_controller_s_outputs():
+    """The default (compiled analytic legs) and pinocchio's kinematics: the same cycles."""
+    from ccmpc_node.rollout import SrbdRollout
+
+    outputs = []
+    for pinocchio in (False, True):
+        ctrl = CcmpcController.from_model(CcmpcConfig(), pinocchio_kinematics=pinocchio)
+        rollout = SrbdRollout(ctrl, np.array([0.5, 0.1, 0.2]))
+        outputs.append(rollout.run(200, 0.002))
+    for fast, ref in zip(*outputs):
+        np.testing.assert_allclose(fast.tau_ff, ref.tau_ff, rtol=0, atol=1e-8)
+        np.testing.assert_allclose(fast.grf_world, ref.grf_world, rtol=0, atol=1e-8)
+        np.testing.assert_allclose(fast.q_ref, ref.q_ref, rtol=0, atol=1e-10)
