@@ -149,3 +149,23 @@ def test_report_states_the_criteria_and_the_draws(tmp_path):
     assert "at least 50% of the command" in text and "±30°" in text
     assert "ground friction U(0.6, 1)" in text and "motor strength U(0.9, 1.1)" in text
     assert "`push_frame` = `body`" in text
+
+
+def test_the_sim_to_real_table_takes_its_pybullet_column_from_the_pybullet_trials(tmp_path):
+    import json
+
+    from go2_bringup.experiments import paper
+
+    for out, rmse in ((tmp_path, 0.020), (tmp_path / paper.PYBULLET_SUBDIR, 0.031)):
+        for trial in (0, 1):
+            rec = _rec("tracking", "ours", "flat", None, trial, False, rmse_vx=rmse + 0.002 * trial, rmse_wz=0.1)
+            path = out / "trials" / "tracking" / "ours" / "flat" / f"trial{trial:02d}.json"
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(json.dumps(rec))
+    table = paper.sim_to_real_table(tmp_path)
+    header, _, *rows = table.splitlines()
+    assert "Full ROS stack (PyBullet, ours)" in header
+    ours = next(r for r in rows if r.startswith("| Ours |")).split(" | ")
+    # Mean ± population std of each engine's two trials: 0.021 ± 0.001 and 0.032 ± 0.001.
+    assert ours[2] == "0.021 ± 0.001" and ours[3] == "0.032 ± 0.001"
+    assert next(r for r in rows if r.startswith("| Baseline |")).split(" | ")[3] == "/"

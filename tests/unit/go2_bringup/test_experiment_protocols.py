@@ -177,3 +177,16 @@ def test_trials_draw_friction_push_onset_and_payload_placement_from_their_seed()
                                  f"start:yaw={d.initial_yaw_deg:g}")
     slope = P.chains_for("terrain", ["ours"], 1, 0)[1][0][0]  # no start yaw on a slope
     assert not any(item.startswith("start:") for item in slope.scenario)
+
+
+def test_the_engine_reaches_every_trial_s_bringup_and_mujoco_adds_no_option():
+    default = P.chains_for("push", ["ours"], trials=1, seed=0)
+    assert all(s.engine == "mujoco" and "--engine" not in s.bringup_args()
+               for chain in default for stage in chain for s in stage)
+    settings = dataclasses.replace(P.ProtocolSettings.reduced(), engine="pybullet")
+    specs = [s for chain in P.chains_for("push", ["ours"], trials=1, seed=0, settings=settings)
+             for stage in chain for s in stage]
+    assert specs
+    for s in specs:
+        args = s.bringup_args()
+        assert args[args.index("--engine") + 1] == "pybullet"

@@ -19,6 +19,7 @@ from go2_common.controllers import CONTROLLERS, POLICY_CONTROLLERS, spec as cont
 from go2_bringup.experiments import protocols as P
 from go2_bringup.experiments import report as R
 from go2_bringup.experiments import runner
+from sim_bridge_node.engines import ENGINES
 
 
 
@@ -36,7 +37,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--controllers", type=_controller_list, default=POLICY_CONTROLLERS,
                    help="comma-separated: ours,baseline,baseline_dr[,mpc_pd]")
     p.add_argument("--trials", type=int, default=10, help="repeats per condition (the paper: 10)")
-    p.add_argument("--out", default="results", help="output folder (trials/, series/, bags/, tables, plots)")
+    p.add_argument("--out", default=None, help="output folder (trials/, series/, bags/, tables, plots); "
+                   "default results, or results/pybullet with --engine pybullet (REPORT.md takes its "
+                   "tables and sim-to-real column from there)")
+    p.add_argument("--engine", choices=ENGINES, default=ENGINES[0],
+                   help="the bridge's physics engine of every trial (bringup.py --engine)")
     p.add_argument("--jobs", type=int, default=1,
                    help="trials in parallel (each its own ROS_DOMAIN_ID); 1 per 2 free cores is sensible")
     p.add_argument("--seed", type=int, default=0, help="base seed (trial k uses seed*1000+k)")
@@ -65,7 +70,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"run_experiments: --domain-base must be in 0..{232 - args.jobs} (Fast DDS domain ids "
               "go up to 232)", file=sys.stderr)
         return 2
-    out = Path(args.out).resolve()
+    out = Path(args.out if args.out else ("results" if args.engine == ENGINES[0] else f"results/{args.engine}")).resolve()
     bringup = _bringup_script()
     experiments = P.EXPERIMENTS if args.experiment == "all" else (args.experiment,)
     missing = [c for c in args.controllers if controller_spec(c).needs_policy and not _policy_exists(c)]
@@ -83,6 +88,8 @@ def main(argv: list[str] | None = None) -> int:
             print(f"run_experiments: --ccmpc-params: {problem}", file=sys.stderr)
             return 2
         settings = dataclasses.replace(settings, ccmpc_params=str(Path(args.ccmpc_params).resolve()))
+    if args.engine != ENGINES[0]:
+        settings = dataclasses.replace(settings, engine=args.engine)
     failed_runs = 0
     if not args.report_only:
         from tqdm import tqdm  # noqa: PLC0415

@@ -62,24 +62,33 @@ TITLES = {"tracking": "Velocity tracking at 0.5 m/s on flat ground (the sim-to-r
           "biased_payload": "Biased payloads (7 cm along base y, 0.3 m/s)"}
 
 
+#: Where ``run_experiments.py --engine pybullet`` writes by default, relative to the main
+#: results folder: its tracking trials are the sim-to-real table's PyBullet column.
+PYBULLET_SUBDIR = "pybullet"
+
+
 def sim_to_real_table(out: Path) -> str | None:
     """Our sim-to-real table: RMSE v_x in the training environment
-    (``<out>/sim2real/training_env.json``, from ``scripts/evaluate_policies.py``) and in
-    the full ROS stack (the tracking trials), beside the paper's three columns."""
+    (``<out>/sim2real/training_env.json``, from ``scripts/evaluate_policies.py``), in the
+    full ROS stack on MuJoCo (the tracking trials) and on PyBullet (the tracking trials of
+    ``<out>/pybullet``), beside the paper's three columns."""
     import json  # noqa: PLC0415
 
     env_path = out / "sim2real" / "training_env.json"
     training = json.loads(env_path.read_text())["results"] if env_path.exists() else {}
     stack = {r["controller"]: r for r in R.tracking_rows(R.load_records(out, "tracking"))}
+    pybullet = {r["controller"]: r for r in R.tracking_rows(R.load_records(out / PYBULLET_SUBDIR, "tracking"))}
     if not training and not stack:
         return None
     lines = ["| Method | Training env (MuJoCo, ours) | Full ROS stack (MuJoCo, ours) | "
-             "Isaac Gym (paper) | PyBullet (paper) | Real (paper) |", "| --- " * 6 + "|"]
+             "Full ROS stack (PyBullet, ours) | Isaac Gym (paper) | PyBullet (paper) | Real (paper) |",
+             "| --- " * 7 + "|"]
     for c in ("baseline", "baseline_dr", "ours"):
         t = training.get(c)
         cells = [R.LABELS[c],
                  f"{t['rmse_vx_mean']:.3f} ± {t['rmse_vx_std']:.3f}" if t else "/",
-                 R.fmt(stack[c]["rmse_vx"], 3) if c in stack else "/"]
+                 R.fmt(stack[c]["rmse_vx"], 3) if c in stack else "/",
+                 R.fmt(pybullet[c]["rmse_vx"], 3) if c in pybullet else "/"]
         cells += [_pm(SIM2REAL[c][k]) for k in ("Isaac Gym", "PyBullet", "Real")]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
@@ -134,6 +143,10 @@ def write_report(out: Path) -> Path:
             lines += ["**This implementation** (MuJoCo, full ROS stack):", "", table.read_text().strip(), ""]
         else:
             lines += ["*Not run yet.*", ""]
+        second = out / PYBULLET_SUBDIR / exp / "table.md"
+        if second.exists():
+            lines += ["**PyBullet** (the second engine behind the same bridge: `run_experiments.py "
+                      "--engine pybullet`, docs/pybullet.md):", "", second.read_text().strip(), ""]
         lines += ["**Paper:**", "", paper[exp], ""]
         if exp == "tracking":
             table = sim_to_real_table(out)

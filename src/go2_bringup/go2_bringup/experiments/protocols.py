@@ -133,6 +133,8 @@ class TrialSpec:
     sensor_noise: bool = True
     #: CCMPC parameter file over its defaults (``bringup.py --ccmpc-params``); "" = none.
     ccmpc_params: str = ""
+    #: The bridge's physics engine (``bringup.py --engine``).
+    engine: str = "mujoco"
 
     @property
     def trial_id(self) -> str:
@@ -148,6 +150,8 @@ class TrialSpec:
             args.append("--sensor-noise")
         if self.ccmpc_params:
             args += ["--ccmpc-params", self.ccmpc_params]
+        if self.engine != "mujoco":
+            args += ["--engine", self.engine]
         for item in self.scenario:
             args += ["--scenario", item]
         return args
@@ -177,6 +181,8 @@ class ProtocolSettings:
     randomize: bool = True
     #: CCMPC parameter file of every trial (an ablation); "" = the defaults.
     ccmpc_params: str = ""
+    #: The bridge's physics engine of every trial (``sim_bridge_node.engines.ENGINES``).
+    engine: str = "mujoco"
 
     @classmethod
     def reduced(cls) -> "ProtocolSettings":
@@ -349,9 +355,11 @@ def chains_for(experiment: str, controllers, trials: int, seed: int,
     if trials < 1:
         raise ValueError("trials must be >= 1")
     chains = PROTOCOLS[experiment](tuple(controllers), trials, seed, settings)
-    if settings.ccmpc_params:
-        chains = [[[dataclasses.replace(spec, ccmpc_params=settings.ccmpc_params) for spec in stage]
-                   for stage in chain] for chain in chains]
+    overrides = {k: v for k, v in (("ccmpc_params", settings.ccmpc_params), ("engine", settings.engine))
+                 if v != getattr(PAPER, k)}
+    if overrides:
+        chains = [[[dataclasses.replace(spec, **overrides) for spec in stage] for stage in chain]
+                  for chain in chains]
     return chains
 
 
