@@ -174,6 +174,9 @@ def run_container(entries: list[dict]) -> int:
         for entry in entries:
             node = node_class(entry["package"])(cli_args=list(entry["ros_args"]), use_global_arguments=False)
             threads.append(_NodeThread(entry, node, gate, stopped))
+        from go2_common.realtime import freeze_garbage_collector  # noqa: PLC0415
+
+        freeze_garbage_collector()  # every node is built: no full collection in their loops
         for thread in threads:
             thread.start()
             thread.native_ready.wait()

@@ -160,6 +160,28 @@ def apply_from_env(log: Callable[[str], None], warn: Callable[[str], None],
     return priority
 
 
+def freeze_garbage_collector() -> tuple[int, float]:
+    """Collect once, then move every object alive to the collector's permanent generation
+    (``gc.freeze``); return (objects frozen, ms the collection took).
+
+    Why: a node process holds ~3e5 long-lived objects once loaded (torch, pinocchio,
+    rclpy, numpy), and a full collection walks them all: 95-330 ms on the development VM
+    (a training run beside it), which would stop a 500 Hz node for 50-150 ticks.  The ticks allocate few tracked
+    objects (3 young-generation collections in a 20 s run, 2026-12-25), so such a full
+    collection comes after minutes, not seconds: a hazard of long runs on a robot, not of
+    the 20 s tests.  Frozen, the loaded objects are never walked again; what the ticks
+    allocate is still collected.  A node calls this once its loading is over, before its
+    control loop; it logs the collections of its loop at exit."""
+    import gc  # noqa: PLC0415
+    import time  # noqa: PLC0415
+
+    start = time.perf_counter()
+    gc.collect()
+    elapsed_ms = 1e3 * (time.perf_counter() - start)
+    gc.freeze()
+    return gc.get_freeze_count(), elapsed_ms
+
+
 #: The speed probe's median on the development VM at its usual speed, ms.
 SPEED_PROBE_NOMINAL_MS = 1.35
 #: Above this the machine is too slow for the realtime stack: 500 Hz ticks miss most

@@ -12,6 +12,7 @@ config from the declared values (type errors are reported with the key).
 
 from __future__ import annotations
 
+import gc
 import os
 import time
 from pathlib import Path
@@ -212,7 +213,8 @@ def run_tick_node(node_factory, args=None) -> None:
     With ``GO2_PROFILE_DIR`` set, the loop runs under cProfile and the profile is
     written to ``$GO2_PROFILE_DIR/<node name>.prof`` at exit (``python -m pstats``).
     With ``GO2_RT_PRIORITY`` set, the process goes to SCHED_FIFO once the node is
-    built (``go2_common.realtime``).
+    built (``go2_common.realtime``).  Before the loop, the objects of the loading are
+    frozen out of the garbage collector (``realtime.freeze_garbage_collector``).
     """
     from go2_common import realtime  # noqa: PLC0415
 
@@ -220,12 +222,15 @@ def run_tick_node(node_factory, args=None) -> None:
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor  # noqa: PLC0415
 
     _init_with_interrupt_signals(args)
-    node, profiler = None, None
+    node, profiler, collections_before = None, None, None
     try:
         node = node_factory()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         logger = node.get_logger()
+        frozen, collect_ms = realtime.freeze_garbage_collector()  # no full collection in the loop
+        logger.debug(f"garbage collector: {frozen} objects frozen (that collection took {collect_ms:.0f} ms)")
+        collections_before = [g["collections"] for g in gc.get_stats()]
         realtime.apply_affinity_from_env(logger.info, logger.warn)
         realtime.apply_from_env(logger.info, logger.warn)
         if os.environ.get("GO2_PROFILE_DIR"):
@@ -248,6 +253,9 @@ def run_tick_node(node_factory, args=None) -> None:
                 print(f"GO2_PROFILE_DIR: cannot write the profile: {exc}", flush=True)
         _ignore_stop_signals()
         if node is not None:
+            if collections_before is not None:
+                counts = [g["collections"] - c for g, c in zip(gc.get_stats(), collections_before)]
+                node.get_logger().info(f"garbage collections in the loop by generation: {counts}")
             finish_tick_node(node)
         if rclpy.ok():
             rclpy.shutdown()

@@ -99,3 +99,26 @@ def test_every_thread_of_the_process_is_pinned():
                             env=dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path)), timeout=60)
     assert result.returncode == 0, result.stderr
     assert result.stdout.startswith(f"[{cpu}] 3 [({cpu},)] ['pinned to CPU(s) [{cpu}] (2 threads)']"), result.stdout
+
+
+def test_freezing_the_collector_collects_the_garbage_and_keeps_the_live_objects_out_of_it():
+    import gc
+    import weakref
+
+    from go2_common.realtime import freeze_garbage_collector
+
+    class Node:
+        pass
+
+    garbage = Node()
+    garbage.self = garbage  # a reference cycle: only the collector frees it
+    dead = weakref.ref(garbage)
+    del garbage
+    live = [Node() for _ in range(1000)]
+    try:
+        frozen, elapsed_ms = freeze_garbage_collector()
+        assert dead() is None  # collected before the freeze
+        assert frozen >= len(live) and elapsed_ms >= 0.0
+        assert gc.get_freeze_count() == frozen
+    finally:
+        gc.unfreeze()
