@@ -166,6 +166,21 @@ def finish_tick_node(node) -> None:
     node.destroy_node()
 
 
+def _stop_signals_call(callback) -> None:
+    """From now on SIGINT and SIGTERM only call ``callback`` (which sets a flag the node's
+    loop checks), instead of raising KeyboardInterrupt.  Why: a KeyboardInterrupt raised
+    while a pybind11 call of rclpy converts its arguments comes out as a RuntimeError
+    ("Unable to convert call argument"), which escaped as a traceback at a stop.  Until
+    the node is built, the stop stays a KeyboardInterrupt (it must abort the loading)."""
+    import signal  # noqa: PLC0415
+
+    def _request(signum, frame):
+        callback()
+
+    signal.signal(signal.SIGINT, _request)
+    signal.signal(signal.SIGTERM, _request)
+
+
 def _ignore_stop_signals() -> None:
     """No second KeyboardInterrupt while the node shuts down."""
     import signal  # noqa: PLC0415
@@ -175,19 +190,28 @@ def _ignore_stop_signals() -> None:
 
 
 def run_spinning_node(node_factory, args=None, setup_errors: tuple = ()) -> None:
-    """``main()`` of an observer node that ``rclpy.spin``s (robot_state_publisher, the
+    """``main()`` of an observer node that spins an executor (robot_state_publisher, the
     Foxglove bridge): as ``run_tick_node``, SIGINT and SIGTERM raise KeyboardInterrupt
-    instead of shutting rclpy down under the node, so a stop during the set-up is a stop
-    and not a traceback.  An exception of ``setup_errors`` raised by ``node_factory`` is
+    during the set-up (a stop, not a traceback) and then end the spin loop, instead of
+    shutting rclpy down under the node.  An exception of ``setup_errors`` raised by ``node_factory`` is
     printed and exits 2; ``close()`` of the node, if it has one, runs before it is destroyed."""
     import rclpy  # noqa: PLC0415
     from rclpy.executors import ExternalShutdownException  # noqa: PLC0415
+
+    import threading  # noqa: PLC0415
+
+    from rclpy.executors import SingleThreadedExecutor  # noqa: PLC0415
 
     _init_with_interrupt_signals(args)
     node = None
     try:
         node = node_factory()
-        rclpy.spin(node)
+        stop = threading.Event()
+        _stop_signals_call(stop.set)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while not stop.is_set() and rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
     except setup_errors as exc:
         print(f"{exc}", flush=True)
         raise SystemExit(2) from None
@@ -207,8 +231,9 @@ def run_tick_node(node_factory, args=None) -> None:
     """``main()`` of a node with a ``run(executor)`` loop: init, run, clean shutdown.
 
     rclpy's own signal handler is replaced: SIGINT and SIGTERM raise
-    KeyboardInterrupt in the loop, so the node can log its final statistics
-    while its context is still valid, then it is destroyed and rclpy shut down.
+    KeyboardInterrupt while the node is being built, and once it is, ask its loop to
+    stop (``TickNode.request_stop``), so the node can log its final statistics while its
+    context is still valid; then it is destroyed and rclpy shut down.
 
     With ``GO2_PROFILE_DIR`` set, the loop runs under cProfile and the profile is
     written to ``$GO2_PROFILE_DIR/<node name>.prof`` at exit (``python -m pstats``).
@@ -225,6 +250,7 @@ def run_tick_node(node_factory, args=None) -> None:
     node, profiler, collections_before = None, None, None
     try:
         node = node_factory()
+        _stop_signals_call(node.request_stop)  # the loop ends at its next wake-up
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         logger = node.get_logger()

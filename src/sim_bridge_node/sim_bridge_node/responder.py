@@ -8,7 +8,6 @@ so the lockstep tick rate it achieves is the bridge's own real-time factor.
 
 from __future__ import annotations
 
-import rclpy
 
 from go2_common import constants as C
 from go2_common.fast_cdr import decode_lowstate, encode_lowcmd
@@ -36,7 +35,7 @@ class LowCmdResponder(TickNode):
         self.answered += 1
 
     def run(self, executor) -> None:
-        while rclpy.ok():
+        while self.running():
             self.spin_ticks(0.1, executor)
             self.spin_others(executor)
 
