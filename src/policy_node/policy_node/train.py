@@ -365,13 +365,18 @@ def train(cfg: TrainConfig, resume: bool = False, progress: bool = True, install
         # hold only the episodes that ended early (falls, the randomly shortened first ones):
         # their mean reads as a dip that training never had, so it is not reported.
         settled = start == 0 or kw["it"] - start >= settle_iterations
+        # The first iteration after a resume collects from every env reset at once (the
+        # start transients of a whole batch): its reward per step read half the value of
+        # the iterations around it (0.0154 against 0.029, baseline at 451), so it is not
+        # reported either.
+        first_after_resume = start > 0 and kw["it"] == start
         row = {
             "iteration": kw["it"],
             "env_steps": state["env_steps"],
             "wall_time_s": round(state["wall"], 3),
             "mean_reward": statistics.mean(logger.rewbuffer) if logger.rewbuffer and settled else math.nan,
             "mean_episode_length": statistics.mean(logger.lenbuffer) if logger.lenbuffer and settled else math.nan,
-            "mean_step_reward": statistics.mean(step_rew) if step_rew else math.nan,
+            "mean_step_reward": statistics.mean(step_rew) if step_rew and not first_after_resume else math.nan,
             "fall_rate": statistics.mean(falls) if falls else math.nan,
             "steps_per_s": round(steps_per_iter / iter_time, 1) if iter_time > 0 else math.nan,
             "collection_time_s": round(kw["collect_time"], 4),
@@ -502,6 +507,19 @@ def export_checkpoint(run_dir: str | Path, out_path: str | Path, checkpoint: str
     return export_policy(actor, out_path, meta)
 
 
+def _last_reported(rows: list[dict], key: str):
+    """The newest finite value of ``key`` in the progress rows (the iterations just after
+    a resume report none), or None."""
+    for row in reversed(rows):
+        value = row.get(key)
+        try:
+            if value not in (None, "") and math.isfinite(float(value)):
+                return value
+        except (TypeError, ValueError):
+            continue
+    return None
+
+
 def _damping_text(damping_range) -> str:
     if damping_range is None:
         return "the model's (2 N m s/rad)"
@@ -533,8 +551,8 @@ def model_card(meta: dict, rows: list[dict]) -> str:
 | envs | {meta['num_envs']} |
 | wall time | {meta['wall_time_s']:.0f} s ({meta['wall_time_s'] / 60:.1f} min) |
 | final mean episode reward | {fmt(meta['final_mean_reward'], '.3f')} |
-| final mean episode length | {fmt(last.get('mean_episode_length'), '.1f')} steps |
-| final mean reward per step | {fmt(last.get('mean_step_reward'), '.5f')} |
+| final mean episode length | {fmt(_last_reported(rows, 'mean_episode_length'), '.1f')} steps |
+| final mean reward per step | {fmt(_last_reported(rows, 'mean_step_reward'), '.5f')} |
 | reward change over the last {PLATEAU_WINDOW:.0%} of iterations | {converged} |
 | joint damping | {_damping_text(meta.get('joint_damping_range'))} |
 | changes during training | {_changes_text(meta.get('training_changes') or [])} |

@@ -44,7 +44,11 @@ def test_smoke_train_resume_export(tmp_path):
         rows = list(csv.DictReader(f))
     assert [int(r["iteration"]) for r in rows] == [0, 1, 2]
     assert [int(r["env_steps"]) for r in rows] == [32, 64, 96]
-    assert all(math.isfinite(float(r["mean_step_reward"])) for r in rows)
+    # The first iteration after the resume (2) reports no reward per step: every env was
+    # just reset. The card's "final" value is then the newest one reported.
+    assert [math.isfinite(float(r["mean_step_reward"])) for r in rows] == [True, True, False]
+    assert f"| final mean reward per step | {float(rows[1]['mean_step_reward']):.5f} |" in \
+        (out / "MODEL_CARD.md").read_text()
     assert latest_checkpoint(out)[1] == 2
 
     # The exported TorchScript policy gives the in-memory actor's deterministic output.
