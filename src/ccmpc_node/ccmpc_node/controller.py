@@ -68,7 +68,6 @@ from .disturbance import ExternalForceObserver
 from .footholds import FootholdPlanner, swing_trajectory
 from .gait import GaitScheduler, GaitState
 from . import joint_reference_kernel
-from .joint_reference_kernel import JointReferenceKernel
 from .qp import NX, MpcQp, QpStatus
 from .srbd import HorizonModel
 
@@ -332,7 +331,8 @@ class CcmpcController:
         #: Sum of the ground reaction forces of the last output, world, N (the observer's input).
         self._applied_grf_sum: np.ndarray | None = None
         #: The joint references compiled (joint_reference_kernel), where numba is there.
-        self._joint_kernel = JointReferenceKernel() if joint_reference_kernel.AVAILABLE else None
+        self._joint_kernel = (joint_reference_kernel.JointReferenceKernel() if joint_reference_kernel.AVAILABLE
+                              else None)
         if self._joint_kernel is not None:
             self._joint_kernel.warm_up()
 
@@ -649,7 +649,7 @@ class CcmpcController:
         v_rel_b = (foot_vel - v - rel_w.dot(SwT)).dot(R)
         try:
             dq = np.linalg.solve(J_meas, v_rel_b[:, :, None]).reshape(NUM_JOINTS)
-            ok = float(np.abs(dq).max()) < 1e3
+            ok = float(np.abs(dq).max()) < joint_reference_kernel.SINGULAR_DQ
         except np.linalg.LinAlgError:
             ok = False
         if not ok:  # (near) singular leg: damped least squares

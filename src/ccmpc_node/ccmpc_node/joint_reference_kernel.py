@@ -22,9 +22,9 @@ import math
 
 import numpy as np
 
+from go2_common import leg_kernel
 from go2_common import leg_kinematics as lk
-from go2_common.constants import (HIP_POSITIONS_BASE, JOINT_LOWER_LIMITS, JOINT_UPPER_LIMITS, JOINT_VELOCITY_LIMIT,
-                                  LEG_SIDE_SIGN, NUM_LEGS)
+from go2_common.constants import JOINT_LOWER_LIMITS, JOINT_UPPER_LIMITS, JOINT_VELOCITY_LIMIT
 
 try:
     import numba
@@ -96,7 +96,7 @@ def _joint_references(foot_ref, foot_vel, p, v, R, w, J, p_ik, R_ik, hip, side, 
         s0 = (c0 * co0 + bb * (f * c2 - c1 * i) + c * (c1 * h - e * c2)) / det
         s1 = (a * (c1 * i - f * c2) + c0 * co1 + c * (dd * c2 - c1 * g)) / det
         s2 = (a * (e * c2 - c1 * h) + bb * (c1 * g - dd * c2) + c0 * co2) / det
-        if not (abs(s0) < 1e3 and abs(s1) < 1e3 and abs(s2) < 1e3):
+        if not (abs(s0) < SINGULAR_DQ and abs(s1) < SINGULAR_DQ and abs(s2) < SINGULAR_DQ):
             return 2
         dq_out[3 * leg] = s0
         dq_out[3 * leg + 1] = s1
@@ -120,15 +120,13 @@ class JointReferenceKernel:
     does not apply (see the module docstring)."""
 
     def __init__(self) -> None:
-        self._hip = np.ascontiguousarray(HIP_POSITIONS_BASE, dtype=float).reshape(NUM_LEGS, 3)
-        self._side = np.ascontiguousarray(LEG_SIDE_SIGN, dtype=float)
         self._low = np.ascontiguousarray(JOINT_LOWER_LIMITS, dtype=float)
         self._high = np.ascontiguousarray(JOINT_UPPER_LIMITS, dtype=float)
         self._dq_limit = float(JOINT_VELOCITY_LIMIT)
 
     def __call__(self, foot_ref, foot_vel, p, v, R, w, J, p_ik, R_ik):
         q_out, dq_out = np.empty(12), np.empty(12)
-        code = joint_references(foot_ref, foot_vel, p, v, R, w, J, p_ik, R_ik, self._hip, self._side, GEOMETRY,
+        code = joint_references(foot_ref, foot_vel, p, v, R, w, J, p_ik, R_ik, leg_kernel.HIP, leg_kernel.SIDE, GEOMETRY,
                                 self._low, self._high, self._dq_limit, q_out, dq_out)
         return None if code else (q_out, dq_out)
 

@@ -53,6 +53,8 @@ AFTER_FALL_S = 1.0
 #: every tick within 2 ms (bridge physics, estimator + LLC) first, then the MPC (two
 #: ticks of latency budget) and the policy (50 Hz); the bringup's own monitor and the
 #: bag recorder only observe, so they yield.
+#: The nodes ``--compose`` can put together in a process (go2_bringup.container.NODE_CLASSES).
+COMPOSABLE = ("bridge", "estimator", "ccmpc", "policy")
 PROCESS_NICE = {"bridge": -10, "estimator": -10, "ccmpc": -5, "policy": -5, "recorder": 5}
 MONITOR_NICE = 5
 #: ``--sched fifo``: SCHED_FIFO priority per node, in the same order
@@ -64,8 +66,6 @@ MONITOR_NICE = 5
 #: the same either way (deterministic), only faster: the critical path bridge ->
 #: estimator -> bridge does not wait behind the MPC and the monitor (real-time
 #: factor 1.21 against 0.87 without FIFO, 20 s, ours, on the 2-core development VM).
-#: The nodes ``--compose`` can put together in a process (go2_bringup.container.NODE_CLASSES).
-COMPOSABLE = ("bridge", "estimator", "ccmpc", "policy")
 FIFO_PRIORITY = {"bridge": 80, "estimator": 70, "ccmpc": 60, "policy": 50}
 #: Realtime: the bag recorder runs below them all but above normal processes (as a
 #: normal process it fell behind); the monitor stays a normal process, as every FIFO

@@ -115,18 +115,25 @@ def _schedule_this_thread(entry: dict, logger) -> None:
 def _schedule_other_threads(entries: list[dict], own: set[int]) -> None:
     """Threads of this process that are no node's (Fast DDS's, the main one): the highest
     priority and the union of the CPUs of the nodes (they deliver every node's messages)."""
+    from go2_common.realtime import for_each_thread  # noqa: PLC0415
+
     priorities = [e["rt_priority"] for e in entries if e.get("rt_priority") is not None]
     cpus = set().union(*(set(e["cpus"]) for e in entries if e.get("cpus")))
-    for tid in sorted(int(t) for t in os.listdir(f"/proc/{os.getpid()}/task")):
+
+    def schedule(tid: int) -> None:
         if tid in own:
-            continue
+            return
         try:
             if cpus:
                 os.sched_setaffinity(tid, cpus)
             if priorities:
                 os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(max(priorities)))
+        except ProcessLookupError:
+            raise  # a thread that ended meanwhile: for_each_thread skips it
         except (OSError, AttributeError) as exc:
             print(f"[container] thread {tid}: scheduling not applied ({exc})", flush=True)
+
+    for_each_thread(os.getpid(), schedule)
 
 
 class _NodeThread(threading.Thread):

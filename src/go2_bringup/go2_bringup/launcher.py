@@ -18,10 +18,8 @@ import time
 from pathlib import Path
 from typing import TextIO
 
+from go2_bringup.container import THREAD_NAME_PREFIX
 from go2_common.realtime import CPU_AFFINITY_ENV, RT_PRIORITY_ENV, set_fifo_process
-
-#: The node container's thread-name prefix (go2_bringup.container.THREAD_NAME_PREFIX).
-_NODE_THREAD_PREFIX = "go2:"
 
 
 class LaunchError(RuntimeError):
@@ -245,8 +243,8 @@ class ProcessGroup:
                 for task in Path(f"/proc/{pid}/task").iterdir():
                     try:
                         comm = (task / "comm").read_text().strip()
-                        if comm.startswith(_NODE_THREAD_PREFIX):
-                            threads[comm[len(_NODE_THREAD_PREFIX):]] = _cpu_ticks(task / "stat")
+                        if comm.startswith(THREAD_NAME_PREFIX):
+                            threads[comm[len(THREAD_NAME_PREFIX):]] = _cpu_ticks(task / "stat")
                     except OSError:
                         continue  # a thread that ended meanwhile
             except OSError:
@@ -257,8 +255,7 @@ class ProcessGroup:
             seen = self._thread_ticks_seen.setdefault(name, dict.fromkeys(names, 0))
             seen.update(threads)
             for member in names:
-                if member in seen:
-                    usage[member] = seen[member] / ticks_per_s
+                usage[member] = seen[member] / ticks_per_s
             usage[name] = max(0, total - sum(seen.values())) / ticks_per_s
         return dict(usage)
 

@@ -31,9 +31,11 @@ except ImportError:  # pragma: no cover - numba is pinned in requirements/base.l
 AVAILABLE = numba is not None
 
 #: (hip offset l1, thigh l2, calf l3), m: from ``leg_kinematics``.
-_LENGTHS = np.array([lk._L1, lk._L2, lk._L3])
-_HIP = np.ascontiguousarray(HIP_POSITIONS_BASE, dtype=float).reshape(NUM_LEGS, 3)
-_SIDE = np.ascontiguousarray(LEG_SIDE_SIGN, dtype=float)
+LENGTHS = np.array([lk._L1, lk._L2, lk._L3])
+#: Hip joint positions (4, 3) in the base frame, m, and the legs' side signs (4,), as the
+#: kernels take them (contiguous float64; ``constants`` is their home).
+HIP = np.ascontiguousarray(HIP_POSITIONS_BASE, dtype=float).reshape(NUM_LEGS, 3)
+SIDE = np.ascontiguousarray(LEG_SIDE_SIGN, dtype=float)
 
 
 def _feet_and_jacobians(q, hip, side, lengths, p_out, J_out):
@@ -96,7 +98,7 @@ if AVAILABLE:
 def feet_and_jacobians(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Fresh ``(p (4, 3), J (4, 3, 3))`` of ``q`` (12,): ``leg_kinematics.foot_positions_and_jacobians_base``."""
     p, J = np.empty((NUM_LEGS, 3)), np.empty((NUM_LEGS, 3, 3))
-    _feet_and_jacobians(np.ascontiguousarray(q, dtype=float), _HIP, _SIDE, _LENGTHS, p, J)
+    _feet_and_jacobians(np.ascontiguousarray(q, dtype=float), HIP, SIDE, LENGTHS, p, J)
     return p, J
 
 

@@ -71,7 +71,7 @@ def parse_cpus(text: str | None) -> frozenset[int] | None:
     return frozenset(cpus)
 
 
-def _for_each_thread(pid: int, apply: Callable[[int], None]) -> int:
+def for_each_thread(pid: int, apply: Callable[[int], None]) -> int:
     """``apply(tid)`` for every thread of process ``pid`` (one that ended meanwhile is
     skipped); return how many it was applied to."""
     count = 0
@@ -87,7 +87,7 @@ def _for_each_thread(pid: int, apply: Callable[[int], None]) -> int:
 def set_affinity_process(pid: int, cpus: frozenset[int] | set[int]) -> int:
     """Pin every thread of process ``pid`` to ``cpus`` (threads it starts later inherit
     it); return how many.  Raises OSError (e.g. a CPU this process may not use)."""
-    return _for_each_thread(pid, lambda tid: os.sched_setaffinity(tid, cpus))
+    return for_each_thread(pid, lambda tid: os.sched_setaffinity(tid, cpus))
 
 
 def apply_affinity_from_env(log: Callable[[str], None], warn: Callable[[str], None],
@@ -127,7 +127,7 @@ def set_fifo_process(pid: int, priority: int) -> int:
 
     Raises PermissionError (no root / CAP_SYS_NICE) or OSError (no such policy)."""
     param = os.sched_param(priority)
-    return _for_each_thread(pid, lambda tid: os.sched_setscheduler(tid, os.SCHED_FIFO, param))
+    return for_each_thread(pid, lambda tid: os.sched_setscheduler(tid, os.SCHED_FIFO, param))
 
 
 def apply_from_env(log: Callable[[str], None], warn: Callable[[str], None],

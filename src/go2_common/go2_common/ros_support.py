@@ -195,12 +195,10 @@ def run_spinning_node(node_factory, args=None, setup_errors: tuple = ()) -> None
     during the set-up (a stop, not a traceback) and then end the spin loop, instead of
     shutting rclpy down under the node.  An exception of ``setup_errors`` raised by ``node_factory`` is
     printed and exits 2; ``close()`` of the node, if it has one, runs before it is destroyed."""
-    import rclpy  # noqa: PLC0415
-    from rclpy.executors import ExternalShutdownException  # noqa: PLC0415
-
     import threading  # noqa: PLC0415
 
-    from rclpy.executors import SingleThreadedExecutor  # noqa: PLC0415
+    import rclpy  # noqa: PLC0415
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor  # noqa: PLC0415
 
     _init_with_interrupt_signals(args)
     node = None

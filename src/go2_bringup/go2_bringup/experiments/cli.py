@@ -70,7 +70,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"run_experiments: --domain-base must be in 0..{232 - args.jobs} (Fast DDS domain ids "
               "go up to 232)", file=sys.stderr)
         return 2
-    out = Path(args.out if args.out else ("results" if args.engine == ENGINES[0] else f"results/{args.engine}")).resolve()
+    out = Path(args.out).resolve() if args.out else _default_out(args.engine)
     bringup = _bringup_script()
     experiments = P.EXPERIMENTS if args.experiment == "all" else (args.experiment,)
     missing = [c for c in args.controllers if controller_spec(c).needs_policy and not _policy_exists(c)]
@@ -128,6 +128,14 @@ def main(argv: list[str] | None = None) -> int:
 
     print(f"  wrote {write_report(out)}")
     return 1 if failed_runs else 0
+
+
+def _default_out(engine: str) -> Path:
+    """``results``, or for the second engine the folder REPORT.md reads it from."""
+    from go2_bringup.experiments.paper import PYBULLET_SUBDIR  # noqa: PLC0415
+
+    results = Path("results").resolve()
+    return results if engine == ENGINES[0] else results / PYBULLET_SUBDIR
 
 
 def _repo_root() -> Path:

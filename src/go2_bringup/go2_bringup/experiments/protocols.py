@@ -45,6 +45,8 @@ import re
 
 import numpy as np
 
+from sim_bridge_node.engines import ENGINES
+
 #: Sim time at which the controller enters LOCOMOTION (stand-up finished), s.
 LOCOMOTION_START_S = 2.5
 #: Locomotion time each terrain / payload level must survive, s (the paper's 10 s).
@@ -134,7 +136,7 @@ class TrialSpec:
     #: CCMPC parameter file over its defaults (``bringup.py --ccmpc-params``); "" = none.
     ccmpc_params: str = ""
     #: The bridge's physics engine (``bringup.py --engine``).
-    engine: str = "mujoco"
+    engine: str = ENGINES[0]
 
     @property
     def trial_id(self) -> str:
@@ -150,7 +152,7 @@ class TrialSpec:
             args.append("--sensor-noise")
         if self.ccmpc_params:
             args += ["--ccmpc-params", self.ccmpc_params]
-        if self.engine != "mujoco":
+        if self.engine != ENGINES[0]:
             args += ["--engine", self.engine]
         for item in self.scenario:
             args += ["--scenario", item]
@@ -182,7 +184,7 @@ class ProtocolSettings:
     #: CCMPC parameter file of every trial (an ablation); "" = the defaults.
     ccmpc_params: str = ""
     #: The bridge's physics engine of every trial (``sim_bridge_node.engines.ENGINES``).
-    engine: str = "mujoco"
+    engine: str = ENGINES[0]
 
     @classmethod
     def reduced(cls) -> "ProtocolSettings":
