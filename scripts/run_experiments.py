@@ -3,11 +3,14 @@
 
     python3 scripts/run_experiments.py --experiment {tracking,push,terrain,payload,biased_payload,all}
         [--controllers ours,baseline,baseline_dr[,mpc_pd]] [--trials 10] [--out results]
-        [--jobs 1] [--seed 0] [--reduced] [--report-only]
+        [--jobs 1 | --ray [HEAD:PORT]] [--sweep ccmpc.KEY=V1,V2 ...] [--seed 0] [--reduced]
+        [--report-only]
 
 Each trial is one ``scripts/bringup.py`` run with its own rosbag2; results,
 tables, plots and ``REPORT.md`` go to ``--out``.  Rerunning skips finished
-trials.  ``--help`` lists every option.  The implementation is
+trials.  ``--ray`` runs them on a Ray cluster (nodes started with
+scripts/ray_node.py), ``--sweep`` a grid of CCMPC parameters: docs/cluster.md.
+``--help`` lists every option.  The implementation is
 ``go2_bringup.experiments`` (protocols, runner, analysis, report).  Sets the
 environment up first when due (see scripts/project_env.py).
 """

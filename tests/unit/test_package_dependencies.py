@@ -20,7 +20,7 @@ ROS_PACKAGES = {"rclpy", "std_msgs", "geometry_msgs", "nav_msgs", "sensor_msgs",
 #: The pip-only dependencies (requirements/*.lock; no rosdep key is needed for them).
 PIP_ONLY = {"mujoco", "pinocchio", "osqp", "scipy", "filterpy", "torch", "rsl_rl", "tensordict",
             "numba", "rosbags", "ruamel", "mcap", "tqdm", "imageio", "imageio_ffmpeg", "tensorboard", "pytest",
-            "foxglove", "evdev", "cyclonedds", "crcmod", "pybullet"}
+            "foxglove", "evdev", "cyclonedds", "crcmod", "pybullet", "ray"}
 
 
 def _python_packages() -> list[Path]:

@@ -140,3 +140,36 @@ def test_a_child_dies_with_its_parent(tmp_path):
             break
         assert time.monotonic() < deadline, "the grandchild outlived its parent"
         time.sleep(0.05)
+
+
+def test_a_lost_slot_hands_its_trial_to_another_and_is_not_used_again(tmp_path):
+    chains = P.chains_for("tracking", ["ours", "baseline"], trials=3, seed=0)
+    ran, lost, lock = [], [], threading.Lock()
+
+    def trial_fn(spec, out, slot):
+        if slot == 0:  # its node died under it
+            raise runner.SlotLost("node gone")
+        with lock:
+            ran.append((spec.trial_id, slot))
+        return {"trial_id": spec.trial_id, "status": "ok", "fell": False}
+
+    records = runner.run_chains(chains, tmp_path, jobs=3, trial_fn=trial_fn,
+                                on_slot_lost=lambda slot, spec, exc: lost.append(slot))
+    assert sorted(r["trial_id"] for r in records) == sorted(
+        f"tracking/{c}/flat/trial{k:02d}" for c in ("ours", "baseline") for k in range(3))
+    assert all(r["status"] == "ok" for r in records)
+    assert lost == [0] and {slot for _, slot in ran} <= {1, 2}
+
+
+def test_trials_left_when_every_slot_is_lost_are_errors_to_rerun(tmp_path):
+    chains = P.chains_for("tracking", ["ours"], trials=2, seed=0)
+
+    def trial_fn(spec, out, slot):
+        raise runner.SlotLost("node gone")
+
+    records = runner.run_chains(chains, tmp_path, jobs=2, trial_fn=trial_fn)
+    assert len(records) == 2
+    assert all(r["status"] == "error" and "NoSlotsLeft" in r["error"] for r in records)
+    # Filed as errors, so that the next run reruns them.
+    for spec in (c[0][0] for c in chains):
+        assert not runner.reusable(runner.load_record(runner.TrialPaths.of(tmp_path, spec).record), spec)

@@ -19,6 +19,7 @@ from go2_common.controllers import CONTROLLERS, POLICY_CONTROLLERS, spec as cont
 from go2_bringup.experiments import protocols as P
 from go2_bringup.experiments import report as R
 from go2_bringup.experiments import runner
+from go2_bringup.experiments import sweep as S
 from sim_bridge_node.engines import ENGINES
 
 
@@ -44,6 +45,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the bridge's physics engine of every trial (bringup.py --engine)")
     p.add_argument("--jobs", type=int, default=1,
                    help="trials in parallel (each its own ROS_DOMAIN_ID); 1 per 2 free cores is sensible")
+    p.add_argument("--ray", nargs="?", const="", default=None, metavar="ADDRESS",
+                   help="run the trials on a Ray cluster (docs/cluster.md): ADDRESS of its head, e.g. "
+                        "127.0.0.1:6379; without one, a local Ray instance. Each node offers the slots "
+                        "it was started with (scripts/ray_node.py --slots); records come back to --out")
+    p.add_argument("--sweep", action="append", default=[], metavar="ccmpc.KEY=V1,V2",
+                   help="an ablation axis (repeat for a grid): every point runs the protocols with those "
+                        "CCMPC parameters (over --ccmpc-params) into <out>/<point>/; SWEEP.md compares "
+                        "them. Default --out: results/sweeps/<keys>")
     p.add_argument("--seed", type=int, default=0, help="base seed (trial k uses seed*1000+k)")
     p.add_argument("--domain-base", type=int, default=runner.DOMAIN_ID_BASE,
                    help="ROS_DOMAIN_ID of job 1 (job k: base + k - 1); give two run_experiments.py "
@@ -66,12 +75,14 @@ def main(argv: list[str] | None = None) -> int:
     if args.trials < 1 or args.jobs < 1:
         print("run_experiments: --trials and --jobs must be >= 1", file=sys.stderr)
         return 2
+    if args.ray is not None and args.jobs != 1:
+        print("run_experiments: --jobs is for one machine; with --ray the cluster's slots decide "
+              "(scripts/ray_node.py --slots)", file=sys.stderr)
+        return 2
     if not 0 <= args.domain_base <= 232 - args.jobs:
         print(f"run_experiments: --domain-base must be in 0..{232 - args.jobs} (Fast DDS domain ids "
               "go up to 232)", file=sys.stderr)
         return 2
-    out = Path(args.out).resolve() if args.out else _default_out(args.engine)
-    bringup = _bringup_script()
     experiments = P.EXPERIMENTS if args.experiment == "all" else (args.experiment,)
     missing = [c for c in args.controllers if controller_spec(c).needs_policy and not _policy_exists(c)]
     if missing and not args.report_only:
@@ -80,54 +91,122 @@ def main(argv: list[str] | None = None) -> int:
               f"or leave them out of --controllers", file=sys.stderr)
         return 2
     settings = P.ProtocolSettings.reduced() if args.reduced else P.PAPER
-    if args.ccmpc_params:
+    base_params = Path(args.ccmpc_params).resolve() if args.ccmpc_params else None
+    if base_params:
         from go2_bringup.cli import ccmpc_params_problem  # noqa: PLC0415
 
-        problem = ccmpc_params_problem(Path(args.ccmpc_params))
+        problem = ccmpc_params_problem(base_params)
         if problem:
             print(f"run_experiments: --ccmpc-params: {problem}", file=sys.stderr)
             return 2
-        settings = dataclasses.replace(settings, ccmpc_params=str(Path(args.ccmpc_params).resolve()))
+        settings = dataclasses.replace(settings, ccmpc_params=str(base_params))
     if args.engine != ENGINES[0]:
         settings = dataclasses.replace(settings, engine=args.engine)
-    failed_runs = 0
+    # (folder, settings, title) of every run: one, or one per sweep point.
+    runs = [(Path(args.out).resolve() if args.out else _default_out(args.engine), settings, None)]
+    sweep_axes: list[S.SweepAxis] = []
+    if args.sweep:
+        try:
+            sweep_axes = [S.parse_axis(text) for text in args.sweep]
+            points = S.grid(sweep_axes)
+            root = (Path(args.out).resolve() if args.out else
+                    _default_out(args.engine) / "sweeps" / "__".join(a.key for a in sweep_axes))
+            runs = [(root / pt.name, dataclasses.replace(
+                settings, ccmpc_params=str(S.write_point_params(pt, root / pt.name, base_params))), pt.label)
+                for pt in points]
+        except S.SweepError as exc:
+            print(f"run_experiments: {exc}", file=sys.stderr)
+            return 2
+    failures: list[tuple[str, str]] = []
     if not args.report_only:
-        from tqdm import tqdm  # noqa: PLC0415
+        cluster = None
+        if args.ray is not None:
+            from go2_bringup.experiments import cluster as C  # noqa: PLC0415 (imports Ray)
 
+            try:
+                cluster = C.RayTrials(args.ray or None, _repo_root(), record_bag=not args.no_bags,
+                                      sched=args.sched)
+            except C.ClusterError as exc:
+                print(f"run_experiments: --ray: {exc}", file=sys.stderr)
+                return 2
+            nodes = sorted({s.host + " " + s.node_id[:8] for s in cluster.slots})
+            print(f"Ray: {len(cluster.slots)} trial slot(s) on {len(nodes)} node(s): {', '.join(nodes)}")
+        try:
+            for out, run_settings, title in runs:
+                if title:
+                    print(f"sweep point {title} -> {out}")
+                for experiment in experiments:
+                    failures += _run_experiment(experiment, out, run_settings, args, cluster)
+        finally:
+            if cluster is not None:
+                cluster.shutdown()
+    for out, _, _ in runs:
         for experiment in experiments:
-            chains = P.chains_for(experiment, args.controllers, args.trials, args.seed, settings)
-            total = sum(len(stage) for chain in chains for stage in chain)
-            bar = tqdm(total=total, desc=experiment, unit="trial", dynamic_ncols=True)
-            counts = {"ok": 0, "fell": 0, "error": 0, "reused": 0}
+            for path in R.write_experiment_report(out, experiment):
+                print(f"  wrote {path.relative_to(out.parent) if out.parent in path.parents else path}")
+        if not sweep_axes:
+            from go2_bringup.experiments.paper import write_report  # noqa: PLC0415
 
-            def on_done(spec, rec, reused, bar=bar, counts=counts):
-                counts["reused" if reused else ("error" if rec.get("status") != "ok" else
-                                                ("fell" if rec.get("fell") else "ok"))] += 1
-                bar.update(1)
-                bar.set_postfix(counts)
-                if rec.get("status") != "ok" and not reused:
-                    bar.write(f"trial {spec.trial_id} FAILED TO RUN: {rec.get('error')} "
-                              f"(log: {runner.TrialPaths.of(out, spec).log})")
+            print(f"  wrote {write_report(out)}")
+    if sweep_axes:
+        for path in S.write_sweep_report(runs[0][0].parent, sweep_axes, points, experiments):
+            print(f"  wrote {path}")
+    if failures:
+        print(f"{len(failures)} trial(s) failed to run (rerun the same command to retry them):")
+        for trial_id, error in failures:
+            print(f"  {trial_id}: {error}")
+    return 1 if failures else 0
 
-            def on_skip(n, bar=bar):
-                bar.total -= n
-                bar.refresh()
 
-            started = time.monotonic()
-            runner.run_chains(chains, out, jobs=args.jobs, on_done=on_done, on_skip_levels=on_skip,
-                              trial_fn=lambda spec, o, slot: runner.run_trial(
-                                  spec, o, slot, bringup=bringup, record_bag=not args.no_bags,
-                                  domain_base=args.domain_base, sched=args.sched))
-            bar.close()
-            failed_runs += counts["error"]
-            print(f"{experiment}: {counts} in {time.monotonic() - started:.0f} s")
-    for experiment in experiments:
-        for path in R.write_experiment_report(out, experiment):
-            print(f"  wrote {path.relative_to(out.parent) if out.parent in path.parents else path}")
-    from go2_bringup.experiments.paper import write_report  # noqa: PLC0415
+def _run_experiment(experiment: str, out: Path, settings: P.ProtocolSettings, args: argparse.Namespace,
+                    cluster) -> list[tuple[str, str]]:
+    """Run one experiment's chains into ``out``, locally (``--jobs``) or on ``cluster``
+    (a ``cluster.RayTrials``); returns ``(trial_id, error)`` of the trials that failed to run."""
+    from tqdm import tqdm  # noqa: PLC0415
 
-    print(f"  wrote {write_report(out)}")
-    return 1 if failed_runs else 0
+    chains = P.chains_for(experiment, args.controllers, args.trials, args.seed, settings)
+    total = sum(len(stage) for chain in chains for stage in chain)
+    bar = tqdm(total=total, desc=experiment, unit="trial", dynamic_ncols=True)
+    counts = {"ok": 0, "fell": 0, "error": 0, "reused": 0}
+    per_node: dict[str, int] = {}
+    failures: list[tuple[str, str]] = []
+
+    def on_done(spec, rec, reused):
+        counts["reused" if reused else ("error" if rec.get("status") != "ok" else
+                                        ("fell" if rec.get("fell") else "ok"))] += 1
+        if cluster is not None and not reused and rec.get("ray_node_id"):
+            node = f"{rec.get('ray_node', '?')}:{rec['ray_node_id'][:6]}"
+            per_node[node] = per_node.get(node, 0) + 1
+        bar.update(1)
+        bar.set_postfix({**counts, **per_node})
+        if rec.get("status") != "ok" and not reused:
+            failures.append((spec.trial_id, str(rec.get("error"))))
+            bar.write(f"trial {spec.trial_id} FAILED TO RUN: {rec.get('error')} "
+                      f"(log: {runner.TrialPaths.of(out, spec).log})")
+
+    def on_skip(n):
+        bar.total -= n
+        bar.refresh()
+
+    def on_slot_lost(slot, spec, exc):
+        bar.write(f"{exc}; trial {spec.trial_id} goes to another slot")
+
+    if cluster is not None:
+        trial_fn, jobs = cluster.run_trial, len(cluster.slots)
+    else:
+        bringup = _bringup_script()
+
+        def trial_fn(spec, o, slot):
+            return runner.run_trial(spec, o, slot, bringup=bringup, record_bag=not args.no_bags,
+                                    domain_base=args.domain_base, sched=args.sched)
+        jobs = args.jobs
+    started = time.monotonic()
+    runner.run_chains(chains, out, jobs=jobs, on_done=on_done, on_skip_levels=on_skip,
+                      on_slot_lost=on_slot_lost, trial_fn=trial_fn)
+    bar.close()
+    print(f"{experiment}: {counts}" + (f", per node {per_node}" if per_node else "")
+          + f" in {time.monotonic() - started:.0f} s")
+    return failures
 
 
 def _default_out(engine: str) -> Path:

@@ -138,6 +138,13 @@ class TrialSpec:
     #: The bridge's physics engine (``bringup.py --engine``).
     engine: str = ENGINES[0]
 
+    @classmethod
+    def from_dict(cls, data: dict) -> "TrialSpec":
+        """The spec of a trial record's ``spec`` (``dataclasses.asdict`` of one, as JSON)."""
+        s = dict(data)
+        s["cmd_vel"], s["scenario"] = tuple(s["cmd_vel"]), tuple(s["scenario"])
+        return cls(**s)
+
     @property
     def trial_id(self) -> str:
         """A path-safe unique name: ``<experiment>/<controller>/<condition>[_<level>]/trial<NN>``."""

@@ -27,7 +27,7 @@ CSV_FIELDS = ("trial_id", "experiment", "controller", "condition", "level", "tri
               "walked", "no_fall",
               "distance_x_m", "calf_tau_ff_mean_nm", "gravity_x_mean", "gravity_y_mean",
               "gravity_x_std", "gravity_y_std", "tilt_deg_mean", "estimator_vel_rmse", "rtf",
-              "wall_s", "error")
+              "wall_s", "ray_node_id", "error")
 
 
 # ---------------------------------------------------------------- loading
@@ -47,9 +47,7 @@ def load_records(out: Path, experiment: str) -> list[dict]:
 
 
 def _spec(rec: dict) -> P.TrialSpec:
-    s = dict(rec["spec"])
-    s["cmd_vel"], s["scenario"] = tuple(s["cmd_vel"]), tuple(s["scenario"])
-    return P.TrialSpec(**s)
+    return P.TrialSpec.from_dict(rec["spec"])
 
 
 def flat_row(rec: dict) -> dict:
@@ -288,15 +286,14 @@ def plot_decoupling(out: Path, tracking: list[dict], payload: list[dict], path: 
     plt = _plt()
     joint = 2  # FR calf
     rows = [(c, _find(tracking, controller=c, trial=0)) for c in ("ours", "baseline")]
-    rows = [(c, r) for c, r in rows if r]
+    series = {c: _series(out, r["trial_id"]) for c, r in rows if r}
+    rows = [(c, r) for c, r in rows if series.get(c) is not None]  # runs without bags: no figure
     heavy = _find(payload, controller="ours", level=10.0, trial=0)
     if not rows:
         return False
     fig, axes = plt.subplots(len(rows) + 1, 1, figsize=(9, 2.6 * (len(rows) + 1)))
     for ax, (c, rec) in zip(axes, rows):
-        s = _series(out, rec["trial_id"])
-        if s is None:
-            continue
+        s = series[c]
         t0, t1 = _late_window(s, rec, length_s)
         m, ma, mm = (analysis.window(s.low_t, t0, t1), analysis.window(s.action_t, t0, t1),
                      analysis.window(s.mpc_t, t0, t1))

@@ -73,7 +73,7 @@ def load_record(path: Path) -> dict | None:
         return None
 
 
-def _write_json(path: Path, data: dict) -> None:
+def write_record(path: Path, data: dict) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".json.tmp")
     tmp.write_text(json.dumps(data, indent=2) + "\n")
@@ -138,7 +138,7 @@ def run_trial(spec: P.TrialSpec, out: Path, slot: int, *, bringup: Path, record_
                       error=disturbed or (f"bringup {why}" + ("" if summary else ", no summary")))
         if summary:
             record["summary"] = {"bridge": summary.get("bridge")}
-        _write_json(paths.record, record)
+        write_record(paths.record, record)
         return record
     series = None
     if record_bag:
@@ -152,7 +152,7 @@ def run_trial(spec: P.TrialSpec, out: Path, slot: int, *, bringup: Path, record_
     record["summary"] = {k: summary.get(k) for k in ("mpc_cycle_ms_p50", "mpc_cycle_ms_p99",
                                                      "mpc_rate_hz", "policy_rate_hz", "llc_rate_hz",
                                                      "cpu_s", "bridge")}
-    _write_json(paths.record, record)
+    write_record(paths.record, record)
     summary_path.unlink(missing_ok=True)
     return record
 
@@ -165,6 +165,15 @@ def reusable(record: dict | None, spec: P.TrialSpec) -> bool:
     if not record or record.get("status") != "ok":
         return False
     return record.get("spec") == json.loads(json.dumps(dataclasses.asdict(spec)))
+
+
+class SlotLost(RuntimeError):
+    """A trial slot is gone (its cluster node died): the trial it ran is run on another slot,
+    and the slot is not used again."""
+
+
+class NoSlotsLeft(RuntimeError):
+    """Every trial slot was lost."""
 
 
 @dataclasses.dataclass
@@ -184,25 +193,42 @@ class ChainState:
 def run_chains(chains: list[P.Chain], out: Path, *, jobs: int = 1,
                trial_fn: Callable[[P.TrialSpec, Path, int], dict],
                on_done: Callable[[P.TrialSpec, dict, bool], None] | None = None,
-               on_skip_levels: Callable[[int], None] | None = None) -> list[dict]:
+               on_skip_levels: Callable[[int], None] | None = None,
+               on_slot_lost: Callable[[int, P.TrialSpec, SlotLost], None] | None = None) -> list[dict]:
     """Run every chain's stages in order with up to ``jobs`` trials at once.
 
-    ``trial_fn(spec, out, slot)`` runs one trial and returns its record; records
-    already on disk with ``status: ok`` and the same spec are reused (``on_done(spec, rec, True)``).
-    A chain stops after a stage that did not pass (``protocols.stage_passed``);
-    ``on_skip_levels(n)`` is told how many trials that left unrun."""
+    ``trial_fn(spec, out, slot)`` runs one trial on slot ``0 <= slot < jobs`` and returns
+    its record; records already on disk with ``status: ok`` and the same spec are reused
+    (``on_done(spec, rec, True)``).  A chain stops after a stage that did not pass
+    (``protocols.stage_passed``); ``on_skip_levels(n)`` is told how many trials that left
+    unrun.  A ``trial_fn`` that raises ``SlotLost`` loses that slot for good
+    (``on_slot_lost(slot, spec, exc)``) and its trial goes to the next free slot; when
+    every slot is lost, the trials still waiting are recorded as errors (``NoSlotsLeft``)."""
     states = [ChainState(c) for c in chains if c]
     records: list[dict] = []
+    jobs = max(1, jobs)
     slots: queue.Queue[int] = queue.Queue()
-    for s in range(max(1, jobs)):
+    for s in range(jobs):
         slots.put(s)
+    lost: set[int] = set()
 
     def with_slot(spec: P.TrialSpec) -> dict:
-        slot = slots.get()
-        try:
-            return trial_fn(spec, out, slot)
-        finally:
-            slots.put(slot)
+        while True:
+            try:
+                slot = slots.get(timeout=0.5)
+            except queue.Empty:
+                if len(lost) == jobs:
+                    raise NoSlotsLeft(f"all {jobs} trial slots were lost") from None
+                continue
+            try:
+                return trial_fn(spec, out, slot)
+            except SlotLost as exc:
+                lost.add(slot)
+                if on_slot_lost:
+                    on_slot_lost(slot, spec, exc)
+            finally:
+                if slot not in lost:
+                    slots.put(slot)
 
     with cf.ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
         running: dict[cf.Future, tuple[ChainState, P.TrialSpec]] = {}
@@ -246,7 +272,7 @@ def run_chains(chains: list[P.Chain], out: Path, *, jobs: int = 1,
                 except Exception as exc:  # noqa: BLE001 - recorded, the others go on
                     rec = {"trial_id": spec.trial_id, "spec": dataclasses.asdict(spec),
                            "status": "error", "error": f"{type(exc).__name__}: {exc}"}
-                    _write_json(TrialPaths.of(out, spec).record, rec)
+                    write_record(TrialPaths.of(out, spec).record, rec)
                 state.results[spec.trial_id] = rec
                 records.append(rec)
                 if on_done:
