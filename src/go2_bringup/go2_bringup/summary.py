@@ -144,6 +144,10 @@ def deadline_report(mode: str, bridge_stats: dict, estimator_stats: dict) -> dic
               "lowcmd_late": int(bridge_stats.get("late_commands", 0) or 0),
               "mpc_late": int(estimator_stats.get("late_mpc", 0) or 0),
               "policy_late": int(estimator_stats.get("late_policy", 0) or 0),
+              # ticks the LLC held the MPC's q_ref because the policy's action was too old
+              "policy_fallback_ticks": int(estimator_stats.get("policy_fallback_ticks", 0) or 0),
+              # ticks the LLC used an MPC output older than due, shifted along its plan
+              "mpc_shifted_ticks": int(estimator_stats.get("mpc_shifted_ticks", 0) or 0),
               "bridge_overruns": int(bridge_stats.get("overruns", 0) or 0),
               "bridge_lost_ticks": int(bridge_stats.get("lost_ticks", 0) or 0)}
     if not TimingPolicy(mode).counts_late:
@@ -304,6 +308,9 @@ def describe(summary: dict) -> str:
                      f"bridge overruns {d['bridge_overruns']}"
                      + (f", wall time lost by the bridge {d['bridge_lost_ticks']} ticks" if d.get("bridge_lost_ticks") else "")
                      + ".")
+        if d.get("policy_fallback_ticks"):
+            lines.append(f"The policy's action came too late on {d['policy_fallback_ticks']} ticks: the LLC held "
+                         "the MPC's reference joint positions instead (safety.policy_fallback_age_ticks).")
         worst = max(d.get("lowcmd_late_pct") or 0.0, d.get("mpc_late_pct") or 0.0)
         if worst > REALTIME_MISS_TARGET_PCT:
             lines.append(f"That is more than the {REALTIME_MISS_TARGET_PCT:g} % of missed deadlines the stack "

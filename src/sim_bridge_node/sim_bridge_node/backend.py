@@ -41,6 +41,7 @@ from go2_common.rotations import quaternion_to_rpy
 from go2_common.scene import SceneConfig
 from go2_common.types import LowStateData, MotorCommand
 from sim_bridge_node.engines import ENGINES
+from sim_bridge_node import motor_kernel
 from sim_bridge_node.motor_command import motor_torque, validate_motor_command
 
 InitialPose = Literal["standing", "lying", "dropped"]
@@ -164,6 +165,7 @@ class SimBackend(abc.ABC):
         self._substeps = self.config.substeps
         self._motor_strength = float(self.config.motor_strength)
         self._state_cache: LowStateData | None = None
+        motor_kernel.warm_up()  # compiled before the first tick, not in it
 
     # ------------------------------------------------------------ engine hooks
     @abc.abstractmethod

@@ -11,6 +11,7 @@ import numpy as np
 from go2_common import constants as C
 
 from go2_common.types import MOTOR_MODE_OFF, MOTOR_MODE_SERVO, MotorCommand
+from sim_bridge_node import motor_kernel
 
 _FIELDS = ("q", "dq", "kp", "kd", "tau", "mode")
 
@@ -60,6 +61,9 @@ def validate_motor_command(cmd: MotorCommand, q_margin_rad: float = 0.1) -> tupl
     Returns:
         (ok, reason): reason is "" when ok, otherwise says which field failed and why.
     """
+    lower, upper = _bounds(q_margin_rad)
+    if motor_kernel.AVAILABLE and motor_kernel.command_ok(cmd, lower, upper):
+        return True, ""  # the usual case, compiled; any failure is diagnosed below
     try:
         rows = np.array([getattr(cmd, name) for name in _FIELDS], dtype=float)
     except (TypeError, ValueError):
@@ -73,8 +77,7 @@ def validate_motor_command(cmd: MotorCommand, q_margin_rad: float = 0.1) -> tupl
             if arr.shape != (C.NUM_JOINTS,):
                 return False, f"{name}: shape {arr.shape}, expected ({C.NUM_JOINTS},)"
         return False, "malformed command"
-    lower, upper = _bounds(q_margin_rad)
-    # The usual case, a valid command, in a few vector operations; any failure is
+    # A valid command in a few vector operations (without numba); any failure is
     # diagnosed field by field below (NaN compares False, so it fails here too).
     inside = (rows >= lower) & (rows <= upper)
     inside[0] |= rows[2] <= 0.0  # kp = 0: the position target is unused
@@ -101,6 +104,8 @@ def motor_torque(cmd: MotorCommand, q: np.ndarray, dq: np.ndarray) -> np.ndarray
     ``tau_ff + kp (q_des - q) + kd (dq_des - dq)`` clamped to ``constants.TORQUE_LIMITS``;
     0 on motors in MOTOR_MODE_OFF.
     """
+    if motor_kernel.AVAILABLE:
+        return motor_kernel.torque(cmd, q, dq, C.TORQUE_LIMITS, MOTOR_MODE_SERVO)
     tau = cmd.tau + cmd.kp * (cmd.q - q) + cmd.kd * (cmd.dq - dq)
     np.minimum(tau, C.TORQUE_LIMITS, out=tau)
     np.maximum(tau, -C.TORQUE_LIMITS, out=tau)

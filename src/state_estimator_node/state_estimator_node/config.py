@@ -225,9 +225,16 @@ class SafetyConfig:
     #: Largest age of the MPC output, ticks (LowState tick - MpcOutput tick), in
     #: LOCOMOTION; older -> DAMPING.  10 ticks = 20 ms.
     max_mpc_age_ticks: int = 10
-    #: Largest age of the policy action, ticks, in LOCOMOTION (not used by ``mpc_pd``);
-    #: the policy runs every 10 ticks, so 25 ticks = 50 ms allows one late action.
-    max_policy_age_ticks: int = 25
+    #: Age of the policy action, ticks, beyond which the LLC stops using it in LOCOMOTION
+    #: (not used by ``mpc_pd``): the policy runs every 10 ticks, so 25 ticks = 50 ms allows
+    #: one late action.  An older action is replaced by the MPC's reference joint positions
+    #: (``a = q_ref``: ``mpc_pd``'s law, which walks on its own) until a fresh one comes, for
+    #: at most ``max_policy_age_ticks``; without a fresh MPC output to fall back on -> DAMPING.
+    policy_fallback_age_ticks: int = 25
+    #: Largest age of the policy action, ticks, in LOCOMOTION; older -> DAMPING (a policy
+    #: that has stopped).  250 ticks = 0.5 s; equal to ``policy_fallback_age_ticks``: no
+    #: fallback, the stale action damps at once.
+    max_policy_age_ticks: int = 250
     #: The ``baseline`` variants need a fresh MPC output too (the policy's observation
     #: holds the MPC reference); False: only the policy action is checked.
     mpc_required_for_baseline: bool = True
@@ -260,9 +267,12 @@ class SafetyConfig:
             _non_negative(f"safety.{name}", getattr(self, name))
         for name in ("stand_up_duration_s", "max_lowstate_age_s", "quaternion_norm_tolerance", "max_joint_velocity"):
             _positive(f"safety.{name}", getattr(self, name))
-        for name in ("max_mpc_age_ticks", "max_policy_age_ticks"):
+        for name in ("max_mpc_age_ticks", "max_policy_age_ticks", "policy_fallback_age_ticks"):
             if getattr(self, name) < 0:
                 raise ValueError(f"safety.{name} must be >= 0, got {getattr(self, name)!r}")
+        if self.policy_fallback_age_ticks > self.max_policy_age_ticks:
+            raise ValueError(f"safety.policy_fallback_age_ticks ({self.policy_fallback_age_ticks}) must be "
+                             f"<= safety.max_policy_age_ticks ({self.max_policy_age_ticks})")
         if self.transition_log_size < 1:
             raise ValueError("safety.transition_log_size must be >= 1")
 

@@ -40,10 +40,12 @@ class ControlOutput:
 class ControlCore:
     """Estimator + safety state machine + LLC for one robot."""
 
-    def __init__(self, config: StateEstimatorConfig | None = None):
+    def __init__(self, config: StateEstimatorConfig | None = None, mpc_latency_ticks: int | None = None):
+        """``mpc_latency_ticks``: the node's ``TimingConfig.mpc_latency_ticks``, the age of an
+        MPC output on time (later ones are shifted along their plan); None: never shifted."""
         self.config = config if config is not None else StateEstimatorConfig()
         self.estimator = StateEstimator(self.config.kalman, self.config.contact)
-        self.safety = SafetyStateMachine(self.config.safety, self.config.llc)
+        self.safety = SafetyStateMachine(self.config.safety, self.config.llc, mpc_latency_ticks)
 
     @property
     def state(self) -> SafetyState:

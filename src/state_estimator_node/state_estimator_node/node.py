@@ -83,7 +83,7 @@ class StateEstimatorNode(TickNode):
             # Foot forces there are sensor counts (0 in Unitree's simulator): contact comes
             # from the gait schedule.
             config.contact.use_foot_force = False
-        self.core = ControlCore(config)
+        self.core = ControlCore(config, mpc_latency_ticks=self.timing.mpc_latency_ticks)
         accept_live_changes(self, config, tuple(LIVE_GAIN_RANGES),
                             lambda c: self.core.safety.llc.set_gains(c.llc.kp, c.llc.kd))
         self._uses_policy = self.core.safety.needs_policy
@@ -150,6 +150,8 @@ class StateEstimatorNode(TickNode):
         self.report_diagnostics("state_estimator", lambda: {
             **{k: v for k, v in self.stats.items() if k != "undecodable"},
             "undecodable": sum(self.undecodable.values()), "state": str(self.core.state),
+            "policy_fallback_ticks": self.core.safety.policy_fallback_ticks,
+            "mpc_shifted_ticks": self.core.safety.mpc_shifted_ticks,
             **self._commands.items()}, self._diagnostic_level)
         for name in ("stand_up", "start_locomotion", "damp", "reset", "e_stop", "rearm"):
             self.create_service(Trigger, f"~/{name}", self._service(getattr(self, f"_request_{name}")))

@@ -22,7 +22,9 @@ tick)``; ``transitions`` keeps the last ``transition_log_size``,
     any active -> DAMPING     fall (projected gravity z > fall_projected_gravity_z; base height
                               < fall_min_base_height_m in HOLD/LOCOMOTION), a joint faster
                               than max_joint_velocity, stale MPC output
-                              or policy action in LOCOMOTION (age in ticks > max), stale
+                              or policy action in LOCOMOTION (age in ticks > max; a policy
+                              action older than policy_fallback_age_ticks is first replaced
+                              by the MPC's q_ref, see policy_fallback), stale
                               LowState (> max_lowstate_age_s at tick(t)), invalid input
                               (if damp_on_invalid_input), request_damping()
     DAMPING    -> PASSIVE     request_reset(), unless the e-stop is latched
@@ -54,7 +56,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from go2_common.constants import DEFAULT_JOINT_POSITIONS, NUM_JOINTS, NUM_LEGS
+from go2_common.constants import CONTROL_DT, DEFAULT_JOINT_POSITIONS, NUM_JOINTS, NUM_LEGS
 from go2_common.types import (
     MOTOR_MODE_SERVO,
     MPC_STATUS_NOT_READY,
@@ -221,8 +223,13 @@ class _Policy:
 class SafetyStateMachine:
     """PASSIVE -> STAND_UP -> HOLD -> LOCOMOTION, DAMPING on faults; owns the LLC."""
 
-    def __init__(self, config: SafetyConfig | None = None, llc_config: LLCConfig | None = None):
+    def __init__(self, config: SafetyConfig | None = None, llc_config: LLCConfig | None = None,
+                 mpc_latency_ticks: int | None = None):
+        """``mpc_latency_ticks``: the age of an MPC output that is on time (the node's
+        ``TimingConfig.mpc_latency_ticks``); an older one is shifted along its plan by the
+        extra ticks (``mpc_now``).  None: outputs are used as they came."""
         self.config = config if config is not None else SafetyConfig()
+        self.mpc_latency_ticks = mpc_latency_ticks
         self.llc = LowLevelController(llc_config)
         n = self.config.transition_log_size
         self.transitions: collections.deque[Transition] = collections.deque(maxlen=n)
@@ -241,6 +248,10 @@ class SafetyStateMachine:
         self._now: float = 0.0
         #: The e-stop's reason while it is latched (``request_e_stop`` .. ``rearm``), else None.
         self.e_stop: str | None = None
+        #: Commands sent with the MPC's q_ref in place of a late policy action (``policy_fallback``).
+        self.policy_fallback_ticks = 0
+        #: Commands sent from an MPC output shifted along its plan because it came late (``mpc_now``).
+        self.mpc_shifted_ticks = 0
 
     def reset_inputs(self) -> None:
         """Forget every input (e.g. after a simulation reset that restarts ticks at 0)."""
@@ -456,7 +467,43 @@ class SafetyStateMachine:
             age = self.policy_age_ticks()
             if age > cfg.max_policy_age_ticks:
                 return f"policy action stale: age {age} ticks > {cfg.max_policy_age_ticks}"
+            if age > cfg.policy_fallback_age_ticks and self.fresh_mpc() is None:
+                return (f"policy action stale: age {age} ticks > {cfg.policy_fallback_age_ticks} "
+                        "and no fresh MPC output to fall back on")
         return None
+
+    def mpc_now(self) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """``(tau_ff, q_ref, dq_ref)`` of the latest MPC output for the current tick.
+
+        An output older than ``mpc_latency_ticks`` (late) is moved along its plan by the
+        extra ``d`` ticks: ``q_ref + dq_ref d dt``, and no feed-forward for a stance leg
+        whose stance ends within ``d dt`` (``phase_time_left``): it is lifting off by now.
+        The MPC's outputs carry no more of the plan than that first step."""
+        mpc = self.mpc
+        age = self.mpc_age_ticks()
+        extra = 0 if self.mpc_latency_ticks is None or age is None else age - self.mpc_latency_ticks
+        if extra <= 0:
+            return mpc.tau_ff, mpc.q_ref, mpc.dq_ref
+        self.mpc_shifted_ticks += 1
+        shift_s = extra * CONTROL_DT
+        q_ref = mpc.q_ref if mpc.dq_ref is None else mpc.q_ref + shift_s * mpc.dq_ref
+        tau_ff = mpc.tau_ff
+        if mpc.contact is not None and mpc.phase_time_left is not None:
+            lifting = (mpc.contact > 0.5) & (mpc.phase_time_left <= shift_s)
+            if lifting.any():
+                tau_ff = tau_ff.reshape(NUM_LEGS, 3).copy()
+                tau_ff[lifting] = 0.0
+                tau_ff = tau_ff.reshape(NUM_JOINTS)
+        return tau_ff, q_ref, mpc.dq_ref
+
+    def policy_fallback(self) -> bool:
+        """Whether the LLC replaces the policy's action by the MPC's q_ref now: the action is
+        older than ``policy_fallback_age_ticks`` (and, in LOCOMOTION, within
+        ``max_policy_age_ticks`` with a fresh MPC output, or it would be DAMPING)."""
+        if not self.needs_policy:
+            return False
+        age = self.policy_age_ticks()
+        return age is not None and age > self.config.policy_fallback_age_ticks
 
     def _fall_problem(self) -> str | None:
         cfg = self.config
@@ -598,15 +645,13 @@ class SafetyStateMachine:
         state = self.state
         if state is SafetyState.LOCOMOTION:
             tick, stamp = self._tick_stamp(t)
-            mpc, pol = self.mpc, self.policy
-            return self.llc.compute(
-                None if pol is None else pol.action,
-                None if mpc is None else mpc.tau_ff,
-                None if mpc is None else mpc.q_ref,
-                tick=tick,
-                stamp=stamp,
-                dq_ref=None if mpc is None else mpc.dq_ref,
-            )
+            pol = self.policy
+            tau_ff, q_ref, dq_ref = self.mpc_now() if self.mpc is not None else (None, None, None)
+            action = None if pol is None else pol.action
+            if q_ref is not None and self.policy_fallback():
+                action = q_ref  # the policy is late: hold the MPC's reference instead
+                self.policy_fallback_ticks += 1
+            return self.llc.compute(action, tau_ff, q_ref, tick=tick, stamp=stamp, dq_ref=dq_ref)
         if state is SafetyState.STAND_UP:
             return self._stand_command(t, self.stand_up_target(t))
         if state is SafetyState.HOLD:

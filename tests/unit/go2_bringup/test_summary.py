@@ -110,16 +110,30 @@ def test_deadline_report_in_percent_of_ticks():
     from go2_bringup.summary import deadline_report
 
     bridge = {"tick": 10000, "late_commands": 50, "overruns": 3, "lost_ticks": 160}
-    estimator = {"late_mpc": 125, "late_policy": 2}
+    estimator = {"late_mpc": 125, "late_policy": 2, "policy_fallback_ticks": 40}
     d = deadline_report("realtime", bridge, estimator)
     assert d == {"ticks": 10000, "llc_ticks": 10000, "lowcmd_late": 50, "mpc_late": 125, "policy_late": 2,
-                 "bridge_overruns": 3, "bridge_lost_ticks": 160, "lowcmd_late_pct": 0.5,
-                 "mpc_late_pct": 1.25, "bridge_overruns_pct": 0.03}
+                 "policy_fallback_ticks": 40, "mpc_shifted_ticks": 0, "bridge_overruns": 3, "bridge_lost_ticks": 160,
+                 "lowcmd_late_pct": 0.5, "mpc_late_pct": 1.25, "bridge_overruns_pct": 0.03}
     # The estimator's count is of the ticks up to its own last report.
     d = deadline_report("realtime", bridge, {**estimator, "ticks": 9000})
     assert d["mpc_late_pct"] == pytest.approx(100 * 125 / 9000, abs=1e-3) and d["lowcmd_late_pct"] == 0.5
     # Lockstep has no deadlines: the counters are zero whatever the nodes report.
     assert deadline_report("lockstep", bridge, estimator)["mpc_late"] == 0
+
+
+def test_describe_says_when_the_llc_bridged_a_late_policy():
+    rec = RunRecord()
+    rec.truth_t, rec.truth_height, rec.truth_tilt = [0.0, 1.0], [0.3, 0.3], [0.0, 0.0]
+    rec.truth_v_body, rec.truth_w_body = [np.zeros(3)] * 2, [np.zeros(3)] * 2
+    bridge = {"tick": 10000, "late_commands": 0, "overruns": 0, "rtf": 1.0}
+    for fallback in (0, 75):
+        s = summarize(rec, controller="ours", mode="realtime", command=(0.5, 0.0, 0.0),
+                      sim_duration_s=20.0, wall_s=20.0, bridge_stats=bridge, bag=None,
+                      estimator_stats={"ticks": 10000, "late_mpc": 0, "late_policy": 8,
+                                       "policy_fallback_ticks": fallback})
+        said = "The policy's action came too late on 75 ticks" in describe(s)
+        assert said == bool(fallback)
 
 
 def test_describe_says_when_realtime_missed_too_many_deadlines():

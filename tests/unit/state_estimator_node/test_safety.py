@@ -19,7 +19,8 @@ ACTION = DEFAULT_JOINT_POSITIONS + 0.05
 TAU_FF = np.linspace(-3.0, 3.0, 12)
 Q_REF = DEFAULT_JOINT_POSITIONS - 0.05
 
-FAST = dict(passive_duration_s=0.1, stand_up_duration_s=1.0, hold_duration_s=0.2, max_mpc_age_ticks=5, max_policy_age_ticks=15)
+FAST = dict(passive_duration_s=0.1, stand_up_duration_s=1.0, hold_duration_s=0.2, max_mpc_age_ticks=5,
+            policy_fallback_age_ticks=15, max_policy_age_ticks=15)
 
 
 def low(k, q=LYING_JOINT_POSITIONS, quat=UPRIGHT, **kw):
@@ -546,3 +547,97 @@ def test_a_joint_faster_than_its_limit_damps():
     assert d.sm.state is SafetyState.DAMPING
     assert "joint velocity 31.0 rad/s > 30.1 rad/s" in d.sm.transitions[-1].reason
     _damping_ok(cmd)
+
+
+def test_a_late_policy_action_is_replaced_by_the_mpc_reference_until_the_hard_bound():
+    d = Driver(policy_fallback_age_ticks=15, max_policy_age_ticks=40)
+    d.to_locomotion()
+    last_policy_tick = d.sm.policy.tick
+    commands = []
+    for _ in range(45):
+        cmd, _ = d.step(with_mpc=True, with_policy=False)
+        commands.append((d.k - last_policy_tick, cmd, d.sm.state))
+    for age, cmd, state in commands:
+        if age > 41:
+            break
+        if age <= 15:  # the policy's own action, as it came
+            assert state is SafetyState.LOCOMOTION
+            np.testing.assert_array_equal(cmd.q, ACTION)
+        elif age <= 40:  # late: the MPC's q_ref, with the MPC's feed-forward, still walking
+            assert state is SafetyState.LOCOMOTION, age
+            np.testing.assert_array_equal(cmd.q, Q_REF)
+            np.testing.assert_array_equal(cmd.tau, TAU_FF)
+        else:
+            assert state is SafetyState.DAMPING
+    assert d.sm.policy_fallback_ticks == 40 - 15  # ages 16..40
+    assert "policy action stale: age 41 ticks > 40" in d.sm.transitions[-1].reason
+
+
+def test_a_fresh_policy_action_ends_the_fallback():
+    d = Driver(policy_fallback_age_ticks=15, max_policy_age_ticks=40)
+    d.to_locomotion()
+    for _ in range(20):
+        cmd, _ = d.step(with_mpc=True, with_policy=False)
+    np.testing.assert_array_equal(cmd.q, Q_REF)
+    fallback_ticks = d.sm.policy_fallback_ticks
+    assert fallback_ticks > 0
+    while d.k % 10 != 9:  # the next step delivers a policy action
+        d.step(with_mpc=True, with_policy=False)
+    cmd, _ = d.step(with_mpc=True, with_policy=True)
+    np.testing.assert_array_equal(cmd.q, ACTION)
+    assert d.sm.state is SafetyState.LOCOMOTION
+    counted = d.sm.policy_fallback_ticks
+    for _ in range(5):  # fresh again: no more fallback
+        cmd, _ = d.step(with_mpc=True, with_policy=False)
+        np.testing.assert_array_equal(cmd.q, ACTION)
+    assert d.sm.policy_fallback_ticks == counted > fallback_ticks
+
+
+def test_without_a_fresh_mpc_output_a_late_policy_action_damps_at_the_fallback_age():
+    d = Driver(policy_fallback_age_ticks=15, max_policy_age_ticks=40, max_mpc_age_ticks=5)
+    d.to_locomotion()
+    for _ in range(3):  # the MPC is fresh, the policy goes silent
+        d.step(with_mpc=True, with_policy=False)
+    # Then both go silent: the MPC output goes stale first (age > 5) and damps.
+    for _ in range(20):
+        d.step(with_mpc=False, with_policy=False)
+    assert d.sm.state is SafetyState.DAMPING
+    assert "MPC output stale" in d.sm.transitions[-1].reason
+    # The baselines that need no MPC output (mpc_required_for_baseline False) damp at 15.
+    d = Driver(controller="baseline", policy_fallback_age_ticks=15, max_policy_age_ticks=40,
+               mpc_required_for_baseline=False)
+    d.to_locomotion()
+    for _ in range(20):
+        d.step(with_mpc=False, with_policy=False)
+    assert d.sm.state is SafetyState.DAMPING
+    assert "no fresh MPC output to fall back on" in d.sm.transitions[-1].reason
+
+
+def test_the_fallback_age_cannot_exceed_the_hard_bound():
+    with pytest.raises(ValueError, match="policy_fallback_age_ticks"):
+        SafetyConfig(policy_fallback_age_ticks=30, max_policy_age_ticks=20)
+
+
+def test_a_late_mpc_output_is_shifted_along_its_plan():
+    sm = SafetyStateMachine(SafetyConfig(**FAST), LLCConfig(controller="mpc_pd"), mpc_latency_ticks=2)
+    dq_ref = np.linspace(-1.0, 1.0, 12)
+    assert sm.on_lowstate(low(10))
+    # Stance legs FR and RL: FR's stance ends in 3 ms, RL's in 50 ms; FL and RR swing.
+    assert sm.on_mpc_output(mpc(8, dq_ref=dq_ref, contact=np.array([1.0, 0.0, 0.0, 1.0]),
+                                phase_time_left=np.array([0.003, 0.001, 0.2, 0.05])))
+    tau, q, dq = sm.mpc_now()  # age 2: on time, as it came
+    np.testing.assert_array_equal(q, Q_REF)
+    np.testing.assert_array_equal(tau, TAU_FF)
+    assert sm.mpc_shifted_ticks == 0
+    assert sm.on_lowstate(low(12))  # age 4: 2 ticks (4 ms) late
+    tau, q, dq = sm.mpc_now()
+    np.testing.assert_allclose(q, Q_REF + 0.004 * dq_ref, rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(dq, dq_ref)
+    expected = TAU_FF.reshape(4, 3).copy()
+    expected[0] = 0.0  # FR has lifted off by now; RL is still in stance; swing legs as planned
+    np.testing.assert_array_equal(tau, expected.reshape(12))
+    assert sm.mpc_shifted_ticks == 1
+    # Without a latency given the outputs are used as they came.
+    sm = SafetyStateMachine(SafetyConfig(**FAST), LLCConfig(controller="mpc_pd"))
+    assert sm.on_lowstate(low(12)) and sm.on_mpc_output(mpc(4, dq_ref=dq_ref))
+    np.testing.assert_array_equal(sm.mpc_now()[1], Q_REF)
