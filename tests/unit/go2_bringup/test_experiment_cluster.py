@@ -69,9 +69,11 @@ def test_a_slot_result_with_a_path_outside_the_trial_folders_is_refused(tmp_path
     spec = _spec()
     result = {"record": {"trial_id": spec.trial_id, "status": "ok"}, "node_id": "n", "host": "h",
               "scratch": "/s", "params_path": None, "files": {"../../etc/evil": b"x"}}
-    with pytest.raises(C.ClusterError, match="outside the trial folders"):
-        C.file_result(result, spec, tmp_path / "out")
-    assert not (tmp_path / "etc").exists()
+    for rel in ("../../etc/evil", "/etc/evil", "trials/other.json", "series/../../x"):
+        result["files"] = {rel: b"x"}
+        with pytest.raises(C.ClusterError, match="outside the trial folders"):
+            C.file_result(result, spec, tmp_path / "out")
+    assert not (tmp_path / "etc").exists() and not (tmp_path / "out").exists()
 
 
 def _node_args(*argv):

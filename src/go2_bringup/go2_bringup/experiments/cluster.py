@@ -46,6 +46,8 @@ CPUS_PER_TRIAL = 2
 DOMAIN_ID_FIRST, DOMAIN_ID_LAST = 120, 232
 #: Machine-wide folder of the domain-id locks (one ``<id>.lock`` per claimed id).
 DOMAIN_LOCK_DIR = Path(tempfile.gettempdir()) / "go2-ros-domains"
+#: The folders under ``--out`` a slot's files may go to (``runner.TrialPaths``, but the record).
+TRIAL_FOLDERS = ("series", "logs", "bags")
 #: On a node, the repository the slots run (default: the head's path).
 REPO_ROOT_ENV = "GO2_REPO_ROOT"
 #: Ray's token authentication, on for every node and driver alike: Ray 2.60 turns it on
@@ -170,9 +172,10 @@ def file_result(result: dict, spec: P.TrialSpec, out: Path) -> dict:
     """File a slot's result under ``out`` as ``runner.run_trial`` files a local run, and
     return the record: the head's spec, the head's paths in its command, ``ray_node_id``."""
     for rel, data in result["files"].items():
-        path = out / rel
-        if ".." in Path(rel).parts or path.resolve().parent != path.parent.resolve():
+        parts = Path(rel).parts
+        if Path(rel).is_absolute() or ".." in parts or not parts or parts[0] not in TRIAL_FOLDERS:
             raise ClusterError(f"a slot sent a file outside the trial folders: {rel!r}")
+        path = out / rel
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_bytes(data)
     record = dict(result["record"])
