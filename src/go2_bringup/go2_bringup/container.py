@@ -168,7 +168,8 @@ class _NodeThread(threading.Thread):
 
 def run_container(entries: list[dict]) -> int:
     """Build the nodes, run them until one ends or a stop signal; return the exit code."""
-    from go2_common.ros_support import _ignore_stop_signals, _init_with_interrupt_signals, finish_tick_node  # noqa: PLC0415
+    from go2_common.ros_support import (  # noqa: PLC0415
+        _ignore_stop_signals, _init_with_interrupt_signals, _stopped_while_loading, finish_tick_node)
 
     import rclpy  # noqa: PLC0415
 
@@ -193,6 +194,9 @@ def run_container(entries: list[dict]) -> int:
             pass
     except KeyboardInterrupt:
         pass
+    except RuntimeError as exc:
+        if not _stopped_while_loading(exc):
+            raise
     finally:
         _ignore_stop_signals()
         gate.set()

@@ -13,6 +13,7 @@ config from the declared values (type errors are reported with the key).
 from __future__ import annotations
 
 import gc
+import threading
 import os
 import time
 from pathlib import Path
@@ -132,6 +133,17 @@ def accept_live_changes(node: Node, config, live: tuple[str, ...], apply) -> Non
     node.add_on_set_parameters_callback(on_set)
 
 
+#: Set by a SIGINT / SIGTERM while a node is being built (``_init_with_interrupt_signals``).
+_STOP_SIGNALLED = threading.Event()
+
+
+def _stopped_while_loading(exc: BaseException) -> bool:
+    """Whether ``exc``, raised while building a node, is the stop signal's KeyboardInterrupt
+    in disguise: raised inside a pybind11 call of rclpy, it comes out as a RuntimeError
+    ("Unable to convert call argument ...")."""
+    return isinstance(exc, RuntimeError) and _STOP_SIGNALLED.is_set()
+
+
 def _init_with_interrupt_signals(args) -> None:
     """``rclpy.init`` without rclpy's signal handler: SIGINT and SIGTERM raise
     KeyboardInterrupt in the main thread instead, so the node is stopped (and can report)
@@ -142,6 +154,7 @@ def _init_with_interrupt_signals(args) -> None:
     from rclpy.signals import SignalHandlerOptions  # noqa: PLC0415
 
     def _interrupt(signum, frame):
+        _STOP_SIGNALLED.set()
         raise KeyboardInterrupt
 
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
@@ -215,6 +228,9 @@ def run_spinning_node(node_factory, args=None, setup_errors: tuple = ()) -> None
         raise SystemExit(2) from None
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError as exc:
+        if not _stopped_while_loading(exc):
+            raise
     finally:
         _ignore_stop_signals()
         if node is not None:
@@ -266,6 +282,9 @@ def run_tick_node(node_factory, args=None) -> None:
         node.run(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError as exc:
+        if not _stopped_while_loading(exc):
+            raise
     finally:
         if profiler is not None:
             profiler.disable()
