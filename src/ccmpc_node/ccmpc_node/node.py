@@ -8,7 +8,8 @@ Topics:
   publishes  /ccmpc/output (go2_msgs/MpcOutput): one per estimate tick k, tagged k, with the
              command it tracks (which the policy observes)
              /ccmpc/markers (visualization_msgs/MarkerArray: forces, foot references, the
-             predicted CoM path; every ``markers_every_ticks``, ccmpc_node.markers)
+             predicted CoM path; every ``markers_every_ticks``, ccmpc_node.markers), while
+             something reads them
   parameters the CcmpcConfig and CcmpcNodeConfig fields; ``LIVE_PARAMETERS`` may change while
              it runs (``ros2 param set /ccmpc chance.alpha 0.99``), the others are refused
              with the reason
@@ -163,7 +164,8 @@ class CcmpcNode(TickNode):
             self._cycles.add(record.solve_time_ms)
             self._outputs.add(est.stamp)
             every = self.node_cfg.markers_every_ticks
-            if every and tick % every == 0:
+            # Built only for a reader (a viewer, a recorder): ~1 ms of Python message work.
+            if every and tick % every == 0 and self._pub_markers.get_subscription_count():
                 self._pub_markers.publish(plan_markers(out.grf_world, out.contact, out.foot_position_ref,
                                                        out.state_horizon, est.stamp))
             if out.status.is_fallback:
