@@ -83,13 +83,14 @@ def _node_args(*argv):
 def test_the_ray_start_command_of_a_head_and_of_a_worker():
     head = C.ray_start_command(_node_args("--head", "--slots", "3", "--node-ip-address", "127.0.0.1"), "ray")
     assert head[:2] == ["ray", "start"] and "--head" in head and "--include-dashboard=false" in head
-    assert json.loads(head[head.index("--resources") + 1]) == {C.SLOT_RESOURCE: 3}
+    assert json.loads(head[head.index("--resources") + 1]) == {C.NODE_RESOURCE: 1, C.SLOT_RESOURCE: 3}
     assert head[head.index("--port") + 1] == "6379"
     assert head[head.index("--node-ip-address") + 1] == "127.0.0.1"
     worker = C.ray_start_command(_node_args("--address", "10.0.0.5:6379", "--num-cpus", "4", "--block"), "ray")
     assert worker[worker.index("--address") + 1] == "10.0.0.5:6379" and "--head" not in worker
     # Without --slots: one per CPUS_PER_TRIAL of the CPUs it offers.
-    assert json.loads(worker[worker.index("--resources") + 1]) == {C.SLOT_RESOURCE: 4 // C.CPUS_PER_TRIAL}
+    assert json.loads(worker[worker.index("--resources") + 1]) == {C.NODE_RESOURCE: 1,
+                                                                   C.SLOT_RESOURCE: 4 // C.CPUS_PER_TRIAL}
     assert worker[-1] == "--block"
     assert C.ray_start_command(_node_args("--stop"), "ray") == ["ray", "stop"]
     with pytest.raises(SystemExit):

@@ -38,6 +38,9 @@ from go2_bringup.experiments import runner
 
 #: Ray custom resource a node offers per trial slot (``ray start --resources``).
 SLOT_RESOURCE = "go2_slot"
+#: Marks a node started by ``scripts/ray_node.py``: its ``go2_slot`` count holds, 0 included
+#: (Ray lists no resource of 0, so without the mark 0 slots would read as "not declared").
+NODE_RESOURCE = "go2_node"
 #: Slots of a node that declares no ``go2_slot``: one per this many CPUs (a lockstep
 #: trial keeps about 1.3 cores busy on the 2-core development machine).
 CPUS_PER_TRIAL = 2
@@ -239,16 +242,18 @@ class RayTrials:
             if not node.get("Alive"):
                 continue
             res = node.get("Resources", {})
-            declared = int(res.get(SLOT_RESOURCE, 0))
-            count = declared or max(1, int(res.get("CPU", CPUS_PER_TRIAL)) // CPUS_PER_TRIAL)
+            declared = NODE_RESOURCE in res or SLOT_RESOURCE in res
+            count = (int(res.get(SLOT_RESOURCE, 0)) if declared
+                     else max(1, int(res.get("CPU", CPUS_PER_TRIAL)) // CPUS_PER_TRIAL))
             options = {"scheduling_strategy": NodeAffinitySchedulingStrategy(node["NodeID"], soft=False),
                        "num_cpus": 0, "max_restarts": 0}
-            if declared:
+            if count and declared:
                 options["resources"] = {SLOT_RESOURCE: 1}
             handles += [(node, actor.options(**options).remote(str(repo_root), revision))
                         for _ in range(count)]
         if not handles:
-            raise ClusterError("the Ray cluster has no live node")
+            raise ClusterError("the Ray cluster has no trial slot: no live node, or every node was "
+                               "started with --slots 0")
         slots = []
         for node, handle in handles:
             try:
@@ -306,8 +311,8 @@ def node_parser():
     role.add_argument("--stop", action="store_true", help="stop every Ray node of this machine (ray stop)")
     p.add_argument("--port", type=int, default=6379, help="the head's port (--head)")
     p.add_argument("--slots", type=int, default=None,
-                   help=f"trials this node runs at once (custom resource {SLOT_RESOURCE}); default: one per "
-                        f"{CPUS_PER_TRIAL} CPUs")
+                   help=f"trials this node runs at once (custom resource {SLOT_RESOURCE}; 0: none, e.g. a "
+                        f"head that only coordinates); default: one per {CPUS_PER_TRIAL} CPUs")
     p.add_argument("--num-cpus", type=int, default=None, help="CPUs the node offers Ray (default: all)")
     p.add_argument("--node-ip-address", default=None,
                    help="the address other nodes reach this one at (127.0.0.1 for a cluster on one machine)")
@@ -326,7 +331,8 @@ def ray_start_command(args, ray_cli: str = "ray") -> list[str]:
     slots = args.slots if args.slots is not None else max(1, (args.num_cpus or os.cpu_count() or 1) // CPUS_PER_TRIAL)
     if slots < 0:
         raise ClusterError("--slots must be >= 0")
-    cmd = [ray_cli, "start", "--disable-usage-stats", "--resources", json.dumps({SLOT_RESOURCE: slots})]
+    cmd = [ray_cli, "start", "--disable-usage-stats", "--resources",
+           json.dumps({NODE_RESOURCE: 1, SLOT_RESOURCE: slots})]
     cmd += ["--head", "--port", str(args.port), "--include-dashboard=false"] if args.head else \
         ["--address", args.address]
     for flag, value in (("--num-cpus", args.num_cpus), ("--node-ip-address", args.node_ip_address),
