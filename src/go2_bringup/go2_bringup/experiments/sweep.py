@@ -237,6 +237,7 @@ def plot_sweep(out: Path, axis: SweepAxis, points: list[SweepPoint], experiment:
         pts.sort()
         ax.errorbar([p[0] for p in pts], [p[1] for p in pts], yerr=[p[2] for p in pts], marker="o",
                     capsize=3, label=c)
+    ax.set_xticks(sorted(float(v) for v in axis.values))  # the swept values, not matplotlib's
     ax.set_xlabel(f"ccmpc.{axis.key}")
     ax.set_ylabel(ylabel)
     ax.set_title(f"{experiment}: sweep of {axis.key}")
