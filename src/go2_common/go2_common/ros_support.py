@@ -13,8 +13,8 @@ config from the declared values (type errors are reported with the key).
 from __future__ import annotations
 
 import gc
-import threading
 import os
+import threading
 import time
 from pathlib import Path
 
@@ -208,8 +208,6 @@ def run_spinning_node(node_factory, args=None, setup_errors: tuple = ()) -> None
     during the set-up (a stop, not a traceback) and then end the spin loop, instead of
     shutting rclpy down under the node.  An exception of ``setup_errors`` raised by ``node_factory`` is
     printed and exits 2; ``close()`` of the node, if it has one, runs before it is destroyed."""
-    import threading  # noqa: PLC0415
-
     import rclpy  # noqa: PLC0415
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor  # noqa: PLC0415
 

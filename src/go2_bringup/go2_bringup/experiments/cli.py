@@ -103,14 +103,14 @@ def main(argv: list[str] | None = None) -> int:
     if args.engine != ENGINES[0]:
         settings = dataclasses.replace(settings, engine=args.engine)
     # (folder, settings, title) of every run: one, or one per sweep point.
-    runs = [(Path(args.out).resolve() if args.out else _default_out(args.engine), settings, None)]
+    out_root = Path(args.out).resolve() if args.out else None
+    runs = [(out_root or _default_out(args.engine), settings, None)]
     sweep_axes: list[S.SweepAxis] = []
     if args.sweep:
         try:
             sweep_axes = [S.parse_axis(text) for text in args.sweep]
             points = S.grid(sweep_axes)
-            root = (Path(args.out).resolve() if args.out else
-                    _default_out(args.engine) / "sweeps" / "__".join(a.key for a in sweep_axes))
+            root = out_root or _default_out(args.engine) / "sweeps" / "__".join(a.key for a in sweep_axes)
             runs = [(root / pt.name, dataclasses.replace(
                 settings, ccmpc_params=str(S.write_point_params(pt, root / pt.name, base_params))), pt.label)
                 for pt in points]

@@ -63,6 +63,11 @@ RESULT_GRACE_S = 120.0
 START_TIMEOUT_S = 300.0
 
 
+def default_slots(cpus: int | None) -> int:
+    """Trial slots of a node that declares none: one per ``CPUS_PER_TRIAL`` CPUs, at least one."""
+    return max(1, int(cpus or CPUS_PER_TRIAL) // CPUS_PER_TRIAL)
+
+
 class ClusterError(RuntimeError):
     """The cluster cannot run trials (no Ray, no node, a node on another revision...);
     the message says what to do."""
@@ -182,7 +187,7 @@ def file_result(result: dict, spec: P.TrialSpec, out: Path) -> dict:
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_bytes(data)
     record = dict(result["record"])
-    record["spec"] = json.loads(json.dumps(dataclasses.asdict(spec)))
+    record["spec"] = spec.to_dict()
     swaps = [(result["params_path"], spec.ccmpc_params)] if result.get("params_path") else []
     swaps.append((result["scratch"], str(out)))  # after the parameter file, which lies in the scratch
     record["command"] = [_swap(a, swaps) for a in record.get("command", [])]
@@ -243,8 +248,7 @@ class RayTrials:
                 continue
             res = node.get("Resources", {})
             declared = NODE_RESOURCE in res or SLOT_RESOURCE in res
-            count = (int(res.get(SLOT_RESOURCE, 0)) if declared
-                     else max(1, int(res.get("CPU", CPUS_PER_TRIAL)) // CPUS_PER_TRIAL))
+            count = int(res.get(SLOT_RESOURCE, 0)) if declared else default_slots(res.get("CPU"))
             options = {"scheduling_strategy": NodeAffinitySchedulingStrategy(node["NodeID"], soft=False),
                        "num_cpus": 0, "max_restarts": 0}
             if count and declared:
@@ -328,7 +332,7 @@ def ray_start_command(args, ray_cli: str = "ray") -> list[str]:
     """The ``ray start`` command line of ``node_parser`` arguments (``--stop``: ``ray stop``)."""
     if args.stop:
         return [ray_cli, "stop"]
-    slots = args.slots if args.slots is not None else max(1, (args.num_cpus or os.cpu_count() or 1) // CPUS_PER_TRIAL)
+    slots = args.slots if args.slots is not None else default_slots(args.num_cpus or os.cpu_count())
     if slots < 0:
         raise ClusterError("--slots must be >= 0")
     cmd = [ray_cli, "start", "--disable-usage-stats", "--resources",

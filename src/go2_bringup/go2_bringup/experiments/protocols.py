@@ -40,6 +40,7 @@ and every "10 s" of the paper is 10 s of locomotion after it.
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 import re
 
@@ -137,6 +138,10 @@ class TrialSpec:
     ccmpc_params: str = ""
     #: The bridge's physics engine (``bringup.py --engine``).
     engine: str = ENGINES[0]
+
+    def to_dict(self) -> dict:
+        """The spec as a trial record stores it (JSON: tuples as lists); ``from_dict`` inverts it."""
+        return json.loads(json.dumps(dataclasses.asdict(self)))
 
     @classmethod
     def from_dict(cls, data: dict) -> "TrialSpec":

@@ -164,7 +164,7 @@ def reusable(record: dict | None, spec: P.TrialSpec) -> bool:
     change such as turning sensor noise on) is stale: the trial is run again."""
     if not record or record.get("status") != "ok":
         return False
-    return record.get("spec") == json.loads(json.dumps(dataclasses.asdict(spec)))
+    return record.get("spec") == spec.to_dict()
 
 
 class SlotLost(RuntimeError):
@@ -230,7 +230,7 @@ def run_chains(chains: list[P.Chain], out: Path, *, jobs: int = 1,
                 if slot not in lost:
                     slots.put(slot)
 
-    with cf.ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
+    with cf.ThreadPoolExecutor(max_workers=jobs) as pool:
         running: dict[cf.Future, tuple[ChainState, P.TrialSpec]] = {}
 
         def submit_stage(state: ChainState) -> None:

@@ -106,20 +106,18 @@ def grid(axes: list[SweepAxis]) -> list[SweepPoint]:
 
 def point_parameters(point: SweepPoint, base: Path | None = None) -> dict[str, Any]:
     """The point's CCMPC ``ros__parameters`` (nested): ``base``'s, then the point's values."""
-    params: dict[str, Any] = {}
-    if base is not None:
-        loaded = load_ros_parameters(base, SWEPT_NODE)
-        params = unflatten(loaded) if any("." in k for k in loaded) else dict(loaded)
-    flat = flatten_nested(params)
+    flat = _flatten(load_ros_parameters(base, SWEPT_NODE)) if base is not None else {}
     flat.update(dict(point.settings))
     return unflatten(flat)
 
 
-def flatten_nested(nested: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+def _flatten(params: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """``{"a": {"b": 1}, "c.d": 2}`` -> ``{"a.b": 1, "c.d": 2}``: nested or dotted ROS parameter
+    names (a parameter file may use either) as dotted ones."""
     out: dict[str, Any] = {}
-    for key, value in nested.items():
+    for key, value in params.items():
         if isinstance(value, dict):
-            out.update(flatten_nested(value, f"{prefix}{key}."))
+            out.update(_flatten(value, f"{prefix}{key}."))
         else:
             out[prefix + key] = value
     return out
